@@ -1,0 +1,261 @@
+"""Typed configuration: experiments, tasks, robots and stage options.
+
+Every model forbids unknown keys, so a typo in a YAML file is an error that names the field
+instead of a silently ignored setting. ``load_experiment`` resolves the task files an experiment
+refers to, applies ``--set`` overrides and reports every problem as a ``ConfigError`` naming
+the file and the dotted field path.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from collabot.errors import ConfigError
+
+PositiveFloat = Annotated[float, Field(gt=0)]
+NonNegativeFloat = Annotated[float, Field(ge=0)]
+
+
+class StrictModel(BaseModel):
+    """Base of all config models: unknown keys are errors, instances are immutable."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Range(StrictModel):
+    """A closed interval ``[low, high]`` sampled uniformly."""
+
+    low: float
+    high: float
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Range:
+        if self.high < self.low:
+            raise ValueError(f"high ({self.high}) is below low ({self.low})")
+        return self
+
+
+class TableFamily(StrictModel):
+    """Parameter ranges of a rectangular four-leg table (PROTOCOL.md, task Tbl)."""
+
+    family: Literal["table"] = "table"
+    top_length_m: Range = Range(low=1.1, high=1.3)
+    top_width_m: Range = Range(low=0.7, high=0.9)
+    top_thickness_m: Range = Range(low=0.025, high=0.035)
+    height_m: Range = Range(low=0.72, high=0.78)
+    leg_width_m: Range = Range(low=0.04, high=0.05)
+    leg_inset_m: Range = Range(low=0.04, high=0.08)
+    mass_kg: Range = Range(low=6.0, high=10.0)
+    friction: PositiveFloat = 0.8
+
+
+class RobotSpecConfig(StrictModel):
+    """The mobile manipulator model used for every robot of a task."""
+
+    robosuite_robot: Literal["PandaOmron"] = "PandaOmron"
+    gripper: Literal["Robotiq85Gripper"] = "Robotiq85Gripper"
+    base_standoff_m: PositiveFloat = 0.62  # horizontal grasp-point-to-base distance the IK starts from
+
+
+class Motion(StrictModel):
+    """The object's motion from p_init to p_end: lift, planar move with yaw, put down."""
+
+    lift_m: NonNegativeFloat = 0.10
+    translate_m: NonNegativeFloat = 1.0
+    direction_deg: Range = Range(low=0.0, high=360.0)
+    yaw_deg: float = 30.0
+
+
+class Placement(StrictModel):
+    """Seeded random initial base poses (PROTOCOL.md, 'Robots')."""
+
+    radius_m: Range = Range(low=1.5, high=3.0)
+    min_base_separation_m: PositiveFloat = 0.8
+
+
+class TaskConfig(StrictModel):
+    """A task T = [O, p_init, p_end] with its robots: one file under configs/tasks/."""
+
+    name: str
+    instruction: str
+    num_robots: Annotated[int, Field(ge=1, le=6)] = 2
+    num_candidates: Annotated[int, Field(ge=1)] = 10
+    object: TableFamily = TableFamily()
+    robot: RobotSpecConfig = RobotSpecConfig()
+    motion: Motion = Motion()
+    placement: Placement = Placement()
+
+    @model_validator(mode="after")
+    def _enough_candidates(self) -> TaskConfig:
+        if self.num_candidates < self.num_robots:
+            raise ValueError(f"num_candidates ({self.num_candidates}) must be >= num_robots ({self.num_robots})")
+        return self
+
+
+class PerceptionOptions(StrictModel):
+    """How the object point cloud is obtained."""
+
+    source: Literal["mesh"] = "mesh"  # surface samples of the object mesh (no camera yet)
+    num_points: Annotated[int, Field(ge=100)] = 6000
+    noise_std_m: NonNegativeFloat = 0.002
+
+
+class GraspOptions(StrictModel):
+    """Analytic edge-grasp candidates and the selector that picks N of them."""
+
+    edge_spacing_m: PositiveFloat = 0.05
+    finger_depth_m: PositiveFloat = 0.025  # how far the fingertips reach in from the edge
+    friction: PositiveFloat = 0.5  # μ for the friction-cone check
+    selector: Literal["geometric", "random"] = "geometric"
+
+
+class PlanningOptions(StrictModel):
+    """IK restarts, approach and carry speeds, closed-chain tolerance."""
+
+    ik_restarts: Annotated[int, Field(ge=1)] = 6
+    pregrasp_offset_m: PositiveFloat = 0.10
+    ring_clearance_m: PositiveFloat = 0.9
+    base_speed_mps: PositiveFloat = 0.4
+    object_speed_mps: PositiveFloat = 0.12
+    object_yaw_rate_dps: PositiveFloat = 8.0
+    lift_speed_mps: PositiveFloat = 0.04
+    waypoint_step_m: PositiveFloat = 0.02
+
+
+class SimOptions(StrictModel):
+    """Physics and the success checks of PROTOCOL.md."""
+
+    timestep_s: PositiveFloat = 0.002
+    noslip_iterations: Annotated[int, Field(ge=0)] = 10
+    grip_close_s: PositiveFloat = 1.5
+    settle_s: PositiveFloat = 1.0
+    position_tolerance_m: PositiveFloat = 0.05
+    angle_tolerance_deg: PositiveFloat = 10.0
+    slip_limit_m: PositiveFloat = 0.03
+
+
+class StageOptions(StrictModel):
+    """Options of every pipeline stage; each stage's cache key includes only its own part."""
+
+    perception: PerceptionOptions = PerceptionOptions()
+    grasping: GraspOptions = GraspOptions()
+    planning: PlanningOptions = PlanningOptions()
+    sim: SimOptions = SimOptions()
+
+
+class TaskEntry(StrictModel):
+    """One task of an experiment and how many episodes to run on it."""
+
+    task: TaskConfig
+    episodes: Annotated[int, Field(ge=1)] = 10
+
+
+class ExperimentConfig(StrictModel):
+    """Root config of a `collabot run`: tasks, episode counts, seed, stage options, report folder."""
+
+    name: str
+    seed: Annotated[int, Field(ge=0)] = 0
+    tasks: list[TaskEntry]
+    stages: StageOptions = StageOptions()
+    report_dir: str = Field(default="", description="defaults to reports/<name>")
+
+    @property
+    def report_path(self) -> Path:
+        return Path(self.report_dir or f"reports/{self.name}")
+
+
+def read_yaml(path: Path) -> dict:
+    """Read a YAML mapping, naming the file in every error."""
+    if not path.is_file():
+        raise ConfigError("file not found", file=str(path))
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as error:
+        raise ConfigError(f"invalid YAML ({error.__class__.__name__})", file=str(path)) from None
+    if not isinstance(data, dict):
+        raise ConfigError("top level must be a mapping", file=str(path))
+    return data
+
+
+def parse_override(text: str) -> tuple[list[str], object]:
+    """Split ``path.to.key=value`` into its key path and a YAML-parsed value."""
+    key, sep, raw = text.partition("=")
+    if not sep or not key:
+        raise ConfigError(f"override {text!r} is not of the form path.to.key=value", field=key or None)
+    return key.split("."), yaml.safe_load(raw)
+
+
+def apply_override(data: dict, keys: list[str], value: object) -> None:
+    """Set ``data[k0][k1]...`` to ``value``; list items are addressed by index (``tasks.0.episodes``)."""
+    node: object = data
+    for depth, key in enumerate(keys[:-1]):
+        node = _child(node, key, keys[: depth + 1])
+    last = keys[-1]
+    if isinstance(node, list):
+        node[_index(node, last, keys)] = value
+    elif isinstance(node, dict):
+        node[last] = value
+    else:
+        raise ConfigError("cannot set a key below a scalar", field=".".join(keys))
+
+
+def _child(node: object, key: str, path: list[str]) -> object:
+    if isinstance(node, list):
+        return node[_index(node, key, path)]
+    if isinstance(node, dict):
+        return node.setdefault(key, {})
+    raise ConfigError("cannot set a key below a scalar", field=".".join(path))
+
+
+def _index(node: list, key: str, path: list[str]) -> int:
+    if not key.isdigit() or int(key) >= len(node):
+        raise ConfigError(f"list index {key!r} out of range (0..{len(node) - 1})", field=".".join(path))
+    return int(key)
+
+
+def _field_path(location: tuple) -> str:
+    return ".".join(str(part) for part in location)
+
+
+def validate(model: type[StrictModel], data: dict, file: str) -> StrictModel:
+    """Validate ``data`` against ``model``, raising a one-line ConfigError for the first problem."""
+    try:
+        return model.model_validate(data)
+    except ValidationError as error:
+        first = error.errors()[0]
+        message = "unknown key" if first["type"] == "extra_forbidden" else first["msg"]
+        raise ConfigError(message, file=file, field=_field_path(first["loc"]) or None) from None
+
+
+def load_task(path: Path) -> TaskConfig:
+    """Load and validate one task file."""
+    return validate(TaskConfig, read_yaml(path), str(path))  # type: ignore[return-value]
+
+
+def load_experiment(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> ExperimentConfig:
+    """Load an experiment YAML, inline its task files, apply overrides and validate.
+
+    Task entries may give ``task: path/to/task.yaml`` (relative to the experiment file's folder
+    or to the working directory) or an inline mapping.
+    """
+    data = read_yaml(path)
+    tasks = data.get("tasks")
+    if isinstance(tasks, list):
+        for entry in tasks:
+            if isinstance(entry, dict) and isinstance(entry.get("task"), str):
+                task_file = _resolve(entry["task"], path.parent)
+                entry["task"] = read_yaml(task_file)
+                validate(TaskConfig, entry["task"], str(task_file))  # errors name the task file
+    for text in overrides:
+        keys, value = parse_override(text)
+        apply_override(data, keys, value)
+    return validate(ExperimentConfig, data, str(path))  # type: ignore[return-value]
+
+
+def _resolve(reference: str, folder: Path) -> Path:
+    candidate = folder / reference
+    return candidate if candidate.exists() else Path(reference)

@@ -1,0 +1,74 @@
+"""A seeded episode scene: the object instance, p_init, p_end and the robots' initial poses."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from collabot.config import TaskConfig
+from collabot.errors import StageFailure
+from collabot.geometry import make_transform, rotation_about_z
+from collabot.objects import ObjectModel, sample_table
+
+
+@dataclass(frozen=True)
+class Scene:
+    """Everything random about one episode, fixed by its seed.
+
+    Attributes:
+        task: task name.
+        seed: the episode seed.
+        object: the object instance.
+        T_w_init: (4, 4) initial object pose.
+        T_w_end: (4, 4) goal object pose.
+        base_poses: (N, 3) initial base poses as (x [m], y [m], yaw [rad]) in the world.
+        instruction: the task's language instruction.
+    """
+
+    task: str
+    seed: int
+    object: ObjectModel
+    T_w_init: np.ndarray
+    T_w_end: np.ndarray
+    base_poses: np.ndarray
+    instruction: str
+
+    @property
+    def num_robots(self) -> int:
+        return len(self.base_poses)
+
+
+def episode_seed(experiment_seed: int, task_index: int, episode_index: int) -> int:
+    """Per-episode seed from the experiment seed, so episode k is the same alone or in a batch."""
+    sequence = np.random.SeedSequence(experiment_seed, spawn_key=(task_index, episode_index))
+    return int(sequence.generate_state(1)[0])
+
+
+def sample_scene(task: TaskConfig, seed: int) -> Scene:
+    """Draw the object, the goal pose and the robots' initial base poses from ``seed``."""
+    rng = np.random.default_rng(seed)
+    obj = sample_table(task.object, rng)
+    direction = np.deg2rad(rng.uniform(task.motion.direction_deg.low, task.motion.direction_deg.high))
+    T_w_init = np.eye(4)
+    offset = task.motion.translate_m * np.array([np.cos(direction), np.sin(direction), 0.0])
+    T_w_end = make_transform(rotation_about_z(np.deg2rad(task.motion.yaw_deg)), offset)
+    bases = _sample_base_poses(task, rng)
+    return Scene(task.name, seed, obj, T_w_init, T_w_end, bases, task.instruction)
+
+
+def _sample_base_poses(task: TaskConfig, rng: np.random.Generator) -> np.ndarray:
+    """Uniform in the annulus around the object, rejecting bases too close to one another."""
+    placement = task.placement
+    poses: list[np.ndarray] = []
+    for _ in range(1000):
+        if len(poses) == task.num_robots:
+            return np.array(poses)
+        # uniform in area: radius from the square root of a uniform draw
+        r2 = rng.uniform(placement.radius_m.low**2, placement.radius_m.high**2)
+        angle = rng.uniform(-np.pi, np.pi)
+        xy = np.sqrt(r2) * np.array([np.cos(angle), np.sin(angle)])
+        yaw = rng.uniform(-np.pi, np.pi)
+        if all(np.linalg.norm(xy - p[:2]) >= placement.min_base_separation_m for p in poses):
+            poses.append(np.array([xy[0], xy[1], yaw]))
+    raise StageFailure("planning_stage1", f"could not place {task.num_robots} robots in the annulus")

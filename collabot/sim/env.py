@@ -1,0 +1,176 @@
+"""A robosuite environment for N mobile manipulators and one large free object in a room.
+
+robosuite's two-arm environments take exactly two robots, so this subclasses
+``ManipulationEnv`` directly. The planner and the rollout share this environment's MuJoCo
+model: kinematics are computed on the very model that is simulated (DESIGN.md section 3).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
+from robosuite.models.arenas import Arena
+from robosuite.models.tasks import ManipulationTask
+
+from collabot.geometry import quat_wxyz_from_matrix
+from collabot.objects import ObjectModel
+from collabot.sim.object_xml import make_robosuite_object
+
+ROOM_XML = Path(__file__).parent / "assets" / "room.xml"
+# The Omron base's velocity actuators (gain 1000 against 250 N of joint friction) leave a
+# 0.25 m/s dead band; a stiffer velocity loop stands in for a wheel controller with integral action.
+BASE_VELOCITY_GAIN = 20000.0
+BASE_FORCE_LIMIT = 3000.0
+
+
+@dataclass(frozen=True)
+class RobotIndex:
+    """Names and MuJoCo indices of robot ``i``'s joints, actuators and grip site."""
+
+    index: int
+    base_joints: tuple[str, str, str]
+    torso_joint: str
+    arm_joints: tuple[str, ...]
+    base_actuators: tuple[str, str, str]
+    torso_actuator: str
+    arm_actuators: tuple[str, ...]
+    gripper_actuators: tuple[str, str]
+    grip_site: str
+    body_prefixes: tuple[str, ...]
+
+    @classmethod
+    def for_robot(cls, i: int) -> RobotIndex:
+        base = f"mobilebase{i}_"
+        return cls(
+            index=i,
+            base_joints=(f"{base}joint_mobile_forward", f"{base}joint_mobile_side", f"{base}joint_mobile_yaw"),
+            torso_joint=f"{base}joint_torso_height",
+            arm_joints=tuple(f"robot{i}_joint{k}" for k in range(1, 8)),
+            base_actuators=(f"{base}actuator_mobile_forward", f"{base}actuator_mobile_side",
+                            f"{base}actuator_mobile_yaw"),
+            torso_actuator=f"{base}actuator_torso_height",
+            arm_actuators=tuple(f"robot{i}_torq_j{k}" for k in range(1, 8)),
+            gripper_actuators=(f"gripper{i}_right_finger_1", f"gripper{i}_right_finger_2"),
+            grip_site=f"gripper{i}_right_grip_site",
+            body_prefixes=(base, f"robot{i}_", f"gripper{i}_"),
+        )
+
+    @property
+    def planning_joints(self) -> tuple[str, ...]:
+        """The 10 joints the planner moves: base x, y, yaw and the 7 arm joints (torso held)."""
+        return (*self.base_joints, *self.arm_joints)
+
+
+class RoomArena(Arena):
+    """8 × 8 m room with walls (PROTOCOL.md)."""
+
+    def __init__(self) -> None:
+        super().__init__(str(ROOM_XML))
+
+
+class CollaborativeCarryEnv(ManipulationEnv):
+    """N PandaOmron robots with Robotiq 85 grippers and one free ObjectModel.
+
+    Args:
+        obj: the object to carry.
+        T_w_o: (4, 4) initial object pose.
+        base_poses: (N, 3) base mount poses (x [m], y [m], yaw [rad]); base joints start at 0.
+        timestep: physics step [s].
+        noslip_iterations: MuJoCo no-slip solver passes (cuts grasp creep, NOTES.md).
+        renderer: build an offscreen renderer (for cameras and video).
+    """
+
+    def __init__(
+        self,
+        obj: ObjectModel,
+        T_w_o: np.ndarray,
+        base_poses: np.ndarray,
+        robot: str = "PandaOmron",
+        gripper: str = "Robotiq85Gripper",
+        timestep: float = 0.002,
+        noslip_iterations: int = 10,
+        renderer: bool = False,
+    ) -> None:
+        import robosuite.macros as macros
+
+        macros.SIMULATION_TIMESTEP = timestep  # must be set before the model is built
+        self.object_model = obj
+        self.T_w_o_init = np.asarray(T_w_o, dtype=float)
+        self.base_poses = np.asarray(base_poses, dtype=float)
+        self.noslip_iterations = noslip_iterations
+        num = len(self.base_poses)
+        super().__init__(
+            robots=[robot] * num,
+            env_configuration="default",
+            gripper_types=[gripper] * num,
+            base_types="default",
+            use_camera_obs=False,
+            has_renderer=False,
+            has_offscreen_renderer=renderer,
+            hard_reset=False,
+            ignore_done=True,
+            control_freq=20,
+            horizon=10**9,
+            lite_physics=False,
+            render_camera="overview",
+        )
+        self.robot_indices = tuple(RobotIndex.for_robot(i) for i in range(num))
+
+    def _check_robot_configuration(self, robots) -> None:
+        """Any number of single-arm robots is valid here."""
+
+    def _load_model(self) -> None:
+        super()._load_model()
+        for robot, (x, y, yaw) in zip(self.robots, self.base_poses, strict=True):
+            robot.robot_model.set_base_xpos([x, y, 0.0])
+            robot.robot_model.set_base_ori([0.0, 0.0, yaw])
+        self.target = make_robosuite_object(self.object_model)
+        self.model = ManipulationTask(
+            mujoco_arena=RoomArena(),
+            mujoco_robots=[robot.robot_model for robot in self.robots],
+            mujoco_objects=[self.target],
+        )
+
+    def _setup_references(self) -> None:
+        super()._setup_references()
+        self.object_body_id = self.sim.model.body_name2id(self.target.root_body)
+        self.object_joint = self.target.joints[0]
+
+    def _reset_internal(self) -> None:
+        super()._reset_internal()
+        model = self.sim.model._model
+        model.opt.noslip_iterations = self.noslip_iterations
+        for i in range(len(self.robots)):
+            for name in RobotIndex.for_robot(i).base_actuators:
+                a = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+                model.actuator_gainprm[a, 0] = BASE_VELOCITY_GAIN
+                model.actuator_biasprm[a, 2] = -BASE_VELOCITY_GAIN
+                model.actuator_forcerange[a] = (-BASE_FORCE_LIMIT, BASE_FORCE_LIMIT)
+                model.actuator_ctrlrange[a] = (-1.5, 1.5)
+        pose = np.concatenate([self.T_w_o_init[:3, 3], quat_wxyz_from_matrix(self.T_w_o_init[:3, :3])])
+        self.sim.data.set_joint_qpos(self.object_joint, pose)
+        self.sim.forward()
+
+    def reward(self, action=None) -> float:
+        """Unused: success is judged by collabot.sim.outcome, not by a reward."""
+        return 0.0
+
+    @property
+    def mj_model(self) -> mujoco.MjModel:
+        return self.sim.model._model
+
+    @property
+    def mj_data(self) -> mujoco.MjData:
+        return self.sim.data._data
+
+    def object_pose(self) -> np.ndarray:
+        """(4, 4) current object pose in the world."""
+        data = self.mj_data
+        T = np.eye(4)
+        T[:3, :3] = data.xmat[self.object_body_id].reshape(3, 3)
+        T[:3, 3] = data.xpos[self.object_body_id]
+        return T
