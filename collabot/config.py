@@ -56,9 +56,12 @@ class TableFamily(StrictModel):
 class RobotSpecConfig(StrictModel):
     """The mobile manipulator model used for every robot of a task."""
 
-    robosuite_robot: Literal["PandaOmron"] = "PandaOmron"
+    # A 6-DoF arm on a holonomic base, 9 DoF like the paper's Mecanum base + JAKA Zu 7. The UR5e's
+    # 28 N·m wrist carries a table edge; the Panda's 12 N·m wrist cannot (measured: it sags 0.2 rad).
+    arm: Literal["UR5e"] = "UR5e"
+    base: Literal["OmronMobileBase"] = "OmronMobileBase"
     gripper: Literal["Robotiq85Gripper"] = "Robotiq85Gripper"
-    base_standoff_m: PositiveFloat = 0.62  # horizontal grasp-point-to-base distance the IK starts from
+    base_standoff_m: PositiveFloat = 0.6  # horizontal grasp-point-to-base distance the IK starts from
 
 
 class Motion(StrictModel):
@@ -108,7 +111,7 @@ class GraspOptions(StrictModel):
     """Analytic edge-grasp candidates and the selector that picks N of them."""
 
     edge_spacing_m: PositiveFloat = 0.05
-    finger_depth_m: PositiveFloat = 0.025  # how far the fingertips reach in from the edge
+    finger_depth_m: PositiveFloat = 0.04  # how far the fingertips reach in from the edge
     friction: PositiveFloat = 0.5  # μ for the friction-cone check
     selector: Literal["geometric", "random"] = "geometric"
 
@@ -116,7 +119,7 @@ class GraspOptions(StrictModel):
 class PlanningOptions(StrictModel):
     """IK restarts, approach and carry speeds, closed-chain tolerance."""
 
-    ik_restarts: Annotated[int, Field(ge=1)] = 6
+    ik_restarts: Annotated[int, Field(ge=1)] = 12
     pregrasp_offset_m: PositiveFloat = 0.10
     ring_clearance_m: PositiveFloat = 0.9
     base_speed_mps: PositiveFloat = 0.4

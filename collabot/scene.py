@@ -24,6 +24,7 @@ class Scene:
         T_w_end: (4, 4) goal object pose.
         base_poses: (N, 3) initial base poses as (x [m], y [m], yaw [rad]) in the world.
         instruction: the task's language instruction.
+        lift_m: how high the object is carried [m].
     """
 
     task: str
@@ -33,6 +34,7 @@ class Scene:
     T_w_end: np.ndarray
     base_poses: np.ndarray
     instruction: str
+    lift_m: float
 
     @property
     def num_robots(self) -> int:
@@ -54,7 +56,7 @@ def sample_scene(task: TaskConfig, seed: int) -> Scene:
     offset = task.motion.translate_m * np.array([np.cos(direction), np.sin(direction), 0.0])
     T_w_end = make_transform(rotation_about_z(np.deg2rad(task.motion.yaw_deg)), offset)
     bases = _sample_base_poses(task, rng)
-    return Scene(task.name, seed, obj, T_w_init, T_w_end, bases, task.instruction)
+    return Scene(task.name, seed, obj, T_w_init, T_w_end, bases, task.instruction, task.motion.lift_m)
 
 
 def _sample_base_poses(task: TaskConfig, rng: np.random.Generator) -> np.ndarray:

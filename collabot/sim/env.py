@@ -25,6 +25,9 @@ ROOM_XML = Path(__file__).parent / "assets" / "room.xml"
 # 0.25 m/s dead band; a stiffer velocity loop stands in for a wheel controller with integral action.
 BASE_VELOCITY_GAIN = 20000.0
 BASE_FORCE_LIMIT = 3000.0
+# robosuite's Robotiq 85 finger servos (kp 20) let a table edge sink about 1.3 cm in the grip;
+# kp 40 roughly doubles the pinch force (NOTES.md: 100 makes the fingers curl, 40 is fine).
+GRIPPER_KP = 20.0
 
 
 @dataclass(frozen=True)
@@ -43,17 +46,17 @@ class RobotIndex:
     body_prefixes: tuple[str, ...]
 
     @classmethod
-    def for_robot(cls, i: int) -> RobotIndex:
+    def for_robot(cls, i: int, arm_joints: tuple[str, ...]) -> RobotIndex:
         base = f"mobilebase{i}_"
         return cls(
             index=i,
             base_joints=(f"{base}joint_mobile_forward", f"{base}joint_mobile_side", f"{base}joint_mobile_yaw"),
             torso_joint=f"{base}joint_torso_height",
-            arm_joints=tuple(f"robot{i}_joint{k}" for k in range(1, 8)),
+            arm_joints=arm_joints,
             base_actuators=(f"{base}actuator_mobile_forward", f"{base}actuator_mobile_side",
                             f"{base}actuator_mobile_yaw"),
             torso_actuator=f"{base}actuator_torso_height",
-            arm_actuators=tuple(f"robot{i}_torq_j{k}" for k in range(1, 8)),
+            arm_actuators=tuple(f"robot{i}_torq_j{k}" for k in range(1, len(arm_joints) + 1)),
             gripper_actuators=(f"gripper{i}_right_finger_1", f"gripper{i}_right_finger_2"),
             grip_site=f"gripper{i}_right_grip_site",
             body_prefixes=(base, f"robot{i}_", f"gripper{i}_"),
@@ -61,7 +64,7 @@ class RobotIndex:
 
     @property
     def planning_joints(self) -> tuple[str, ...]:
-        """The 10 joints the planner moves: base x, y, yaw and the 7 arm joints (torso held)."""
+        """The joints the planner moves: base x, y, yaw and the arm joints (the torso is held)."""
         return (*self.base_joints, *self.arm_joints)
 
 
@@ -73,7 +76,7 @@ class RoomArena(Arena):
 
 
 class CollaborativeCarryEnv(ManipulationEnv):
-    """N PandaOmron robots with Robotiq 85 grippers and one free ObjectModel.
+    """N mobile manipulators (an arm on robosuite's Omron base, Robotiq 85 gripper) and one free object.
 
     Args:
         obj: the object to carry.
@@ -89,7 +92,8 @@ class CollaborativeCarryEnv(ManipulationEnv):
         obj: ObjectModel,
         T_w_o: np.ndarray,
         base_poses: np.ndarray,
-        robot: str = "PandaOmron",
+        arm: str = "UR5e",
+        base: str = "OmronMobileBase",
         gripper: str = "Robotiq85Gripper",
         timestep: float = 0.002,
         noslip_iterations: int = 10,
@@ -104,10 +108,10 @@ class CollaborativeCarryEnv(ManipulationEnv):
         self.noslip_iterations = noslip_iterations
         num = len(self.base_poses)
         super().__init__(
-            robots=[robot] * num,
+            robots=[arm] * num,
             env_configuration="default",
             gripper_types=[gripper] * num,
-            base_types="default",
+            base_types=[base] * num,
             use_camera_obs=False,
             has_renderer=False,
             has_offscreen_renderer=renderer,
@@ -118,7 +122,10 @@ class CollaborativeCarryEnv(ManipulationEnv):
             lite_physics=False,
             render_camera="overview",
         )
-        self.robot_indices = tuple(RobotIndex.for_robot(i) for i in range(num))
+
+    @property
+    def robot_indices(self) -> tuple[RobotIndex, ...]:
+        return tuple(RobotIndex.for_robot(i, tuple(r.robot_joints)) for i, r in enumerate(self.robots))
 
     def _check_robot_configuration(self, robots) -> None:
         """Any number of single-arm robots is valid here."""
@@ -144,13 +151,20 @@ class CollaborativeCarryEnv(ManipulationEnv):
         super()._reset_internal()
         model = self.sim.model._model
         model.opt.noslip_iterations = self.noslip_iterations
-        for i in range(len(self.robots)):
-            for name in RobotIndex.for_robot(i).base_actuators:
+        # The stiff base velocity loops are unstable under explicit Euler (kv·dt/I > 2 for yaw);
+        # implicitfast integrates velocity-dependent actuator forces implicitly.
+        model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        for index in self.robot_indices:
+            for name in index.base_actuators:
                 a = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
                 model.actuator_gainprm[a, 0] = BASE_VELOCITY_GAIN
                 model.actuator_biasprm[a, 2] = -BASE_VELOCITY_GAIN
                 model.actuator_forcerange[a] = (-BASE_FORCE_LIMIT, BASE_FORCE_LIMIT)
                 model.actuator_ctrlrange[a] = (-1.5, 1.5)
+            for name in index.gripper_actuators:
+                a = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+                model.actuator_gainprm[a, 0] = GRIPPER_KP
+                model.actuator_biasprm[a, 1] = -GRIPPER_KP
         pose = np.concatenate([self.T_w_o_init[:3, 3], quat_wxyz_from_matrix(self.T_w_o_init[:3, :3])])
         self.sim.data.set_joint_qpos(self.object_joint, pose)
         self.sim.forward()

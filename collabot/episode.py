@@ -1,0 +1,182 @@
+"""One episode as a chain of stage functions (no orchestrator).
+
+Each function takes typed inputs and returns a typed output, so ``tasks/`` can wrap each one
+as a cached Prefect task and ``run_episode`` can call them directly (CLI, benchmarks).
+A ``StageFailure`` ends the episode with its failure category; it is a result, not a crash.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from collabot.config import (
+    GraspOptions,
+    PerceptionOptions,
+    PlanningOptions,
+    RobotSpecConfig,
+    SimOptions,
+    StageOptions,
+    TaskConfig,
+)
+from collabot.errors import StageFailure
+from collabot.grasping import (
+    ROBOTIQ_2F85,
+    Candidate,
+    GraspPose,
+    Selection,
+    generate_edge_candidates,
+    select_grasps,
+)
+from collabot.grasping.refine import refine_for_balance
+from collabot.perception import PointCloud, sample_object_cloud
+from collabot.planning.context import PlanningContext
+from collabot.planning.grasp_ik import GraspConfiguration, solve_grasp_configurations
+from collabot.planning.plan import Plan, plan_motion
+from collabot.result import EpisodeResult
+from collabot.scene import Scene, sample_scene
+from collabot.sim.env import CollaborativeCarryEnv
+from collabot.sim.outcome import judge_rollout
+from collabot.sim.rollout import RolloutRecord, rollout
+
+PERCEPTION_TOLERANCE_M = 0.10
+
+
+@dataclass(frozen=True)
+class Motion:
+    """IK and planning output: grasp configurations and the timed plan."""
+
+    configs: tuple[GraspConfiguration, ...]
+    plan: Plan
+    ik_s: float
+
+
+def make_env(scene: Scene, robot: RobotSpecConfig, sim: SimOptions, renderer: bool = False) -> CollaborativeCarryEnv:
+    """A freshly reset environment of the scene."""
+    env = CollaborativeCarryEnv(scene.object, scene.T_w_init, scene.base_poses, arm=robot.arm, base=robot.base,
+                                gripper=robot.gripper, timestep=sim.timestep_s,
+                                noslip_iterations=sim.noslip_iterations, renderer=renderer)
+    env.reset()
+    return env
+
+
+def perceive(scene: Scene, options: PerceptionOptions) -> PointCloud:
+    """The object cloud P_obj; ``perception`` failure if it is empty or off the object."""
+    rng = np.random.default_rng([scene.seed, 1])
+    cloud = sample_object_cloud(scene.object, scene.T_w_init, options.num_points, options.noise_std_m, rng)
+    true_centroid = scene.T_w_init[:3, :3] @ scene.object.center_of_mass + scene.T_w_init[:3, 3]
+    if len(cloud.points) == 0 or np.linalg.norm(cloud.centroid[:2] - true_centroid[:2]) > PERCEPTION_TOLERANCE_M:
+        raise StageFailure("perception", "object cloud is empty or its centroid is off the object")
+    return cloud
+
+
+def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, count: int) -> list[Candidate]:
+    """K numbered grasp candidates on the object."""
+    return generate_edge_candidates(cloud, scene.T_w_init, ROBOTIQ_2F85, count, options.edge_spacing_m,
+                                    options.finger_depth_m, options.friction)
+
+
+def choose_grasps(scene: Scene, candidates: list[Candidate], options: GraspOptions) -> Selection:
+    """N labels from the configured selector."""
+    rng = np.random.default_rng([scene.seed, 2])
+    return select_grasps(options.selector, candidates, scene.num_robots, scene.object.center_of_mass, rng)
+
+
+def refine(scene: Scene, cloud: PointCloud, candidates: list[Candidate], selection: Selection,
+           options: GraspOptions) -> list[GraspPose]:
+    """The selected candidates' grasps, slid along their edges to balance the object."""
+    by_label = {c.label: c for c in candidates}
+    grasps = [by_label[label].grasp for label in selection.labels]
+    return refine_for_balance(grasps, cloud, scene.T_w_init, scene.object.center_of_mass, ROBOTIQ_2F85,
+                              options.friction)
+
+
+def plan(scene: Scene, grasps: list[GraspPose], selection: Selection, robot: RobotSpecConfig,
+         planning: PlanningOptions, sim: SimOptions) -> Motion:
+    """Multi-robot IK, stage 1 and stage 2 on the simulated model."""
+    ctx = PlanningContext.from_env(make_env(scene, robot, sim))
+    started = time.perf_counter()
+    configs = solve_grasp_configurations(ctx, grasps, selection.labels, scene.T_w_init, robot.base_standoff_m,
+                                         planning.pregrasp_offset_m, planning.ik_restarts)
+    ik_s = time.perf_counter() - started
+    motion_plan = plan_motion(ctx, scene, configs, planning, sim.grip_close_s, sim.settle_s)
+    return Motion(tuple(configs), motion_plan, ik_s)
+
+
+def simulate(scene: Scene, motion: Motion, robot: RobotSpecConfig, sim: SimOptions,
+             video: Path | None = None) -> RolloutRecord:
+    """robosuite physics rollout of the plan, optionally recording a video."""
+    env = make_env(scene, robot, sim, renderer=video is not None)
+    if video is None:
+        return rollout(env, motion.plan.trajectory)
+    from collabot.sim.video import VideoRecorder
+
+    with VideoRecorder(env, video) as recorder:
+        return rollout(env, motion.plan.trajectory, on_frame=recorder.capture)
+
+
+def run_episode(
+    task: TaskConfig, stages: StageOptions, seed: int, episode: int = 0, video: Path | None = None,
+    progress: Callable[[str], None] | None = None,
+) -> EpisodeResult:
+    """Every stage in order; a StageFailure becomes the result's failure category."""
+    timings: dict[str, float] = {}
+    partial: dict = {}
+
+    def timed(stage: str, fn: Callable, *args):
+        if progress is not None:
+            progress(stage)
+        started = time.perf_counter()
+        out = fn(*args)
+        timings[stage] = time.perf_counter() - started
+        return out
+
+    scene = timed("scene", sample_scene, task, seed)
+    try:
+        cloud = timed("perception", perceive, scene, stages.perception)
+        candidates = timed("candidates", propose_candidates, scene, cloud, stages.grasping, task.num_candidates)
+        partial["num_candidates"] = len(candidates)
+        selection = timed("selection", choose_grasps, scene, candidates, stages.grasping)
+        partial["selected_labels"] = " ".join(map(str, selection.labels))
+        grasps = timed("refine", refine, scene, cloud, candidates, selection, stages.grasping)
+        motion = timed("plan", plan, scene, grasps, selection, task.robot, stages.planning, stages.sim)
+        record = timed("rollout", simulate, scene, motion, task.robot, stages.sim, video)
+    except StageFailure as failure:
+        timings.pop("plan", None)
+        return summarize(scene, task, stages, episode, timings, failure=failure, **partial)
+    timings.pop("plan")
+    return summarize(scene, task, stages, episode, timings, motion=motion, record=record, **partial)
+
+
+def summarize(
+    scene: Scene, task: TaskConfig, stages: StageOptions, episode: int, timings: dict[str, float],
+    motion: Motion | None = None, record: RolloutRecord | None = None, failure: StageFailure | None = None,
+    num_candidates: int = 0, selected_labels: str = "",
+) -> EpisodeResult:
+    """Assemble the EpisodeResult from whatever stages ran."""
+    common = dict(
+        task=task.name, episode=episode, seed=scene.seed, object_id=scene.object.id,
+        object_mass_kg=scene.object.mass, num_robots=scene.num_robots,
+        perception_source=stages.perception.source, selector=stages.grasping.selector,
+        num_candidates=num_candidates, selected_labels=selected_labels,
+    )
+    if motion is not None:
+        timings = {**timings, "ik": motion.ik_s, "stage1": motion.plan.stage1_s, "stage2": motion.plan.stage2_s}
+    if failure is not None or motion is None or record is None:
+        reason = failure.reason if failure else "incomplete"
+        category = failure.category if failure else "planning_stage1"
+        return EpisodeResult(success=False, failure_category=category, failure_reason=reason, timings=timings,
+                             **common)
+    verdict = judge_rollout(record, scene.T_w_end, stages.sim, keep_level=True)
+    return EpisodeResult(
+        success=verdict.success, failure_category=verdict.category, failure_reason=verdict.reason,
+        final_position_error_m=verdict.position_error_m, final_angle_error_deg=verdict.angle_error_deg,
+        max_slip_m=record.max_slip_m, max_tilt_deg=record.max_tilt_deg, lift_height_m=record.lift_height_m,
+        chain_drift_m=record.chain_position_drift_m, chain_drift_deg=record.chain_rotation_drift_deg,
+        planned_chain_error_m=motion.plan.closed_chain_position_error,
+        max_contact_force_n=record.max_contact_force_n, sim_time_s=record.sim_time_s, timings=timings, **common,
+    )

@@ -1,0 +1,17 @@
+"""Grasp candidates, the gripper model, and the selectors that choose N collaborative grasps."""
+
+from collabot.grasping.candidates import generate_edge_candidates
+from collabot.grasping.grasp import Candidate, GraspPose, Selection
+from collabot.grasping.gripper import ROBOTIQ_2F85, GripperModel
+from collabot.grasping.selectors import SELECTORS, select_grasps
+
+__all__ = [
+    "ROBOTIQ_2F85",
+    "SELECTORS",
+    "Candidate",
+    "GraspPose",
+    "GripperModel",
+    "Selection",
+    "generate_edge_candidates",
+    "select_grasps",
+]

@@ -1,0 +1,129 @@
+"""Model-free selectors that choose N of the K numbered candidates.
+
+``geometric`` scores every label set by the three criteria the paper's prompt gives the VLM:
+(1) the centre of mass lies inside the grasp points' hull and the grasps are spread apart,
+(2) the finger line is parallel to gravity, (3) each grasp is locally stable (away from the
+rim's corners). ``random`` is the floor any selector must beat.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from collabot.errors import StageFailure
+from collabot.grasping.grasp import Candidate, Selection
+
+Selector = Callable[[Sequence[Candidate], int, np.ndarray, np.random.Generator], Selection]
+SELECTORS: dict[str, Selector] = {}
+
+STABLE_MARGIN = 0.15  # [m] edge margin beyond which a rim grasp counts as fully stable
+COM_WEIGHT = 10.0  # score lost per metre the centre of mass lies outside the grasp hull
+
+
+def register(name: str) -> Callable[[Selector], Selector]:
+    """Add a selector to ``SELECTORS`` under ``name``; duplicate names are an error."""
+
+    def decorate(fn: Selector) -> Selector:
+        if name in SELECTORS:
+            raise ValueError(f"selector {name!r} is already registered")
+        SELECTORS[name] = fn
+        return fn
+
+    return decorate
+
+
+def select_grasps(
+    name: str, candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator
+) -> Selection:
+    """Run the selector ``name``.
+
+    Args:
+        name: a key of ``SELECTORS``.
+        candidates: the K numbered candidates.
+        num_robots: N.
+        com_o: (3,) centre of mass in the object frame [m].
+        rng: random generator (only stochastic selectors use it).
+
+    Raises:
+        StageFailure: ``local_grasp`` when fewer than N candidates exist.
+    """
+    if name not in SELECTORS:
+        raise KeyError(f"selector {name!r} not found; available: {', '.join(sorted(SELECTORS))}")
+    if len(candidates) < num_robots:
+        raise StageFailure("local_grasp", f"{len(candidates)} collision-free candidates for {num_robots} robots")
+    return SELECTORS[name](candidates, num_robots, com_o, rng)
+
+
+def hull_distance(point: np.ndarray, vertices: np.ndarray) -> float:
+    """Distance [m] from a 2-D point to the convex hull of (M, 2) vertices (0 inside)."""
+    if len(vertices) == 1:
+        return float(np.linalg.norm(point - vertices[0]))
+    order = _hull_order(vertices)
+    ring = vertices[order]
+    if len(ring) >= 3:
+        edges = np.roll(ring, -1, axis=0) - ring
+        cross = edges[:, 0] * (point[1] - ring[:, 1]) - edges[:, 1] * (point[0] - ring[:, 0])
+        if np.all(cross >= -1e-12):
+            return 0.0
+    return min(_segment_distance(point, a, b) for a, b in zip(ring, np.roll(ring, -1, axis=0), strict=True))
+
+
+def _hull_order(vertices: np.ndarray) -> list[int]:
+    """Indices of the 2-D convex hull, counter-clockwise (monotone chain; tolerates collinear sets)."""
+    idx = sorted(range(len(vertices)), key=lambda i: (vertices[i, 0], vertices[i, 1]))
+
+    def cross(o: int, a: int, b: int) -> float:
+        u, v = vertices[a] - vertices[o], vertices[b] - vertices[o]
+        return float(u[0] * v[1] - u[1] * v[0])
+
+    lower: list[int] = []
+    upper: list[int] = []
+    for i in idx:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], i) <= 0:
+            lower.pop()
+        lower.append(i)
+    for i in reversed(idx):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], i) <= 0:
+            upper.pop()
+        upper.append(i)
+    return lower[:-1] + upper[:-1]
+
+
+def _segment_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    ab = b - a
+    t = 0.0 if not np.any(ab) else float(np.clip((p - a) @ ab / (ab @ ab), 0.0, 1.0))
+    return float(np.linalg.norm(p - (a + t * ab)))
+
+
+def geometric_score(chosen: Sequence[Candidate], com_o: np.ndarray) -> float:
+    """Score of one label set: spread + gravity alignment + local stability − CoM-outside penalty."""
+    centers = np.array([c.grasp.T_o_g[:3, 3] for c in chosen])
+    spread = min(np.linalg.norm(a - b) for a, b in itertools.combinations(centers, 2)) if len(chosen) > 1 else 0.0
+    gravity = float(np.mean([abs(c.grasp.closing[2]) for c in chosen]))
+    stability = float(np.mean([min(c.edge_margin, STABLE_MARGIN) / STABLE_MARGIN for c in chosen]))
+    outside = hull_distance(com_o[:2], centers[:, :2])
+    return float(spread + gravity + stability - COM_WEIGHT * outside)
+
+
+@register("geometric")
+def select_geometric(
+    candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator
+) -> Selection:
+    """Exhaustive search over label sets for the best ``geometric_score`` (ties: lowest labels)."""
+    best = max(itertools.combinations(candidates, num_robots), key=lambda s: geometric_score(s, com_o))
+    labels = tuple(c.label for c in best)
+    return Selection(labels, "geometric", f"labels {list(labels)}", "ok", geometric_score(best, com_o))
+
+
+@register("random")
+def select_random(
+    candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator
+) -> Selection:
+    """N distinct labels uniformly at random."""
+    picks = rng.choice(len(candidates), size=num_robots, replace=False)
+    chosen = [candidates[int(i)] for i in sorted(picks)]
+    labels = tuple(c.label for c in chosen)
+    return Selection(labels, "random", f"labels {list(labels)}", "ok", geometric_score(chosen, com_o))

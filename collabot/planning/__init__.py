@@ -1,0 +1,1 @@
+"""Collaborative motion planning: kinematics, IK, approach paths, object path, closed chain, timing."""

@@ -1,0 +1,141 @@
+"""Grasp configurations for all N robots: assignment, base placement and arm together.
+
+Each robot gets one of the selected grasps (the assignment with the shortest total base
+travel), then several seeded IK restarts over base stand-off, heading offset and the gripper's
+180° symmetry. A restart counts only if it converges, is collision-free at the grasp and at
+the pre-grasp (backed off along the approach), and the best one keeps the most margin to the
+joint limits.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass
+
+import numpy as np
+
+from collabot.errors import StageFailure
+from collabot.grasping import GraspPose
+from collabot.planning.context import PlanningContext
+from collabot.planning.ik import solve_ik
+from collabot.planning.kinematics import grasp_to_site
+
+FLIP_ABOUT_APPROACH = np.diag([1.0, -1.0, -1.0, 1.0])
+# Arm seeds reaching forward with the wrist rolled either way, per arm model: from the
+# downward-pointing home pose DLS rarely finds a horizontal approach with a vertical finger line
+# (UR5e: 12/12 of these seeds converged on three tables, 0–8/12 with the home wrist).
+ARM_SEEDS = {
+    "UR5e": (np.array([0.0, -1.735, 2.48, -0.7, 1.59, 0.0]), np.array([0.0, -1.735, 2.48, -0.7, -1.59, 0.0])),
+}
+
+
+@dataclass(frozen=True)
+class GraspConfiguration:
+    """Robot ``robot``'s joints (n,) at its grasp and pre-grasp, and the grip-site targets."""
+
+    robot: int
+    label: int
+    q_grasp: np.ndarray
+    q_pregrasp: np.ndarray
+    T_w_site: np.ndarray
+    T_o_site: np.ndarray
+    limit_margin: float
+
+
+def assign_grasps(ctx: PlanningContext, grasps: list[GraspPose], T_w_o: np.ndarray) -> tuple[int, ...]:
+    """Permutation p (robot i takes grasp p[i]) minimising total straight-line base travel."""
+    starts = np.array([ctx.base_world(i, q[:3])[:2] for i, q in enumerate(ctx.q_home)])
+    targets = np.array([(T_w_o @ g.T_o_g)[:2, 3] for g in grasps])
+    return min(
+        itertools.permutations(range(len(grasps))),
+        key=lambda p: sum(np.linalg.norm(starts[i] - targets[j]) for i, j in enumerate(p)),
+    )
+
+
+def solve_grasp_configurations(
+    ctx: PlanningContext,
+    grasps: list[GraspPose],
+    labels: tuple[int, ...],
+    T_w_o: np.ndarray,
+    standoff: float,
+    pregrasp_offset: float,
+    restarts: int,
+) -> list[GraspConfiguration]:
+    """IK for every robot's grasp, jointly collision-checked.
+
+    Raises:
+        StageFailure: ``ik_infeasible`` naming the robot and grasp that had no valid solution.
+    """
+    order = assign_grasps(ctx, grasps, T_w_o)
+    configs: list[GraspConfiguration] = []
+    q_all = ctx.q_home.copy()
+    for i, j in enumerate(order):
+        config = _solve_one(ctx, i, grasps[j], labels[j], T_w_o, q_all, standoff, pregrasp_offset, restarts)
+        configs.append(config)
+        q_all[i] = config.q_grasp
+    hits = ctx.collisions(q_all, T_w_o, grasping=False)
+    if hits:
+        raise StageFailure("ik_infeasible", f"robots collide at their grasp configurations: {hits[0]}")
+    return configs
+
+
+def _solve_one(
+    ctx: PlanningContext,
+    i: int,
+    grasp: GraspPose,
+    label: int,
+    T_w_o: np.ndarray,
+    q_all: np.ndarray,
+    standoff: float,
+    pregrasp_offset: float,
+    restarts: int,
+) -> GraspConfiguration:
+    kin = ctx.robots[i]
+    best: GraspConfiguration | None = None
+    arm_seeds = ARM_SEEDS.get(ctx.arm, (ctx.q_home[i][3:],))
+    seeds = itertools.product((standoff, standoff - 0.07, standoff + 0.08), (0, 1), arm_seeds, (0.0, 0.3, -0.3))
+    reasons: list[str] = []
+    for distance, flip, arm_seed, heading in itertools.islice(seeds, restarts):
+        T_o_g = grasp.T_o_g @ (FLIP_ABOUT_APPROACH if flip else np.eye(4))
+        T_w_site = grasp_to_site(T_w_o @ T_o_g)
+        approach = T_w_o[:3, :3] @ grasp.approach
+        a_xy = approach[:2] / max(np.linalg.norm(approach[:2]), 1e-9)
+        base_xy = T_w_site[:2, 3] - distance * a_xy
+        yaw = np.arctan2(a_xy[1], a_xy[0]) + heading
+        q0 = np.r_[ctx.base_joints(i, np.array([base_xy[0], base_xy[1], yaw])), arm_seed]
+        result = solve_ik(kin, ctx.data, T_w_site, q0, q_posture=q0, posture_weights=kin.weights(1.0, 1.0),
+                          max_iterations=300)
+        if not result.converged:
+            reasons.append("no convergence")
+            continue
+        T_pre = T_w_site.copy()
+        T_pre[:3, 3] -= pregrasp_offset * approach
+        weights = kin.weights(5.0, 1.0)
+        pre = solve_ik(kin, ctx.data, T_pre, result.q, q_posture=result.q, posture_weights=weights)
+        if not pre.converged:
+            reasons.append("pre-grasp unreachable")
+            continue
+        hits = []
+        for q_i in (result.q, pre.q):
+            q_check = q_all.copy()
+            q_check[i] = q_i
+            hits += ctx.collisions(q_check, T_w_o, grasping=False)
+        if hits:
+            reasons.append(f"collision {hits[0]}")
+            continue
+        margin = _limit_margin(kin.lower, kin.upper, result.q)
+        if best is None or margin > best.limit_margin:
+            T_o_site = np.linalg.inv(T_w_o) @ T_w_site
+            best = GraspConfiguration(i, label, result.q, pre.q, T_w_site, T_o_site, margin)
+    if best is None:
+        common = max(set(reasons), key=reasons.count) if reasons else "no seeds"
+        raise StageFailure("ik_infeasible", f"robot {i}, grasp {label}: {common}")
+    return best
+
+
+def _limit_margin(lower: np.ndarray, upper: np.ndarray, q: np.ndarray) -> float:
+    """Smallest distance to a joint limit as a fraction of that joint's range (limited joints only)."""
+    limited = np.isfinite(lower) & np.isfinite(upper)
+    span = upper[limited] - lower[limited]
+    return float(np.min(np.minimum(q[limited] - lower[limited], upper[limited] - q[limited]) / span))
+

@@ -1,0 +1,52 @@
+"""EpisodeResult: one row of every table (DESIGN.md section 3)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+FAILURE_CATEGORIES = (
+    "perception", "vlm_error", "local_grasp", "ik_infeasible", "planning_stage1", "planning_stage2",
+    "slip_or_drop", "closed_chain", "collision", "constraint", "pose_error",
+)
+STAGES = ("scene", "perception", "candidates", "selection", "refine", "ik", "stage1", "stage2", "rollout")
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """Outcome, measurements and per-stage wall times [s] of one episode.
+
+    ``failure_category`` is empty on success, else one of ``FAILURE_CATEGORIES``.
+    Measurements of stages that did not run are NaN.
+    """
+
+    task: str
+    episode: int
+    seed: int
+    success: bool
+    failure_category: str
+    failure_reason: str
+    object_id: str
+    object_mass_kg: float
+    num_robots: int
+    perception_source: str
+    selector: str
+    num_candidates: int = 0
+    selected_labels: str = ""
+    final_position_error_m: float = float("nan")
+    final_angle_error_deg: float = float("nan")
+    max_slip_m: float = float("nan")
+    max_tilt_deg: float = float("nan")
+    lift_height_m: float = float("nan")
+    chain_drift_m: float = float("nan")
+    chain_drift_deg: float = float("nan")
+    planned_chain_error_m: float = float("nan")
+    max_contact_force_n: float = float("nan")
+    sim_time_s: float = float("nan")
+    timings: dict[str, float] = field(default_factory=dict)
+
+    def as_row(self) -> dict:
+        """Flat dict for CSV: timings become ``time_<stage>_s`` columns."""
+        row = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "timings"}
+        for stage in STAGES:
+            row[f"time_{stage}_s"] = self.timings.get(stage, float("nan"))
+        return row

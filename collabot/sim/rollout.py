@@ -1,0 +1,190 @@
+"""Execute a plan in robosuite physics and record what the success checks need.
+
+Nothing is welded: the object moves only through contact and friction with the fingers.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from collabot.geometry import angle_between_rotations, invert_transform, tilt_angle
+from collabot.planning.collision import OBJECT, GeomOwners
+from collabot.planning.kinematics import RobotKinematics
+from collabot.planning.trajectory import JointTrajectory
+from collabot.sim.env import CollaborativeCarryEnv
+from collabot.sim.tracking import JointTracker
+
+MONITOR_EVERY = 10  # physics steps between monitoring samples (50 Hz at 2 ms)
+CONTACT_EVERY = 5  # monitoring samples between contact-force scans (10 Hz)
+CARRY_PHASES = ("lift", "move", "lower")
+
+
+@dataclass(frozen=True)
+class RolloutRecord:
+    """What happened in simulation.
+
+    Attributes:
+        final_T_w_o: (4, 4) object pose after the final settle.
+        max_slip_m: largest gripper displacement relative to the object while carried [m].
+        object_touched_floor: the object's legs touched the floor during the ``move`` phase.
+        max_tilt_deg: largest tilt of the object while carried.
+        chain_position_drift_m / chain_rotation_drift_deg: largest change of any gripper's pose
+            relative to robot 0's gripper while carried.
+        max_contact_force_n / contact_pair: strongest robot contact with the room or another robot.
+        lift_height_m: highest object rise above its start.
+        sim_time_s / wall_time_s: simulated and wall-clock duration.
+    """
+
+    final_T_w_o: np.ndarray
+    max_slip_m: float
+    object_touched_floor: bool
+    max_tilt_deg: float
+    chain_position_drift_m: float
+    chain_rotation_drift_deg: float
+    max_contact_force_n: float
+    contact_pair: str
+    lift_height_m: float
+    sim_time_s: float
+    wall_time_s: float
+
+
+def rollout(
+    env: CollaborativeCarryEnv, trajectory: JointTrajectory, on_frame: Callable[[float], None] | None = None,
+    frame_every_s: float = 0.1,
+) -> RolloutRecord:
+    """Track ``trajectory`` with physics from the environment's reset state.
+
+    Args:
+        env: a freshly reset environment of the scene the plan was made for.
+        trajectory: the plan's joint trajectory.
+        on_frame: called with the simulated time every ``frame_every_s`` (video capture).
+    """
+    started = time.perf_counter()
+    model, data = env.mj_model, env.mj_data
+    dt = model.opt.timestep
+    tracker = JointTracker(env)
+    owners = GeomOwners.from_model(model, len(env.robot_indices), env.object_body_id)
+    sites = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, r.grip_site) for r in env.robot_indices]
+    carry_phase = {trajectory.phase_names.index(name) for name in CARRY_PHASES}
+    move_phase = trajectory.phase_names.index("move")
+    held_phase = {trajectory.phase_names.index(name) for name in ("settle", *CARRY_PHASES)}
+    settle_start, settle_end = trajectory.phase_span("settle")
+    num = len(env.robot_indices)
+    weight = env.object_model.mass * -model.opt.gravity[2]
+    share = np.tile([0.0, 0.0, weight / num], (num, 1))
+    z0 = env.object_pose()[2, 3]
+    velocity = np.gradient(trajectory.q, trajectory.times, axis=0)
+    state = _Monitor(_planned_chain(env, trajectory))
+    steps = int(np.ceil(trajectory.duration / dt))
+    next_frame = 0.0
+    for step in range(steps):
+        t = step * dt
+        k = min(int(np.searchsorted(trajectory.times, t, side="right")) - 1, len(trajectory.times) - 2)
+        s = (t - trajectory.times[k]) / (trajectory.times[k + 1] - trajectory.times[k])
+        q_des = (1 - s) * trajectory.q[k] + s * trajectory.q[k + 1]
+        grip = (1 - s) * trajectory.grip[k] + s * trajectory.grip[k + 1]
+        if step % MONITOR_EVERY == 0:
+            phase = int(trajectory.phase[k + 1])
+            # the payload feed-forward ramps in over the settle phase: a step would jolt the wrists
+            ramp = np.clip((t - settle_start) / max(settle_end - settle_start, 1e-6), 0.0, 1.0)
+            tracker.update_dynamics(share * ramp if phase in held_phase else np.zeros_like(share))
+            T_w_o = env.object_pose()
+            site_poses = [_site_pose(data, sid) for sid in sites]
+            state.observe(phase in carry_phase, T_w_o, site_poses, z0)
+            if (step // MONITOR_EVERY) % CONTACT_EVERY == 0:
+                state.observe_contacts(model, data, owners, phase == move_phase)
+        tracker.apply(q_des, velocity[k + 1], grip, dt)
+        mujoco.mj_step(model, data)
+        if on_frame is not None and t >= next_frame:
+            on_frame(t)
+            next_frame += frame_every_s
+    return RolloutRecord(
+        final_T_w_o=env.object_pose(),
+        max_slip_m=state.max_slip,
+        object_touched_floor=state.floor_contact,
+        max_tilt_deg=float(np.rad2deg(state.max_tilt)),
+        chain_position_drift_m=state.chain_p,
+        chain_rotation_drift_deg=float(np.rad2deg(state.chain_r)),
+        max_contact_force_n=state.max_force,
+        contact_pair=state.force_pair,
+        lift_height_m=state.max_lift,
+        sim_time_s=steps * dt,
+        wall_time_s=time.perf_counter() - started,
+    )
+
+
+def _planned_chain(env: CollaborativeCarryEnv, trajectory: JointTrajectory) -> list[np.ndarray]:
+    """Planned pose of every gripper relative to robot 0's at the start of the lift.
+
+    The plan keeps these constant while carrying, so drift is measured against them rather than
+    against a sample that may catch a transient.
+    """
+    data = mujoco.MjData(env.mj_model)
+    data.qpos[:] = env.mj_data.qpos
+    k = int(np.flatnonzero(trajectory.phase == trajectory.phase_names.index("lift"))[0])
+    poses = []
+    for kin_index, q in zip(env.robot_indices, trajectory.q[k], strict=True):
+        kin = RobotKinematics(env.mj_model, kin_index)
+        kin.set(data, q)
+        poses.append(kin.site_pose(data))
+    T_0_w = invert_transform(poses[0])
+    return [T_0_w @ T for T in poses[1:]]
+
+
+def _site_pose(data: mujoco.MjData, site: int) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = data.site_xmat[site].reshape(3, 3)
+    T[:3, 3] = data.site_xpos[site]
+    return T
+
+
+class _Monitor:
+    """Running maxima of the quantities the success checks read."""
+
+    def __init__(self, planned_chain: list[np.ndarray]) -> None:
+        self.reference_in_object: list[np.ndarray] | None = None
+        self.reference_chain = planned_chain
+        self.max_slip = self.max_tilt = self.chain_p = self.chain_r = self.max_force = self.max_lift = 0.0
+        self.floor_contact = False
+        self.force_pair = ""
+
+    def observe(self, carrying: bool, T_w_o: np.ndarray, sites: list[np.ndarray], z0: float) -> None:
+        self.max_lift = max(self.max_lift, float(T_w_o[2, 3] - z0))
+        if not carrying:
+            return
+        T_o_w = invert_transform(T_w_o)
+        in_object = [T_o_w @ T for T in sites]
+        T_0_w = invert_transform(sites[0])
+        chain = [T_0_w @ T for T in sites[1:]]
+        if self.reference_in_object is None:
+            self.reference_in_object = in_object
+        for now, ref in zip(in_object, self.reference_in_object, strict=True):
+            self.max_slip = max(self.max_slip, float(np.linalg.norm(now[:3, 3] - ref[:3, 3])))
+        for now, ref in zip(chain, self.reference_chain, strict=True):
+            self.chain_p = max(self.chain_p, float(np.linalg.norm(now[:3, 3] - ref[:3, 3])))
+            self.chain_r = max(self.chain_r, angle_between_rotations(now[:3, :3], ref[:3, :3]))
+        self.max_tilt = max(self.max_tilt, tilt_angle(T_w_o[:3, :3]))
+
+    def observe_contacts(self, model: mujoco.MjModel, data: mujoco.MjData, owners: GeomOwners, moving: bool) -> None:
+        force = np.zeros(6)
+        for k in range(data.ncon):
+            contact = data.contact[k]
+            g1, g2 = int(contact.geom1), int(contact.geom2)
+            a, b = owners.owner[g1], owners.owner[g2]
+            if moving and OBJECT in (a, b) and owners.floor in (g1, g2):
+                self.floor_contact = True
+            if (a < 0 and b < 0) or a == b:
+                continue
+            if OBJECT in (a, b) or (owners.floor in (g1, g2) and (owners.wheel[g1] or owners.wheel[g2])):
+                continue
+            mujoco.mj_contactForce(model, data, k, force)
+            if force[0] > self.max_force:
+                self.max_force = float(force[0])
+                n1 = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g1) or str(g1)
+                n2 = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g2) or str(g2)
+                self.force_pair = f"{n1}–{n2}"
