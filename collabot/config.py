@@ -62,6 +62,10 @@ class RobotSpecConfig(StrictModel):
     base: Literal["OmronMobileBase"] = "OmronMobileBase"
     gripper: Literal["Robotiq85Gripper"] = "Robotiq85Gripper"
     base_standoff_m: PositiveFloat = 0.6  # horizontal grasp-point-to-base distance the IK starts from
+    # the lift column is held low: a lower shoulder reaches a table edge with less gravity torque
+    torso_height_m: Annotated[float, Field(ge=0.0, le=0.34)] = 0.0
+    # planned static torque (arm weight + payload share) must stay below this fraction of each limit
+    max_torque_fraction: Annotated[float, Field(gt=0.0, le=1.0)] = 0.8
 
 
 class Motion(StrictModel):
@@ -111,7 +115,7 @@ class GraspOptions(StrictModel):
     """Analytic edge-grasp candidates and the selector that picks N of them."""
 
     edge_spacing_m: PositiveFloat = 0.05
-    finger_depth_m: PositiveFloat = 0.04  # how far the fingertips reach in from the edge
+    finger_depth_m: PositiveFloat = 0.02  # how far the fingertips reach in from the edge
     friction: PositiveFloat = 0.5  # μ for the friction-cone check
     selector: Literal["geometric", "random"] = "geometric"
 

@@ -58,7 +58,7 @@ class Motion:
 def make_env(scene: Scene, robot: RobotSpecConfig, sim: SimOptions, renderer: bool = False) -> CollaborativeCarryEnv:
     """A freshly reset environment of the scene."""
     env = CollaborativeCarryEnv(scene.object, scene.T_w_init, scene.base_poses, arm=robot.arm, base=robot.base,
-                                gripper=robot.gripper, timestep=sim.timestep_s,
+                                gripper=robot.gripper, torso_height=robot.torso_height_m, timestep=sim.timestep_s,
                                 noslip_iterations=sim.noslip_iterations, renderer=renderer)
     env.reset()
     return env
@@ -100,8 +100,10 @@ def plan(scene: Scene, grasps: list[GraspPose], selection: Selection, robot: Rob
     """Multi-robot IK, stage 1 and stage 2 on the simulated model."""
     ctx = PlanningContext.from_env(make_env(scene, robot, sim))
     started = time.perf_counter()
+    payload = scene.object.mass * 9.81 / scene.num_robots
     configs = solve_grasp_configurations(ctx, grasps, selection.labels, scene.T_w_init, robot.base_standoff_m,
-                                         planning.pregrasp_offset_m, planning.ik_restarts)
+                                         planning.pregrasp_offset_m, planning.ik_restarts,
+                                         payload_n=payload, max_torque_fraction=robot.max_torque_fraction)
     ik_s = time.perf_counter() - started
     motion_plan = plan_motion(ctx, scene, configs, planning, sim.grip_close_s, sim.settle_s)
     return Motion(tuple(configs), motion_plan, ik_s)

@@ -39,7 +39,7 @@ class GraspConfiguration:
     q_pregrasp: np.ndarray
     T_w_site: np.ndarray
     T_o_site: np.ndarray
-    limit_margin: float
+    limit_margin: float  # the smaller of joint-limit margin and torque headroom (fractions)
 
 
 def assign_grasps(ctx: PlanningContext, grasps: list[GraspPose], T_w_o: np.ndarray) -> tuple[int, ...]:
@@ -60,8 +60,14 @@ def solve_grasp_configurations(
     standoff: float,
     pregrasp_offset: float,
     restarts: int,
+    payload_n: float = 0.0,
+    max_torque_fraction: float = 1.0,
 ) -> list[GraspConfiguration]:
     """IK for every robot's grasp, jointly collision-checked.
+
+    Among valid restarts each robot keeps the one with the most headroom: the smaller of its
+    joint-limit margin and its torque headroom when holding ``payload_n`` [N] (its share of the
+    object's weight); restarts needing more than ``max_torque_fraction`` of a torque limit are rejected.
 
     Raises:
         StageFailure: ``ik_infeasible`` naming the robot and grasp that had no valid solution.
@@ -70,7 +76,8 @@ def solve_grasp_configurations(
     configs: list[GraspConfiguration] = []
     q_all = ctx.q_home.copy()
     for i, j in enumerate(order):
-        config = _solve_one(ctx, i, grasps[j], labels[j], T_w_o, q_all, standoff, pregrasp_offset, restarts)
+        config = _solve_one(ctx, i, grasps[j], labels[j], T_w_o, q_all, standoff, pregrasp_offset, restarts,
+                            payload_n, max_torque_fraction)
         configs.append(config)
         q_all[i] = config.q_grasp
     hits = ctx.collisions(q_all, T_w_o, grasping=False)
@@ -89,6 +96,8 @@ def _solve_one(
     standoff: float,
     pregrasp_offset: float,
     restarts: int,
+    payload_n: float,
+    max_torque_fraction: float,
 ) -> GraspConfiguration:
     kin = ctx.robots[i]
     best: GraspConfiguration | None = None
@@ -123,7 +132,11 @@ def _solve_one(
         if hits:
             reasons.append(f"collision {hits[0]}")
             continue
-        margin = _limit_margin(kin.lower, kin.upper, result.q)
+        torque = kin.static_torque_fraction(ctx.data, result.q, payload_n)
+        if torque > max_torque_fraction:
+            reasons.append(f"needs {100 * torque:.0f}% of a joint's torque")
+            continue
+        margin = min(_limit_margin(kin.lower, kin.upper, result.q), 1.0 - torque)
         if best is None or margin > best.limit_margin:
             T_o_site = np.linalg.inv(T_w_o) @ T_w_site
             best = GraspConfiguration(i, label, result.q, pre.q, T_w_site, T_o_site, margin)

@@ -35,6 +35,8 @@ class RobotKinematics:
         self.lower = np.where(limited, ranges[:, 0], -np.inf)
         self.upper = np.where(limited, ranges[:, 1], np.inf)
         self.site_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, index.grip_site)
+        actuators = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name) for name in index.arm_actuators]
+        self.arm_torque_limits = np.array([model.actuator_ctrlrange[a, 1] for a in actuators])
         self.num_joints = len(ids)
 
     def weights(self, base: float, arm: float) -> np.ndarray:
@@ -64,6 +66,20 @@ class RobotKinematics:
         jacr = np.zeros((3, self.model.nv))
         mujoco.mj_jacSite(self.model, data, jacp, jacr, self.site_id)
         return np.vstack([jacp[:, self.dof_addr], jacr[:, self.dof_addr]])
+
+    def static_torque_fraction(self, data: mujoco.MjData, q: np.ndarray, payload_n: float) -> float:
+        """Largest |arm torque| / limit needed to hold ``q`` still while lifting ``payload_n`` [N] at the grip site.
+
+        Gravity and the payload only: the dynamic share is left to the timing's speed limits.
+        """
+        self.set(data, q)
+        data.qvel[:] = 0.0
+        mujoco.mj_rne(self.model, data, 0, data.qfrc_bias)
+        jacp = np.zeros((3, self.model.nv))
+        mujoco.mj_jacSite(self.model, data, jacp, None, self.site_id)
+        arm = self.dof_addr[3:]
+        torque = data.qfrc_bias[arm] + jacp[:, arm].T @ np.array([0.0, 0.0, payload_n])
+        return float(np.max(np.abs(torque) / self.arm_torque_limits))
 
     def clip(self, q: np.ndarray) -> np.ndarray:
         """Clamp to joint limits (unlimited base joints pass through)."""

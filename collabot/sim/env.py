@@ -84,6 +84,7 @@ class CollaborativeCarryEnv(ManipulationEnv):
         base_poses: (N, 3) base mount poses (x [m], y [m], yaw [rad]); base joints start at 0.
         timestep: physics step [s].
         noslip_iterations: MuJoCo no-slip solver passes (cuts grasp creep, NOTES.md).
+        torso_height: height [m] the base's lift column is set to and held at.
         renderer: build an offscreen renderer (for cameras and video).
     """
 
@@ -97,6 +98,7 @@ class CollaborativeCarryEnv(ManipulationEnv):
         gripper: str = "Robotiq85Gripper",
         timestep: float = 0.002,
         noslip_iterations: int = 10,
+        torso_height: float = 0.0,
         renderer: bool = False,
     ) -> None:
         import robosuite.macros as macros
@@ -106,6 +108,7 @@ class CollaborativeCarryEnv(ManipulationEnv):
         self.T_w_o_init = np.asarray(T_w_o, dtype=float)
         self.base_poses = np.asarray(base_poses, dtype=float)
         self.noslip_iterations = noslip_iterations
+        self.torso_height = torso_height
         num = len(self.base_poses)
         super().__init__(
             robots=[arm] * num,
@@ -161,6 +164,7 @@ class CollaborativeCarryEnv(ManipulationEnv):
                 model.actuator_biasprm[a, 2] = -BASE_VELOCITY_GAIN
                 model.actuator_forcerange[a] = (-BASE_FORCE_LIMIT, BASE_FORCE_LIMIT)
                 model.actuator_ctrlrange[a] = (-1.5, 1.5)
+            self.sim.data.set_joint_qpos(index.torso_joint, self.torso_height)
             for name in index.gripper_actuators:
                 a = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
                 model.actuator_gainprm[a, 0] = GRIPPER_KP
