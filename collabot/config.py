@@ -112,11 +112,16 @@ class PerceptionOptions(StrictModel):
 
 
 class GraspOptions(StrictModel):
-    """Analytic edge-grasp candidates and the selector that picks N of them."""
+    """Analytic edge-grasp candidates and their balance refinement."""
 
     edge_spacing_m: PositiveFloat = 0.05
     finger_depth_m: PositiveFloat = 0.02  # how far the fingertips reach in from the edge
     friction: PositiveFloat = 0.5  # μ for the friction-cone check
+
+
+class SelectionOptions(StrictModel):
+    """Which selector chooses N of the K numbered candidates."""
+
     selector: Literal["geometric", "random"] = "geometric"
 
 
@@ -125,7 +130,6 @@ class PlanningOptions(StrictModel):
 
     ik_restarts: Annotated[int, Field(ge=1)] = 12
     pregrasp_offset_m: PositiveFloat = 0.10
-    ring_clearance_m: PositiveFloat = 0.9
     base_speed_mps: PositiveFloat = 0.4
     object_speed_mps: PositiveFloat = 0.12
     object_yaw_rate_dps: PositiveFloat = 8.0
@@ -134,12 +138,17 @@ class PlanningOptions(StrictModel):
 
 
 class SimOptions(StrictModel):
-    """Physics and the success checks of PROTOCOL.md."""
+    """Physics and the grasp/settle timing of the rollout."""
 
     timestep_s: PositiveFloat = 0.002
     noslip_iterations: Annotated[int, Field(ge=0)] = 10
     grip_close_s: PositiveFloat = 1.5
     settle_s: PositiveFloat = 1.0
+
+
+class SuccessOptions(StrictModel):
+    """Tolerances of the success checks (PROTOCOL.md); they only affect the judgement, not the rollout."""
+
     position_tolerance_m: PositiveFloat = 0.05
     angle_tolerance_deg: PositiveFloat = 10.0
     slip_limit_m: PositiveFloat = 0.03
@@ -150,8 +159,10 @@ class StageOptions(StrictModel):
 
     perception: PerceptionOptions = PerceptionOptions()
     grasping: GraspOptions = GraspOptions()
+    selection: SelectionOptions = SelectionOptions()
     planning: PlanningOptions = PlanningOptions()
     sim: SimOptions = SimOptions()
+    success: SuccessOptions = SuccessOptions()
 
 
 class TaskEntry(StrictModel):

@@ -19,6 +19,7 @@ from collabot.config import (
     PerceptionOptions,
     PlanningOptions,
     RobotSpecConfig,
+    SelectionOptions,
     SimOptions,
     StageOptions,
     TaskConfig,
@@ -80,7 +81,7 @@ def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, c
                                     options.finger_depth_m, options.friction)
 
 
-def choose_grasps(scene: Scene, candidates: list[Candidate], options: GraspOptions) -> Selection:
+def choose_grasps(scene: Scene, candidates: list[Candidate], options: SelectionOptions) -> Selection:
     """N labels from the configured selector."""
     rng = np.random.default_rng([scene.seed, 2])
     return select_grasps(options.selector, candidates, scene.num_robots, scene.object.center_of_mass, rng)
@@ -118,7 +119,7 @@ def simulate(scene: Scene, motion: Motion, robot: RobotSpecConfig, sim: SimOptio
     from collabot.sim.video import VideoRecorder
 
     with VideoRecorder(env, video) as recorder:
-        return rollout(env, motion.plan.trajectory, on_frame=recorder.capture)
+        return rollout(env, motion.plan.trajectory, on_frame=recorder.capture, frame_every_s=1.0 / recorder.fps)
 
 
 def run_episode(
@@ -142,7 +143,7 @@ def run_episode(
         cloud = timed("perception", perceive, scene, stages.perception)
         candidates = timed("candidates", propose_candidates, scene, cloud, stages.grasping, task.num_candidates)
         partial["num_candidates"] = len(candidates)
-        selection = timed("selection", choose_grasps, scene, candidates, stages.grasping)
+        selection = timed("selection", choose_grasps, scene, candidates, stages.selection)
         partial["selected_labels"] = " ".join(map(str, selection.labels))
         grasps = timed("refine", refine, scene, cloud, candidates, selection, stages.grasping)
         motion = timed("plan", plan, scene, grasps, selection, task.robot, stages.planning, stages.sim)
@@ -163,7 +164,7 @@ def summarize(
     common = dict(
         task=task.name, episode=episode, seed=scene.seed, object_id=scene.object.id,
         object_mass_kg=scene.object.mass, num_robots=scene.num_robots,
-        perception_source=stages.perception.source, selector=stages.grasping.selector,
+        perception_source=stages.perception.source, selector=stages.selection.selector,
         num_candidates=num_candidates, selected_labels=selected_labels,
     )
     if motion is not None:
@@ -173,7 +174,7 @@ def summarize(
         category = failure.category if failure else "planning_stage1"
         return EpisodeResult(success=False, failure_category=category, failure_reason=reason, timings=timings,
                              **common)
-    verdict = judge_rollout(record, scene.T_w_end, stages.sim, keep_level=True)
+    verdict = judge_rollout(record, scene.T_w_end, stages.success, keep_level=True)
     return EpisodeResult(
         success=verdict.success, failure_category=verdict.category, failure_reason=verdict.reason,
         final_position_error_m=verdict.position_error_m, final_angle_error_deg=verdict.angle_error_deg,

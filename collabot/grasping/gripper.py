@@ -44,10 +44,7 @@ class GripperModel:
 
     def collides(self, points_g: np.ndarray) -> bool:
         """Whether any (M, 3) point, given in the gripper frame, lies inside the open gripper."""
-        for lower, upper in self.boxes():
-            if np.any(np.all((points_g > lower) & (points_g < upper), axis=1)):
-                return True
-        return False
+        return any(np.any(np.all((points_g > lower) & (points_g < upper), axis=1)) for lower, upper in self.boxes())
 
 
 ROBOTIQ_2F85 = GripperModel()

@@ -1,9 +1,9 @@
 """Stage 1 (basic): each robot in turn drives around the object to its grasp.
 
-The base follows a ring around the object (radially out to the ring, along the arc in
-whichever direction keeps clear of the other robots, radially in), with the arm at home; then
-the arm moves to the pre-grasp in joint space and straight in along the approach axis.
-Sequential order as in the paper; every waypoint is collision-checked on the model.
+The base follows a shortest collision-free floor route (A* around the object and the parked
+robots) with the arm at home; then the arm moves to the pre-grasp in joint space and straight
+in along the approach axis. Sequential order as in the paper; arm moves are collision-checked
+on the model.
 """
 
 from __future__ import annotations
@@ -11,70 +11,44 @@ from __future__ import annotations
 import numpy as np
 
 from collabot.errors import StageFailure
+from collabot.planning.base_route import FloorObstacles, plan_floor_route
 from collabot.planning.context import PlanningContext
 from collabot.planning.grasp_ik import GraspConfiguration
 from collabot.planning.ik import solve_ik
 
-BASE_CLEARANCE = 0.9  # [m] minimum distance between base centres along a path
+OTHER_ROBOT_RADIUS = 0.45  # [m] disc of a parked robot's base as seen by the one that moves
 
 
-def ring_path(start_xy: np.ndarray, goal_xy: np.ndarray, center: np.ndarray, radius: float,
-              direction: int, step: float = 0.1) -> np.ndarray:
-    """(K, 2) base positions: radially to the ring, along it (``direction`` ±1), radially to the goal."""
-    def bearing(p: np.ndarray) -> float:
-        return float(np.arctan2(p[1] - center[1], p[0] - center[0]))
+def plan_base_route(ctx: PlanningContext, i: int, q_base_start: np.ndarray, q_base_goal: np.ndarray,
+                    others: np.ndarray, object_boxes: np.ndarray) -> np.ndarray:
+    """(K, 3) base joints of robot ``i`` along a collision-free floor route to its grasp base pose.
 
-    a0, a1 = bearing(start_xy), bearing(goal_xy)
-    sweep = (a1 - a0) % (2 * np.pi)
-    if direction < 0:
-        sweep -= 2 * np.pi
-    points = [_line(start_xy, center + radius * _unit(a0), step)]
-    arc_steps = max(int(abs(sweep) * radius / step), 1)
-    angles = a0 + np.linspace(0.0, sweep, arc_steps + 1)[1:]
-    points.append(center + radius * np.column_stack([np.cos(angles), np.sin(angles)]))
-    points.append(_line(center + radius * _unit(a1), goal_xy, step)[1:])
-    return np.concatenate(points, axis=0)
-
-
-def _unit(angle: float) -> np.ndarray:
-    return np.array([np.cos(angle), np.sin(angle)])
-
-
-def _line(a: np.ndarray, b: np.ndarray, step: float) -> np.ndarray:
-    count = max(int(np.linalg.norm(b - a) / step), 1)
-    return a + np.linspace(0.0, 1.0, count + 1)[:, None] * (b - a)
-
-
-def plan_base_route(
-    ctx: PlanningContext, i: int, goal_q: np.ndarray, others_xy: np.ndarray, center: np.ndarray, radius: float
-) -> np.ndarray:
-    """(K, 3) base joint waypoints for robot ``i`` from its current base to ``goal_q``'s base.
-
-    Raises:
-        StageFailure: ``planning_stage1`` when both ring directions pass too close to another robot.
+    Args:
+        q_base_start / q_base_goal: (3,) base joints at the two ends (goal yaw may be unwrapped).
+        others: (M, 2) pivots of the other robots, parked while this one moves.
+        object_boxes: (B, 5) object footprint rectangles (cx, cy, half_x, half_y, yaw).
     """
-    start_w = ctx.base_world(i, ctx.q_home[i][:3])
-    goal_w = ctx.base_world(i, goal_q[:3])
-    for grow in (0.0, 0.4, 0.8):
-        for direction in (1, -1):
-            xy = ring_path(start_w[:2], goal_w[:2], center, radius + grow, direction)
-            if len(others_xy) and np.min(np.linalg.norm(xy[:, None] - others_xy[None], axis=2)) < BASE_CLEARANCE:
-                continue
-            length = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))])
-            yaw = start_w[2] + (length / max(length[-1], 1e-9)) * _wrap(goal_w[2] - start_w[2])
-            return np.array([ctx.base_joints(i, np.array([x, y, a])) for (x, y), a in zip(xy, yaw, strict=True)])
-    raise StageFailure("planning_stage1", f"robot {i}: every ring route passes within {BASE_CLEARANCE} m of a robot")
+    obstacles = FloorObstacles(object_boxes, np.column_stack([others.reshape(-1, 2),
+                                                              np.full(len(others), OTHER_ROBOT_RADIUS)]))
+    start, goal = ctx.pivot_world(i, q_base_start), ctx.pivot_world(i, q_base_goal)
+    route = plan_floor_route(start, goal, obstacles)
+    length = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1))])
+    x0_yaw = ctx.base_mounts[i][2]
+    yaw_start, yaw_goal = x0_yaw + q_base_start[2], x0_yaw + q_base_goal[2]
+    yaws = yaw_start + (length / max(length[-1], 1e-9)) * (yaw_goal - yaw_start)
+    path = np.array([ctx.base_joints_at_pivot(i, p, a) for p, a in zip(route, yaws, strict=True)])
+    path[-1] = q_base_goal
+    return path
 
 
-def _wrap(angle: float) -> float:
-    return float((angle + np.pi) % (2 * np.pi) - np.pi)
-
-
-def unwrap_base(q_base: np.ndarray) -> np.ndarray:
-    """Make the yaw column continuous along a (K, 3) base path."""
-    out = q_base.copy()
-    out[:, 2] = np.unwrap(out[:, 2])
-    return out
+def object_footprint(parts, T_w_o: np.ndarray) -> np.ndarray:
+    """(B, 5) floor rectangles of an object's boxes at pose ``T_w_o`` (upright objects)."""
+    yaw = float(np.arctan2(T_w_o[1, 0], T_w_o[0, 0]))
+    boxes = []
+    for part in parts:
+        center = T_w_o[:3, :3] @ part.center + T_w_o[:3, 3]
+        boxes.append([center[0], center[1], part.half_size[0], part.half_size[1], yaw])
+    return np.array(boxes)
 
 
 def cartesian_approach(ctx: PlanningContext, config: GraspConfiguration, steps: int = 10) -> np.ndarray:

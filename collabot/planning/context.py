@@ -84,6 +84,19 @@ class PlanningContext:
         slides = np.linalg.solve(axes, local - pivot + _rot2(q_yaw) @ pivot)
         return np.array([slides[0], slides[1], q_yaw])
 
+    def pivot_world(self, i: int, q_base: np.ndarray) -> np.ndarray:
+        """(2,) world position of robot ``i``'s yaw pivot (the centre of its base footprint)."""
+        x0, y0, yaw0 = self.base_mounts[i]
+        axes, pivot = self._base_geometry(i)
+        return np.array([x0, y0]) + _rot2(yaw0) @ (axes @ q_base[:2] + pivot)
+
+    def base_joints_at_pivot(self, i: int, pivot_xy: np.ndarray, yaw: float) -> np.ndarray:
+        """(3,) base joints placing robot ``i``'s pivot at ``pivot_xy`` with world heading ``yaw`` (unwrapped)."""
+        x0, y0, yaw0 = self.base_mounts[i]
+        axes, pivot = self._base_geometry(i)
+        slides = np.linalg.solve(axes, _rot2(yaw0).T @ (np.asarray(pivot_xy) - [x0, y0]) - pivot)
+        return np.array([slides[0], slides[1], yaw - yaw0])
+
     def _base_geometry(self, i: int) -> tuple[np.ndarray, np.ndarray]:
         """(2, 2) slide axes (columns: forward, side) and (2,) yaw pivot, in the mount frame."""
         names = self.robots[i].index.base_joints

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import time
 from dataclasses import dataclass
 
@@ -9,7 +10,7 @@ import numpy as np
 
 from collabot.config import PlanningOptions
 from collabot.errors import StageFailure
-from collabot.planning.approach import cartesian_approach, plan_base_route, unwrap_base
+from collabot.planning.approach import cartesian_approach, object_footprint, plan_base_route
 from collabot.planning.carry import closed_chain_error, follow_object_path, plan_object_path
 from collabot.planning.context import PlanningContext
 from collabot.planning.grasp_ik import GraspConfiguration
@@ -49,26 +50,18 @@ def plan_motion(
     """
     started = time.perf_counter()
     configs = sorted(configs, key=lambda c: c.robot)
-    builder = TrajectoryBuilder(q_start=ctx.q_home.copy(), grip_start=np.zeros(len(configs)))
-    center = scene.T_w_init[:2, 3]
-    half_diagonal = max(np.linalg.norm(p.center[:2]) + np.linalg.norm(p.half_size[:2]) for p in scene.object.parts)
-    radius = half_diagonal + options.ring_clearance_m
-    aligned: list[GraspConfiguration] = []
-    for c in configs:
-        others = [ctx.base_world(j, builder.q_last[j][:3])[:2] for j in range(len(configs)) if j != c.robot]
-        route = unwrap_base(plan_base_route(ctx, c.robot, c.q_pregrasp, np.array(others), center, radius))
-        c = _align_yaw(c, route[-1, 2])
-        aligned.append(c)
-        q = builder.q_last.copy()
-        waypoints = np.repeat(q[None], len(route), axis=0)
-        waypoints[:, c.robot, :3] = route
-        builder.add_path(f"base_{c.robot}", waypoints)
-        arm_path = _checked_joint_path(ctx, scene, builder.q_last, c.robot, c.q_pregrasp)
-        builder.add_path(f"arm_{c.robot}", arm_path)
-        approach = cartesian_approach(ctx, c)
-        waypoints = np.repeat(builder.q_last[None], len(approach), axis=0)
-        waypoints[:, c.robot] = approach
-        builder.add_path(f"reach_{c.robot}", waypoints)
+    failures: list[StageFailure] = []
+    # the paper's sequential order first; if a parked robot blocks a route, the next order
+    for order in itertools.permutations(range(len(configs))):
+        try:
+            builder, aligned = _plan_stage1(ctx, scene, configs, order)
+            break
+        except StageFailure as failure:
+            if failure.category != "planning_stage1":
+                raise
+            failures.append(failure)
+    else:
+        raise failures[0]
     stage1 = time.perf_counter() - started
 
     started = time.perf_counter()
@@ -93,9 +86,35 @@ def plan_motion(
     return Plan(builder.build(), position_error, rotation_error, stage1, stage2)
 
 
-def _align_yaw(config: GraspConfiguration, route_end_yaw: float) -> GraspConfiguration:
-    """Shift the config's base yaw by whole turns so it continues the unwrapped route."""
-    turns = np.round((route_end_yaw - config.q_pregrasp[2]) / (2 * np.pi))
+def _plan_stage1(
+    ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration], order: tuple[int, ...]
+) -> tuple[TrajectoryBuilder, list[GraspConfiguration]]:
+    """Approach of every robot in ``order``: base route, arm to the pre-grasp, straight reach."""
+    builder = TrajectoryBuilder(q_start=ctx.q_home.copy(), grip_start=np.zeros(len(configs)))
+    footprint = object_footprint(scene.object.parts, scene.T_w_init)
+    aligned = list(configs)
+    for index in order:
+        c = configs[index]
+        others = np.array([ctx.pivot_world(j, builder.q_last[j][:3]) for j in range(len(configs)) if j != c.robot])
+        q_start = builder.q_last[c.robot][:3]
+        c = _align_yaw(c, q_start[2])
+        route = plan_base_route(ctx, c.robot, q_start, c.q_pregrasp[:3], others, footprint)
+        aligned[index] = c
+        waypoints = np.repeat(builder.q_last[None], len(route), axis=0)
+        waypoints[:, c.robot, :3] = route
+        builder.add_path(f"base_{c.robot}", waypoints)
+        arm_path = _checked_joint_path(ctx, scene, builder.q_last, c.robot, c.q_pregrasp)
+        builder.add_path(f"arm_{c.robot}", arm_path)
+        approach = cartesian_approach(ctx, c)
+        waypoints = np.repeat(builder.q_last[None], len(approach), axis=0)
+        waypoints[:, c.robot] = approach
+        builder.add_path(f"reach_{c.robot}", waypoints)
+    return builder, aligned
+
+
+def _align_yaw(config: GraspConfiguration, start_yaw: float) -> GraspConfiguration:
+    """Shift the config's base yaw by whole turns so the base turns the short way from ``start_yaw``."""
+    turns = np.round((start_yaw - config.q_pregrasp[2]) / (2 * np.pi))
     shift = np.zeros(len(config.q_grasp))
     shift[2] = 2 * np.pi * turns
     return GraspConfiguration(config.robot, config.label, config.q_grasp + shift, config.q_pregrasp + shift,

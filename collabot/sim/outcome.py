@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from collabot.config import SimOptions
+from collabot.config import SuccessOptions
 from collabot.geometry import angle_between_rotations
 from collabot.sim.rollout import RolloutRecord
 
@@ -27,7 +27,7 @@ class Judgement:
     angle_error_deg: float
 
 
-def judge_rollout(record: RolloutRecord, T_w_end: np.ndarray, options: SimOptions, keep_level: bool) -> Judgement:
+def judge_rollout(record: RolloutRecord, T_w_end: np.ndarray, options: SuccessOptions, keep_level: bool) -> Judgement:
     """Apply checks 6–10 of PROTOCOL.md to a rollout (1–5 are stage failures upstream)."""
     T = record.final_T_w_o
     position_error = float(np.linalg.norm(T[:3, 3] - T_w_end[:3, 3]))

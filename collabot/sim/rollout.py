@@ -33,8 +33,10 @@ class RolloutRecord:
         max_slip_m: largest gripper displacement relative to the object while carried [m].
         object_touched_floor: the object's legs touched the floor during the ``move`` phase.
         max_tilt_deg: largest tilt of the object while carried.
-        chain_position_drift_m / chain_rotation_drift_deg: largest change of any gripper's pose
-            relative to robot 0's gripper while carried.
+        chain_position_drift_m / chain_rotation_drift_deg: largest deviation of any gripper's pose
+            relative to robot 0's gripper from the planned relative pose while carried. The
+            relative position is expressed in robot 0's *planned* frame, so a small rotation of
+            gripper 0 is reported as rotation, not amplified by the grippers' separation.
         max_contact_force_n / contact_pair: strongest robot contact with the room or another robot.
         lift_height_m: highest object rise above its start.
         sim_time_s / wall_time_s: simulated and wall-clock duration.
@@ -79,7 +81,8 @@ def rollout(
     share = np.tile([0.0, 0.0, weight / num], (num, 1))
     z0 = env.object_pose()[2, 3]
     velocity = np.gradient(trajectory.q, trajectory.times, axis=0)
-    state = _Monitor(_planned_chain(env, trajectory))
+    state = _Monitor()
+    planned = _PlannedSites(env)
     steps = int(np.ceil(trajectory.duration / dt))
     next_frame = 0.0
     for step in range(steps):
@@ -95,7 +98,8 @@ def rollout(
             tracker.update_dynamics(share * ramp if phase in held_phase else np.zeros_like(share))
             T_w_o = env.object_pose()
             site_poses = [_site_pose(data, sid) for sid in sites]
-            state.observe(phase in carry_phase, T_w_o, site_poses, z0)
+            carrying = phase in carry_phase
+            state.observe(carrying, T_w_o, site_poses, planned.poses(q_des) if carrying else [], z0)
             if (step // MONITOR_EVERY) % CONTACT_EVERY == 0:
                 state.observe_contacts(model, data, owners, phase == move_phase)
         tracker.apply(q_des, velocity[k + 1], grip, dt)
@@ -118,22 +122,20 @@ def rollout(
     )
 
 
-def _planned_chain(env: CollaborativeCarryEnv, trajectory: JointTrajectory) -> list[np.ndarray]:
-    """Planned pose of every gripper relative to robot 0's at the start of the lift.
+class _PlannedSites:
+    """Grip-site poses of the commanded joints, by forward kinematics on a scratch copy of the model."""
 
-    The plan keeps these constant while carrying, so drift is measured against them rather than
-    against a sample that may catch a transient.
-    """
-    data = mujoco.MjData(env.mj_model)
-    data.qpos[:] = env.mj_data.qpos
-    k = int(np.flatnonzero(trajectory.phase == trajectory.phase_names.index("lift"))[0])
-    poses = []
-    for kin_index, q in zip(env.robot_indices, trajectory.q[k], strict=True):
-        kin = RobotKinematics(env.mj_model, kin_index)
-        kin.set(data, q)
-        poses.append(kin.site_pose(data))
-    T_0_w = invert_transform(poses[0])
-    return [T_0_w @ T for T in poses[1:]]
+    def __init__(self, env: CollaborativeCarryEnv) -> None:
+        self.data = mujoco.MjData(env.mj_model)
+        self.data.qpos[:] = env.mj_data.qpos
+        self.robots = [RobotKinematics(env.mj_model, index) for index in env.robot_indices]
+
+    def poses(self, q: np.ndarray) -> list[np.ndarray]:
+        out = []
+        for kin, q_i in zip(self.robots, q, strict=True):
+            kin.set(self.data, q_i)
+            out.append(kin.site_pose(self.data))
+        return out
 
 
 def _site_pose(data: mujoco.MjData, site: int) -> np.ndarray:
@@ -146,28 +148,31 @@ def _site_pose(data: mujoco.MjData, site: int) -> np.ndarray:
 class _Monitor:
     """Running maxima of the quantities the success checks read."""
 
-    def __init__(self, planned_chain: list[np.ndarray]) -> None:
+    def __init__(self) -> None:
         self.reference_in_object: list[np.ndarray] | None = None
-        self.reference_chain = planned_chain
         self.max_slip = self.max_tilt = self.chain_p = self.chain_r = self.max_force = self.max_lift = 0.0
         self.floor_contact = False
         self.force_pair = ""
 
-    def observe(self, carrying: bool, T_w_o: np.ndarray, sites: list[np.ndarray], z0: float) -> None:
+    def observe(self, carrying: bool, T_w_o: np.ndarray, sites: list[np.ndarray], planned: list[np.ndarray],
+                z0: float) -> None:
         self.max_lift = max(self.max_lift, float(T_w_o[2, 3] - z0))
         if not carrying:
             return
         T_o_w = invert_transform(T_w_o)
         in_object = [T_o_w @ T for T in sites]
-        T_0_w = invert_transform(sites[0])
-        chain = [T_0_w @ T for T in sites[1:]]
         if self.reference_in_object is None:
             self.reference_in_object = in_object
         for now, ref in zip(in_object, self.reference_in_object, strict=True):
             self.max_slip = max(self.max_slip, float(np.linalg.norm(now[:3, 3] - ref[:3, 3])))
-        for now, ref in zip(chain, self.reference_chain, strict=True):
-            self.chain_p = max(self.chain_p, float(np.linalg.norm(now[:3, 3] - ref[:3, 3])))
-            self.chain_r = max(self.chain_r, angle_between_rotations(now[:3, :3], ref[:3, :3]))
+        R0 = planned[0][:3, :3]
+        for actual, plan in zip(sites[1:], planned[1:], strict=True):
+            offset_actual = R0.T @ (actual[:3, 3] - sites[0][:3, 3])
+            offset_plan = R0.T @ (plan[:3, 3] - planned[0][:3, 3])
+            self.chain_p = max(self.chain_p, float(np.linalg.norm(offset_actual - offset_plan)))
+            relative_actual = sites[0][:3, :3].T @ actual[:3, :3]
+            relative_plan = R0.T @ plan[:3, :3]
+            self.chain_r = max(self.chain_r, angle_between_rotations(relative_actual, relative_plan))
         self.max_tilt = max(self.max_tilt, tilt_angle(T_w_o[:3, :3]))
 
     def observe_contacts(self, model: mujoco.MjModel, data: mujoco.MjData, owners: GeomOwners, moving: bool) -> None:

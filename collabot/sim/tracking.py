@@ -3,7 +3,8 @@
 Arms: computed-torque PD with integral action on the arm's block of the mass matrix plus
 MuJoCo's bias forces (gravity, Coriolis) plus a payload feed-forward Jᵀf once the object is held
 (each gripper expects its share of the object's weight, as a real controller is told its payload).
-Bases: velocity feed-forward plus a PI position loop into robosuite's velocity actuators. Torso: held by PD with gravity compensation.
+Bases: velocity feed-forward plus a PI position loop into robosuite's velocity actuators.
+Torso: held by PD with gravity compensation.
 Grippers: robosuite's Robotiq 85 position servos (0 open … 0.8 closed).
 """
 

@@ -1,0 +1,106 @@
+"""The ``collabot`` command: ``run`` an experiment under Prefect, one ``episode``, or ``doctor``.
+
+Config problems print one line naming the file and field and exit with code 2, before anything
+is computed or written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+from collabot.errors import CollabotError
+
+EXIT_USAGE = 2
+
+
+def _state_dir() -> Path:
+    return Path(os.environ.get("COLLABOT_STATE", ".state")).resolve()
+
+
+def _prepare_prefect() -> None:
+    """Embedded default: a temporary Prefect server whose home lives in the project's state folder."""
+    state = _state_dir()
+    (state / "prefect").mkdir(parents=True, exist_ok=True)
+    os.environ.setdefault("PREFECT_HOME", str(state / "prefect"))
+    os.environ.setdefault("PREFECT_RESULTS_LOCAL_STORAGE_PATH", str(state / "prefect" / "results"))
+    os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "120")
+    os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
+    os.environ.setdefault("COLLABOT_ARTIFACTS", str(state / "artifacts"))
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from collabot.config import load_experiment
+
+    config = load_experiment(Path(args.experiment), args.set)
+    _prepare_prefect()
+    from collabot.report import success_table
+    from flows.experiment import run_experiment
+
+    outcome = run_experiment(config)
+    print(success_table(outcome.results).to_markdown(index=False, floatfmt=".2f"))
+    states = ", ".join(f"{count} {name.lower()}" for name, count in sorted(outcome.task_states.items()))
+    print(f"task runs: {states}")
+    if outcome.computed == 0:
+        print("nothing recomputed: every task result came from the cache")
+    print("report: " + ", ".join(outcome.report_files))
+    return 0
+
+
+def cmd_episode(args: argparse.Namespace) -> int:
+    from collabot.config import StageOptions, load_task
+    from collabot.episode import run_episode
+
+    task = load_task(Path(args.task))
+    video = Path(args.video) if args.video else None
+    if video is not None and video.suffix.lower() not in (".mp4", ".gif"):
+        raise CollabotError(f"{video}: video must end in .mp4 or .gif")
+    from rich.console import Console
+
+    console = Console(stderr=True)
+    with console.status("starting") as status:
+        result = run_episode(task, StageOptions(), args.seed, video=video,
+                             progress=lambda stage: status.update(f"{task.name} seed {args.seed}: {stage}"))
+    for key, value in result.as_row().items():
+        print(f"{key}: {value}")
+    return 0 if result.success else 1
+
+
+def cmd_doctor(args: argparse.Namespace) -> int:
+    from collabot.doctor import report
+
+    print(report())
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="collabot", description=__doc__.splitlines()[0])
+    commands = parser.add_subparsers(dest="command", required=True)
+    run = commands.add_parser("run", help="run an experiment YAML under Prefect (cached) and write its report")
+    run.add_argument("experiment")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="override a config value, e.g. tasks.0.episodes=1 (repeatable)")
+    run.set_defaults(handler=cmd_run)
+    episode = commands.add_parser("episode", help="run one episode of a task YAML without Prefect")
+    episode.add_argument("task")
+    episode.add_argument("--seed", type=int, default=0)
+    episode.add_argument("--video", help="write an .mp4 or .gif of the rollout")
+    episode.set_defaults(handler=cmd_episode)
+    doctor = commands.add_parser("doctor", help="rendering backend, package versions, configured providers")
+    doctor.set_defaults(handler=cmd_doctor)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.handler(args)
+    except CollabotError as error:
+        print(f"collabot: {error}", file=sys.stderr)
+        return EXIT_USAGE
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,82 @@
+"""``collabot run``: every episode of an experiment through the cached stage tasks, then the report."""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+
+from prefect import flow, get_run_logger
+
+from collabot.config import ExperimentConfig, TaskConfig
+from collabot.report import write_episode_report
+from collabot.result import EpisodeResult
+from collabot.scene import episode_seed
+from tasks.episode import (
+    build_scene,
+    generate_grasp_candidates,
+    load_result,
+    perceive_object,
+    plan_motion,
+    refine_grasps,
+    rollout_episode,
+    select_grasps,
+    summarize_episode,
+)
+
+
+@dataclass(frozen=True)
+class ExperimentOutcome:
+    """What a run produced and how much of it was recomputed."""
+
+    results: list[EpisodeResult]
+    report_files: list[str]
+    task_states: dict[str, int]
+
+    @property
+    def computed(self) -> int:
+        return self.task_states.get("Completed", 0)
+
+
+class _StateCounter:
+    """Calls tasks for their state, counts Completed vs Cached, and returns the result."""
+
+    def __init__(self) -> None:
+        self.states: Counter[str] = Counter()
+
+    def __call__(self, task, *args):
+        state = task(*args, return_state=True)
+        self.states[state.name] += 1
+        return state.result()
+
+
+def _episode(call: _StateCounter, task: TaskConfig, config: ExperimentConfig, seed: int, index: int) -> str:
+    stages = config.stages
+    paths = {"scene": call(build_scene, task, seed)}
+    paths["perception"] = call(perceive_object, paths["scene"], stages.perception)
+    paths["candidates"] = call(generate_grasp_candidates, paths["scene"], paths["perception"], stages.grasping,
+                               task.num_candidates)
+    paths["selection"] = call(select_grasps, paths["scene"], paths["candidates"], stages.selection)
+    paths["refine"] = call(refine_grasps, paths["scene"], paths["perception"], paths["candidates"],
+                           paths["selection"], stages.grasping)
+    paths["motion"] = call(plan_motion, paths["scene"], paths["refine"], paths["selection"], task.robot,
+                           stages.planning, stages.sim)
+    paths["rollout"] = call(rollout_episode, paths["scene"], paths["motion"], task.robot, stages.sim)
+    return call(summarize_episode, task, stages, index, paths)
+
+
+@flow(name="experiment", flow_run_name="experiment-{config.name}", log_prints=True)
+def run_experiment(config: ExperimentConfig) -> ExperimentOutcome:
+    """Run every episode of ``config`` (sequentially: physics and planning share 2 cores) and report."""
+    logger = get_run_logger()
+    call = _StateCounter()
+    results = []
+    for task_index, entry in enumerate(config.tasks):
+        for episode_index in range(entry.episodes):
+            seed = episode_seed(config.seed, task_index, episode_index)
+            result = load_result(_episode(call, entry.task, config, seed, episode_index))
+            results.append(result)
+            verdict = "success" if result.success else f"failed: {result.failure_category} ({result.failure_reason})"
+            logger.info("%s episode %d (seed %d): %s", entry.task.name, episode_index, seed, verdict)
+    files = write_episode_report(results, config.report_path, config.name)
+    logger.info("task runs: %s", dict(call.states))
+    return ExperimentOutcome(results, [str(f) for f in files], dict(call.states))

@@ -1,0 +1,130 @@
+"""One task per episode stage (DESIGN.md section 4), each cached on its config and input artifacts."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from prefect import task
+
+from collabot import episode
+from collabot.config import (
+    GraspOptions,
+    PerceptionOptions,
+    PlanningOptions,
+    RobotSpecConfig,
+    SelectionOptions,
+    SimOptions,
+    StageOptions,
+    TaskConfig,
+)
+from collabot.grasping import Candidate, GraspPose, Selection
+from collabot.perception import PointCloud
+from collabot.result import EpisodeResult
+from collabot.scene import Scene, sample_scene
+from collabot.sim.rollout import RolloutRecord
+from tasks.store import StageCache, load, pass_failure, run_stage
+
+STAGE_VERSIONS = {
+    "scene": "1", "perception": "1", "candidates": "1", "selection": "1", "refine": "1", "motion": "1",
+    "rollout": "1", "result": "1",
+}
+
+
+def _stage_task(stage: str, name: str):
+    """Decorator factory: a persisted, cached Prefect task for ``stage``."""
+    return task(
+        name=name,
+        cache_policy=StageCache(stage=stage, version=STAGE_VERSIONS[stage]),
+        persist_result=True,
+        task_run_name=f"{name}-{{seed}}" if stage == "scene" else name,
+    )
+
+
+@_stage_task("scene", "build-scene")
+def build_scene(task_config: TaskConfig, seed: int) -> str:
+    """Sample the object, goal and initial robot poses of one episode."""
+    return run_stage("scene", lambda: sample_scene(task_config, seed))
+
+
+@_stage_task("perception", "perceive-object")
+def perceive_object(scene_path: str, options: PerceptionOptions) -> str:
+    """The object point cloud P_obj."""
+    scene = load(scene_path, Scene)
+    return pass_failure("perception", scene) or run_stage("perception", lambda: episode.perceive(scene.value, options))
+
+
+@_stage_task("candidates", "generate-grasp-candidates")
+def generate_grasp_candidates(scene_path: str, cloud_path: str, options: GraspOptions, count: int) -> str:
+    """K numbered grasp candidates."""
+    scene, cloud = load(scene_path, Scene), load(cloud_path, PointCloud)
+    return pass_failure("candidates", scene, cloud) or run_stage(
+        "candidates", lambda: episode.propose_candidates(scene.value, cloud.value, options, count))
+
+
+@_stage_task("selection", "select-grasps")
+def select_grasps(scene_path: str, candidates_path: str, options: SelectionOptions) -> str:
+    """N of the K candidates, chosen by the configured selector."""
+    scene, candidates = load(scene_path, Scene), load(candidates_path, list[Candidate])
+    return pass_failure("selection", scene, candidates) or run_stage(
+        "selection", lambda: episode.choose_grasps(scene.value, candidates.value, options))
+
+
+@_stage_task("refine", "refine-grasps")
+def refine_grasps(scene_path: str, cloud_path: str, candidates_path: str, selection_path: str,
+                  options: GraspOptions) -> str:
+    """The selected grasps, slid along their edges to balance the object."""
+    scene, cloud = load(scene_path, Scene), load(cloud_path, PointCloud)
+    candidates, selection = load(candidates_path, list[Candidate]), load(selection_path, Selection)
+    return pass_failure("refine", scene, cloud, candidates, selection) or run_stage(
+        "refine", lambda: episode.refine(scene.value, cloud.value, candidates.value, selection.value, options))
+
+
+@_stage_task("motion", "plan-motion")
+def plan_motion(scene_path: str, grasps_path: str, selection_path: str, robot: RobotSpecConfig,
+                planning: PlanningOptions, sim: SimOptions) -> str:
+    """Multi-robot IK, stage 1 and stage 2."""
+    scene, grasps, selection = load(scene_path, Scene), load(grasps_path, list[GraspPose]), load(
+        selection_path, Selection)
+    return pass_failure("motion", scene, grasps, selection) or run_stage(
+        "motion", lambda: episode.plan(scene.value, grasps.value, selection.value, robot, planning, sim))
+
+
+@_stage_task("rollout", "rollout-episode")
+def rollout_episode(scene_path: str, motion_path: str, robot: RobotSpecConfig, sim: SimOptions) -> str:
+    """robosuite physics rollout of the plan."""
+    scene, motion = load(scene_path, Scene), load(motion_path, episode.Motion)
+    return pass_failure("rollout", scene, motion) or run_stage(
+        "rollout", lambda: episode.simulate(scene.value, motion.value, robot, sim))
+
+
+@_stage_task("result", "summarize-episode")
+def summarize_episode(task_config: TaskConfig, stages: StageOptions, episode_index: int,
+                      paths: dict[str, str]) -> str:
+    # ``stages`` enters the key whole, but every stage before this one is already cached, so a
+    # change of a success tolerance recomputes only this cheap step.
+    """The EpisodeResult row, with the failure category of the first stage that failed."""
+    scene = load(paths["scene"], Scene).value
+    loaded = {
+        "perception": load(paths["perception"], PointCloud),
+        "candidates": load(paths["candidates"], list[Candidate]),
+        "selection": load(paths["selection"], Selection),
+        "refine": load(paths["refine"], list[GraspPose]),
+        "motion": load(paths["motion"], episode.Motion),
+        "rollout": load(paths["rollout"], RolloutRecord),
+    }
+    timings = {stage: item.seconds for stage, item in loaded.items() if item.failure is None}
+    timings.pop("motion", None)
+    failure = next((item.failure for item in loaded.values() if item.failure is not None), None)
+    candidates, selection = loaded["candidates"].value, loaded["selection"].value
+    result = episode.summarize(
+        scene, task_config, stages, episode_index, timings,
+        motion=loaded["motion"].value, record=loaded["rollout"].value, failure=failure,
+        num_candidates=len(candidates) if candidates else 0,
+        selected_labels=" ".join(map(str, selection.labels)) if selection else "",
+    )
+    return run_stage("result", lambda: result)
+
+
+def load_result(path: str | Path) -> EpisodeResult:
+    """Read a stored EpisodeResult."""
+    return load(str(path), EpisodeResult).value

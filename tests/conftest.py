@@ -1,0 +1,30 @@
+"""Shared fixtures: small scenes and configs (no network, no downloads)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from collabot.config import StageOptions, TaskConfig
+from collabot.perception import sample_object_cloud
+from collabot.scene import sample_scene
+
+
+@pytest.fixture(scope="session")
+def task_config() -> TaskConfig:
+    return TaskConfig(name="table2", instruction="carry the table")
+
+
+@pytest.fixture(scope="session")
+def stages() -> StageOptions:
+    return StageOptions()
+
+
+@pytest.fixture(scope="session")
+def scene(task_config):
+    return sample_scene(task_config, seed=3)
+
+
+@pytest.fixture(scope="session")
+def cloud(scene):
+    return sample_object_cloud(scene.object, scene.T_w_init, 6000, 0.002, np.random.default_rng(0))

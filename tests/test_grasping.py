@@ -1,0 +1,130 @@
+"""Edge-grasp candidates, the gripper model, selectors and balance refinement."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from collabot.errors import StageFailure
+from collabot.geometry import invert_transform
+from collabot.grasping import ROBOTIQ_2F85, SELECTORS, Candidate, generate_edge_candidates, select_grasps
+from collabot.grasping.grasp import GraspPose
+from collabot.grasping.refine import refine_for_balance
+from collabot.grasping.selectors import hull_distance, register
+from collabot.perception import PointCloud
+
+
+@pytest.fixture(scope="module")
+def candidates(scene, cloud):
+    return generate_edge_candidates(cloud, scene.T_w_init, ROBOTIQ_2F85, 10, 0.05, 0.02, 0.5)
+
+
+def test_candidates_pinch_the_top_slab_from_its_rim(scene, candidates):
+    params = scene.object.params
+    height, thickness = params["height_m"], params["top_thickness_m"]
+    half = np.array([params["top_length_m"], params["top_width_m"]]) / 2
+    assert len(candidates) == 10
+    assert [c.label for c in candidates] == list(range(1, 11))
+    for c in candidates:
+        g = c.grasp
+        assert abs(g.approach[2]) < 1e-9 and g.closing @ [0, 0, 1] == pytest.approx(1.0)
+        assert g.T_o_g[2, 3] == pytest.approx(height - thickness / 2, abs=0.004)
+        assert g.width == pytest.approx(thickness, abs=0.004) and g.width < ROBOTIQ_2F85.stroke
+        # the grasp point lies 2 cm inside the rim, and the approach points inwards
+        axis = int(np.argmax(np.abs(g.approach[:2])))
+        rim_gap = half[axis] - abs(g.T_o_g[axis, 3])
+        assert rim_gap == pytest.approx(0.02, abs=0.006)
+        assert g.approach[:2] @ g.T_o_g[:2, 3] < 0
+        np.testing.assert_allclose(g.normals[0], -g.normals[1], atol=0.2)
+        assert c.edge_margin >= 0
+
+
+def test_candidates_are_collision_free_against_the_cloud(scene, cloud, candidates):
+    for c in candidates:
+        T_g_w = invert_transform(scene.T_w_init @ c.grasp.T_o_g)
+        local = cloud.points @ T_g_w[:3, :3].T + T_g_w[:3, 3]
+        assert not ROBOTIQ_2F85.collides(local)
+
+
+def test_gripper_model_detects_points_between_open_fingers_as_free():
+    between = np.array([[0.0, 0.0, 0.0], [0.0, 0.03, 0.0]])
+    assert not ROBOTIQ_2F85.collides(between)
+    inside_finger = np.array([[-0.01, ROBOTIQ_2F85.stroke / 2 + 0.005, 0.0]])
+    assert ROBOTIQ_2F85.collides(inside_finger)
+    inside_palm = np.array([[-0.1, 0.0, 0.0]])
+    assert ROBOTIQ_2F85.collides(inside_palm)
+
+
+def test_cloud_without_an_upward_face_is_a_local_grasp_failure(scene):
+    points = np.random.default_rng(0).normal(size=(100, 3))
+    normals = np.tile([1.0, 0.0, 0.0], (100, 1))
+    with pytest.raises(StageFailure) as failure:
+        generate_edge_candidates(PointCloud(points, normals, np.zeros(100), "mesh"), scene.T_w_init,
+                                 ROBOTIQ_2F85, 10, 0.05, 0.02, 0.5)
+    assert failure.value.category == "local_grasp"
+
+
+def test_hull_distance_against_brute_force():
+    rng = np.random.default_rng(2)
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float)
+    assert hull_distance(np.array([0.5, 0.5]), square) == 0.0
+    assert hull_distance(np.array([2.0, 0.5]), square) == pytest.approx(1.0)
+    segment = np.array([[0.0, 0.0], [1.0, 0.0]])
+    for point in rng.uniform(-1, 2, size=(50, 2)):
+        # brute force: densely sampled segment
+        samples = np.linspace(0, 1, 20001)[:, None] * segment[1]
+        expected = np.min(np.linalg.norm(samples - point, axis=1))
+        assert hull_distance(point, segment) == pytest.approx(expected, abs=1e-4)
+
+
+def _candidate(label: int, xy: tuple[float, float], margin: float = 0.3) -> Candidate:
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([[1.0, 0, 0], [0, 0, 1.0], [0, -1.0, 0]])
+    T[:2, 3] = xy
+    return Candidate(label, GraspPose(T, 0.03, np.zeros((2, 3)), np.zeros((2, 3))), margin)
+
+
+def test_geometric_selector_puts_the_centre_of_mass_between_the_grasps():
+    cands = [_candidate(1, (0.5, 0.0)), _candidate(2, (-0.5, 0.005)), _candidate(3, (0.5, 0.3)),
+             _candidate(4, (0.45, -0.3)), _candidate(5, (-0.5, 0.1))]
+    selection = select_grasps("geometric", cands, 2, np.zeros(3), np.random.default_rng(0))
+    assert set(selection.labels) == {1, 2}
+    assert selection.selector == "geometric" and selection.parse_status == "ok"
+
+
+def test_random_selector_is_seeded_and_distinct():
+    cands = [_candidate(k, (k * 0.1, 0.0)) for k in range(1, 11)]
+    a = select_grasps("random", cands, 3, np.zeros(3), np.random.default_rng(4))
+    b = select_grasps("random", cands, 3, np.zeros(3), np.random.default_rng(4))
+    assert a.labels == b.labels and len(set(a.labels)) == 3
+
+
+def test_selector_registry_rejects_duplicates_and_lists_names():
+    with pytest.raises(ValueError, match="already registered"):
+        register("geometric")(lambda *args: None)
+    with pytest.raises(KeyError, match="available: geometric, random"):
+        select_grasps("oracle", [], 2, np.zeros(3), np.random.default_rng(0))
+    assert set(SELECTORS) >= {"geometric", "random"}
+
+
+def test_too_few_candidates_is_a_local_grasp_failure():
+    with pytest.raises(StageFailure) as failure:
+        select_grasps("geometric", [_candidate(1, (0, 0))], 2, np.zeros(3), np.random.default_rng(0))
+    assert failure.value.category == "local_grasp"
+
+
+def test_refinement_centres_the_mass_on_the_grasp_line(scene, cloud, candidates):
+    com = scene.object.center_of_mass
+    worst_pair = max(itertools.combinations(candidates, 2),
+                     key=lambda p: -hull_distance(com[:2], np.array([c.grasp.T_o_g[:2, 3] for c in p]))
+                     if np.linalg.norm(p[0].grasp.T_o_g[:2, 3] - p[1].grasp.T_o_g[:2, 3]) > 0.8 else -1e9)
+    grasps = [c.grasp for c in worst_pair]
+    before = hull_distance(com[:2], np.array([g.T_o_g[:2, 3] for g in grasps]))
+    refined = refine_for_balance(grasps, cloud, scene.T_w_init, com, ROBOTIQ_2F85, 0.5)
+    after = hull_distance(com[:2], np.array([g.T_o_g[:2, 3] for g in refined]))
+    assert after <= before
+    assert after < 0.006
+    for g, r in zip(grasps, refined, strict=True):
+        assert np.linalg.norm(g.T_o_g[:3, 3] - r.T_o_g[:3, 3]) <= 0.06 * np.sqrt(2) + 1e-9
