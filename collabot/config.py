@@ -130,7 +130,6 @@ class PlanningOptions(StrictModel):
 
     ik_restarts: Annotated[int, Field(ge=1)] = 12
     pregrasp_offset_m: PositiveFloat = 0.10
-    base_speed_mps: PositiveFloat = 0.4
     object_speed_mps: PositiveFloat = 0.12
     object_yaw_rate_dps: PositiveFloat = 8.0
     lift_speed_mps: PositiveFloat = 0.04

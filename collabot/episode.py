@@ -48,7 +48,7 @@ PERCEPTION_TOLERANCE_M = 0.10
 
 
 @dataclass(frozen=True)
-class Motion:
+class PlannedMotion:
     """IK and planning output: grasp configurations and the timed plan."""
 
     configs: tuple[GraspConfiguration, ...]
@@ -97,7 +97,7 @@ def refine(scene: Scene, cloud: PointCloud, candidates: list[Candidate], selecti
 
 
 def plan(scene: Scene, grasps: list[GraspPose], selection: Selection, robot: RobotSpecConfig,
-         planning: PlanningOptions, sim: SimOptions) -> Motion:
+         planning: PlanningOptions, sim: SimOptions) -> PlannedMotion:
     """Multi-robot IK, stage 1 and stage 2 on the simulated model."""
     ctx = PlanningContext.from_env(make_env(scene, robot, sim))
     started = time.perf_counter()
@@ -107,10 +107,10 @@ def plan(scene: Scene, grasps: list[GraspPose], selection: Selection, robot: Rob
                                          payload_n=payload, max_torque_fraction=robot.max_torque_fraction)
     ik_s = time.perf_counter() - started
     motion_plan = plan_motion(ctx, scene, configs, planning, sim.grip_close_s, sim.settle_s)
-    return Motion(tuple(configs), motion_plan, ik_s)
+    return PlannedMotion(tuple(configs), motion_plan, ik_s)
 
 
-def simulate(scene: Scene, motion: Motion, robot: RobotSpecConfig, sim: SimOptions,
+def simulate(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: SimOptions,
              video: Path | None = None) -> RolloutRecord:
     """robosuite physics rollout of the plan, optionally recording a video."""
     env = make_env(scene, robot, sim, renderer=video is not None)
@@ -157,7 +157,7 @@ def run_episode(
 
 def summarize(
     scene: Scene, task: TaskConfig, stages: StageOptions, episode: int, timings: dict[str, float],
-    motion: Motion | None = None, record: RolloutRecord | None = None, failure: StageFailure | None = None,
+    motion: PlannedMotion | None = None, record: RolloutRecord | None = None, failure: StageFailure | None = None,
     num_candidates: int = 0, selected_labels: str = "",
 ) -> EpisodeResult:
     """Assemble the EpisodeResult from whatever stages ran."""

@@ -92,7 +92,7 @@ def plan_motion(scene_path: str, grasps_path: str, selection_path: str, robot: R
 @_stage_task("rollout", "rollout-episode")
 def rollout_episode(scene_path: str, motion_path: str, robot: RobotSpecConfig, sim: SimOptions) -> str:
     """robosuite physics rollout of the plan."""
-    scene, motion = load(scene_path, Scene), load(motion_path, episode.Motion)
+    scene, motion = load(scene_path, Scene), load(motion_path, episode.PlannedMotion)
     return pass_failure("rollout", scene, motion) or run_stage(
         "rollout", lambda: episode.simulate(scene.value, motion.value, robot, sim))
 
@@ -109,7 +109,7 @@ def summarize_episode(task_config: TaskConfig, stages: StageOptions, episode_ind
         "candidates": load(paths["candidates"], list[Candidate]),
         "selection": load(paths["selection"], Selection),
         "refine": load(paths["refine"], list[GraspPose]),
-        "motion": load(paths["motion"], episode.Motion),
+        "motion": load(paths["motion"], episode.PlannedMotion),
         "rollout": load(paths["rollout"], RolloutRecord),
     }
     timings = {stage: item.seconds for stage, item in loaded.items() if item.failure is None}

@@ -53,7 +53,6 @@ class TrajectoryBuilder:
 
     q_start: np.ndarray  # (N, 10)
     grip_start: np.ndarray  # (N,)
-    speed_scale: float = 1.0
     _times: list[float] = field(default_factory=list)
     _q: list[np.ndarray] = field(default_factory=list)
     _grip: list[np.ndarray] = field(default_factory=list)
@@ -72,7 +71,7 @@ class TrajectoryBuilder:
         """Append a phase through (K, N, n) waypoints, starting from the current end state."""
         path = np.concatenate([self.q_last[None], waypoints], axis=0)
         limits = np.r_[BASE_SPEED_LIMITS, np.full(path.shape[-1] - 3, ARM_SPEED_LIMIT)]
-        steps = np.abs(np.diff(path, axis=0)) / (limits * self.speed_scale)
+        steps = np.abs(np.diff(path, axis=0)) / limits
         arc = np.concatenate([[0.0], np.cumsum(steps.max(axis=(1, 2)))])
         duration = max(MIN_JERK_PEAK * arc[-1], min_duration)
         count = max(int(np.ceil(duration * SAMPLE_RATE_HZ)), 2)

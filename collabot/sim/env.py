@@ -7,6 +7,7 @@ model: kinematics are computed on the very model that is simulated (DESIGN.md se
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,6 +22,8 @@ from collabot.objects import ObjectModel
 from collabot.sim.object_xml import make_robosuite_object
 
 ROOM_XML = Path(__file__).parent / "assets" / "room.xml"
+# robosuite logs every controller file it loads at INFO, once per robot per environment
+logging.getLogger("robosuite_logs").setLevel(logging.WARNING)
 # The Omron base's velocity actuators (gain 1000 against 250 N of joint friction) leave a
 # 0.25 m/s dead band; a stiffer velocity loop stands in for a wheel controller with integral action.
 BASE_VELOCITY_GAIN = 20000.0
