@@ -25,6 +25,7 @@ $(STAMP): pyproject.toml Makefile
 	# the CPU wheel of torch first: a bare requirement would pull a multi-GB CUDA build
 	$(PY) -m pip install -q torch==2.13.0
 	$(PY) -m pip install -q -e ".[dev]"
+	mkdir -p .state
 	touch $(STAMP)
 
 lint: setup

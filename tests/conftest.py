@@ -2,12 +2,19 @@
 
 from __future__ import annotations
 
-import numpy as np
-import pytest
+import os
+import tempfile
 
-from collabot.config import StageOptions, TaskConfig
-from collabot.perception import sample_object_cloud
-from collabot.scene import sample_scene
+# Isolate Prefect before any test module imports it: a throwaway home, no API server.
+os.environ.setdefault("PREFECT_HOME", tempfile.mkdtemp(prefix="collabot-prefect-"))
+os.environ.pop("PREFECT_API_URL", None)
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from collabot.config import StageOptions, TaskConfig  # noqa: E402
+from collabot.perception import sample_object_cloud  # noqa: E402
+from collabot.scene import sample_scene  # noqa: E402
 
 
 @pytest.fixture(scope="session")
