@@ -9,12 +9,12 @@ import tempfile
 os.environ.setdefault("PREFECT_HOME", tempfile.mkdtemp(prefix="collabot-prefect-"))
 os.environ.pop("PREFECT_API_URL", None)
 
-import numpy as np  # noqa: E402
-import pytest  # noqa: E402
+import numpy as np
+import pytest
 
-from collabot.config import StageOptions, TaskConfig  # noqa: E402
-from collabot.perception import sample_object_cloud  # noqa: E402
-from collabot.scene import sample_scene  # noqa: E402
+from collabot.config import StageOptions, TaskConfig
+from collabot.perception import sample_object_cloud
+from collabot.scene import sample_scene
 
 
 @pytest.fixture(scope="session")
