@@ -1,0 +1,7 @@
+"""CollaBot: simultaneous collaborative manipulation of large objects by several mobile manipulators."""
+
+import os
+
+# Headless rendering must be chosen before mujoco is first imported, by any submodule.
+os.environ.setdefault("MUJOCO_GL", "egl")
+os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])

@@ -16,7 +16,6 @@ def rendering_backend() -> str:
     """Try a tiny offscreen MuJoCo render and say which GL backend did it (or why it failed)."""
     import mujoco
 
-    import collabot.sim  # noqa: F401  (chooses MUJOCO_GL before mujoco loads)
 
     backend = os.environ.get("MUJOCO_GL", "")
     try:

@@ -49,11 +49,13 @@ PERCEPTION_TOLERANCE_M = 0.10
 
 @dataclass(frozen=True)
 class PlannedMotion:
-    """IK and planning output: grasp configurations and the timed plan."""
+    """IK and planning output: grasp configurations, the timed plan, wall times [s] of building the
+    planning model and of the IK."""
 
     configs: tuple[GraspConfiguration, ...]
     plan: Plan
     ik_s: float
+    model_s: float
 
 
 def make_env(scene: Scene, robot: RobotSpecConfig, sim: SimOptions, renderer: bool = False) -> CollaborativeCarryEnv:
@@ -99,7 +101,9 @@ def refine(scene: Scene, cloud: PointCloud, candidates: list[Candidate], selecti
 def plan(scene: Scene, grasps: list[GraspPose], selection: Selection, robot: RobotSpecConfig,
          planning: PlanningOptions, sim: SimOptions) -> PlannedMotion:
     """Multi-robot IK, stage 1 and stage 2 on the simulated model."""
+    started = time.perf_counter()
     ctx = PlanningContext.from_env(make_env(scene, robot, sim))
+    model_s = time.perf_counter() - started
     started = time.perf_counter()
     payload = scene.object.mass * 9.81 / scene.num_robots
     configs = solve_grasp_configurations(ctx, grasps, selection.labels, scene.T_w_init, robot.base_standoff_m,
@@ -107,7 +111,7 @@ def plan(scene: Scene, grasps: list[GraspPose], selection: Selection, robot: Rob
                                          payload_n=payload, max_torque_fraction=robot.max_torque_fraction)
     ik_s = time.perf_counter() - started
     motion_plan = plan_motion(ctx, scene, configs, planning, sim.grip_close_s, sim.settle_s)
-    return PlannedMotion(tuple(configs), motion_plan, ik_s)
+    return PlannedMotion(tuple(configs), motion_plan, ik_s, model_s)
 
 
 def simulate(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: SimOptions,
@@ -168,7 +172,8 @@ def summarize(
         num_candidates=num_candidates, selected_labels=selected_labels,
     )
     if motion is not None:
-        timings = {**timings, "ik": motion.ik_s, "stage1": motion.plan.stage1_s, "stage2": motion.plan.stage2_s}
+        timings = {**timings, "model": motion.model_s, "ik": motion.ik_s, "stage1": motion.plan.stage1_s,
+                   "stage2": motion.plan.stage2_s}
     if failure is not None or motion is None or record is None:
         reason = failure.reason if failure else "incomplete"
         category = failure.category if failure else "planning_stage1"

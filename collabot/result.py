@@ -8,7 +8,9 @@ FAILURE_CATEGORIES = (
     "perception", "vlm_error", "local_grasp", "ik_infeasible", "planning_stage1", "planning_stage2",
     "slip_or_drop", "closed_chain", "collision", "constraint", "pose_error",
 )
-STAGES = ("scene", "perception", "candidates", "selection", "refine", "ik", "stage1", "stage2", "rollout")
+# "model" is building the simulated MuJoCo model the planner works on; "rollout" includes
+# building the environment it simulates in.
+STAGES = ("scene", "perception", "candidates", "selection", "refine", "model", "ik", "stage1", "stage2", "rollout")
 
 
 @dataclass(frozen=True)

@@ -25,7 +25,7 @@ from collabot.sim.rollout import RolloutRecord
 from tasks.store import StageCache, load, pass_failure, run_stage
 
 STAGE_VERSIONS = {
-    "scene": "1", "perception": "1", "candidates": "1", "selection": "1", "refine": "1", "motion": "1",
+    "scene": "1", "perception": "1", "candidates": "1", "selection": "1", "refine": "1", "motion": "2",
     "rollout": "1", "result": "1",
 }
 

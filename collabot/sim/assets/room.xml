@@ -13,7 +13,7 @@
     <geom name="wall_east" type="box" pos="4.05 0 1.25" size="0.05 4.1 1.25" material="wall_mat" group="1"/>
     <geom name="wall_west" type="box" pos="-4.05 0 1.25" size="0.05 4.1 1.25" material="wall_mat" group="1"/>
     <light pos="0 0 4" dir="0 0 -1" directional="true" diffuse=".7 .7 .7" castshadow="false"/>
-    <camera name="overview" mode="fixed" pos="0 -5.2 4.2" xyaxes="1 0 0 0 0.6 0.8"/>
+    <camera name="overview" mode="fixed" pos="0 -3.9 3.4" xyaxes="1 0 0 0 0.66 0.75"/>
     <camera name="birdview" mode="fixed" pos="0 0 7.5" xyaxes="1 0 0 0 1 0"/>
   </worldbody>
 </mujoco>
