@@ -104,11 +104,20 @@ class TaskConfig(StrictModel):
 
 
 class PerceptionOptions(StrictModel):
-    """How the object point cloud is obtained."""
+    """How the object point cloud is obtained.
 
-    source: Literal["mesh"] = "mesh"  # surface samples of the object mesh (no camera yet)
-    num_points: Annotated[int, Field(ge=100)] = 6000
-    noise_std_m: NonNegativeFloat = 0.002
+    ``cameras``: RGB-D from every robot's mast camera, segmented by ``segmenter`` and fused.
+    ``mesh``: surface samples of the true object (a labelled shortcut for isolating later stages).
+    """
+
+    source: Literal["cameras", "mesh"] = "cameras"
+    segmenter: Literal["geometric", "oracle", "seem"] = "geometric"
+    seem_checkpoint: str = ""
+    image_width: Annotated[int, Field(ge=32)] = 320
+    image_height: Annotated[int, Field(ge=32)] = 240
+    fovy_deg: Annotated[float, Field(gt=10, lt=150)] = 60.0  # vertical field of view of the mast cameras
+    num_points: Annotated[int, Field(ge=100)] = 6000  # mesh source only
+    noise_std_m: NonNegativeFloat = 0.002  # mesh source only
 
 
 class GraspOptions(StrictModel):

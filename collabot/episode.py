@@ -33,8 +33,10 @@ from collabot.grasping import (
     generate_edge_candidates,
     select_grasps,
 )
+from collabot.grasping.candidates import estimate_center_of_mass
 from collabot.grasping.refine import refine_for_balance
 from collabot.perception import PointCloud, sample_object_cloud
+from collabot.perception.capture import PerceptionReport, perceive_from_cameras
 from collabot.planning.context import PlanningContext
 from collabot.planning.grasp_ik import GraspConfiguration, solve_grasp_configurations
 from collabot.planning.plan import Plan, plan_motion
@@ -67,14 +69,36 @@ def make_env(scene: Scene, robot: RobotSpecConfig, sim: SimOptions, renderer: bo
     return env
 
 
-def perceive(scene: Scene, options: PerceptionOptions) -> PointCloud:
+@dataclass(frozen=True)
+class Perception:
+    """The object cloud and, for camera perception, its timings and quality figures."""
+
+    cloud: PointCloud
+    report: PerceptionReport | None
+
+
+def perceive(scene: Scene, robot: RobotSpecConfig, options: PerceptionOptions, sim: SimOptions) -> Perception:
     """The object cloud P_obj; ``perception`` failure if it is empty or off the object."""
     rng = np.random.default_rng([scene.seed, 1])
-    cloud = sample_object_cloud(scene.object, scene.T_w_init, options.num_points, options.noise_std_m, rng)
-    true_centroid = scene.T_w_init[:3, :3] @ scene.object.center_of_mass + scene.T_w_init[:3, 3]
-    if len(cloud.points) == 0 or np.linalg.norm(cloud.centroid[:2] - true_centroid[:2]) > PERCEPTION_TOLERANCE_M:
-        raise StageFailure("perception", "object cloud is empty or its centroid is off the object")
-    return cloud
+    report = None
+    if options.source == "mesh":
+        cloud = sample_object_cloud(scene.object, scene.T_w_init, options.num_points, options.noise_std_m, rng)
+    else:
+        surface = sample_object_cloud(scene.object, scene.T_w_init, 20000, 0.0, rng).points
+        cloud, report = perceive_from_cameras(make_env(scene, robot, sim, renderer=True), scene.T_w_init,
+                                              scene.object.category, options.segmenter, options.seem_checkpoint,
+                                              options.image_width, options.image_height, options.fovy_deg, surface)
+    if len(cloud.points) == 0:
+        raise StageFailure("perception", "the object cloud is empty")
+    # the check compares the object centre the later stages will use (the top outline's centroid)
+    # with the true one: a raw point centroid is biased wherever cameras saw one side only
+    try:
+        estimate = estimate_center_of_mass(cloud, scene.T_w_init)
+    except StageFailure:
+        raise StageFailure("perception", "no object top found in the cloud") from None
+    if np.linalg.norm(estimate[:2] - scene.object.center_of_mass[:2]) > PERCEPTION_TOLERANCE_M:
+        raise StageFailure("perception", "the perceived object centre is more than 10 cm off the object's")
+    return Perception(cloud, report)
 
 
 def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, count: int) -> list[Candidate]:
@@ -83,10 +107,11 @@ def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, c
                                     options.finger_depth_m, options.friction)
 
 
-def choose_grasps(scene: Scene, candidates: list[Candidate], options: SelectionOptions) -> Selection:
-    """N labels from the configured selector."""
+def choose_grasps(scene: Scene, cloud: PointCloud, candidates: list[Candidate], options: SelectionOptions) -> Selection:
+    """N labels from the configured selector (centre of mass estimated from the cloud, not read from the simulator)."""
     rng = np.random.default_rng([scene.seed, 2])
-    return select_grasps(options.selector, candidates, scene.num_robots, scene.object.center_of_mass, rng)
+    com = estimate_center_of_mass(cloud, scene.T_w_init)
+    return select_grasps(options.selector, candidates, scene.num_robots, com, rng)
 
 
 def refine(scene: Scene, cloud: PointCloud, candidates: list[Candidate], selection: Selection,
@@ -94,8 +119,8 @@ def refine(scene: Scene, cloud: PointCloud, candidates: list[Candidate], selecti
     """The selected candidates' grasps, slid along their edges to balance the object."""
     by_label = {c.label: c for c in candidates}
     grasps = [by_label[label].grasp for label in selection.labels]
-    return refine_for_balance(grasps, cloud, scene.T_w_init, scene.object.center_of_mass, ROBOTIQ_2F85,
-                              options.friction)
+    com = estimate_center_of_mass(cloud, scene.T_w_init)
+    return refine_for_balance(grasps, cloud, scene.T_w_init, com, ROBOTIQ_2F85, options.friction)
 
 
 def plan(scene: Scene, grasps: list[GraspPose], selection: Selection, robot: RobotSpecConfig,
@@ -144,10 +169,12 @@ def run_episode(
 
     scene = timed("scene", sample_scene, task, seed)
     try:
-        cloud = timed("perception", perceive, scene, stages.perception)
+        perception = timed("perception", perceive, scene, task.robot, stages.perception, stages.sim)
+        cloud = perception.cloud
+        partial["perception"] = perception
         candidates = timed("candidates", propose_candidates, scene, cloud, stages.grasping, task.num_candidates)
         partial["num_candidates"] = len(candidates)
-        selection = timed("selection", choose_grasps, scene, candidates, stages.selection)
+        selection = timed("selection", choose_grasps, scene, cloud, candidates, stages.selection)
         partial["selected_labels"] = " ".join(map(str, selection.labels))
         grasps = timed("refine", refine, scene, cloud, candidates, selection, stages.grasping)
         motion = timed("plan", plan, scene, grasps, selection, task.robot, stages.planning, stages.sim)
@@ -162,15 +189,22 @@ def run_episode(
 def summarize(
     scene: Scene, task: TaskConfig, stages: StageOptions, episode: int, timings: dict[str, float],
     motion: PlannedMotion | None = None, record: RolloutRecord | None = None, failure: StageFailure | None = None,
-    num_candidates: int = 0, selected_labels: str = "",
+    num_candidates: int = 0, selected_labels: str = "", perception: Perception | None = None,
 ) -> EpisodeResult:
     """Assemble the EpisodeResult from whatever stages ran."""
+    source = stages.perception.source
     common = dict(
         task=task.name, episode=episode, seed=scene.seed, object_id=scene.object.id,
         object_mass_kg=scene.object.mass, num_robots=scene.num_robots,
-        perception_source=stages.perception.source, selector=stages.selection.selector,
-        num_candidates=num_candidates, selected_labels=selected_labels,
+        perception_source=source if source == "mesh" else f"{source}:{stages.perception.segmenter}",
+        selector=stages.selection.selector, num_candidates=num_candidates, selected_labels=selected_labels,
     )
+    if perception is not None and perception.report is not None:
+        report = perception.report
+        common.update(segmentation_iou=float(np.mean(report.iou)), cloud_accuracy_m=report.quality["accuracy_m"],
+                      cloud_chamfer_m=report.quality["chamfer_m"], cloud_coverage=report.quality["coverage"],
+                      cloud_points=len(perception.cloud.points))
+        timings = {**timings, "capture": report.capture_s, "segment": report.segment_s, "fuse": report.fuse_s}
     if motion is not None:
         timings = {**timings, "model": motion.model_s, "ik": motion.ik_s, "stage1": motion.plan.stage1_s,
                    "stage2": motion.plan.stage2_s}

@@ -10,7 +10,11 @@ FAILURE_CATEGORIES = (
 )
 # "model" is building the simulated MuJoCo model the planner works on; "rollout" includes
 # building the environment it simulates in.
-STAGES = ("scene", "perception", "candidates", "selection", "refine", "model", "ik", "stage1", "stage2", "rollout")
+# "capture", "segment" and "fuse" are parts of "perception" (camera source only).
+STAGES = (
+    "scene", "perception", "capture", "segment", "fuse", "candidates", "selection", "refine", "model", "ik",
+    "stage1", "stage2", "rollout",
+)
 
 
 @dataclass(frozen=True)
@@ -34,6 +38,11 @@ class EpisodeResult:
     selector: str
     num_candidates: int = 0
     selected_labels: str = ""
+    segmentation_iou: float = float("nan")  # mean over views, against the simulator's masks
+    cloud_accuracy_m: float = float("nan")  # mean distance fused cloud → true surface
+    cloud_chamfer_m: float = float("nan")  # mean of accuracy and completeness
+    cloud_coverage: float = float("nan")  # fraction of the true surface within 1 cm of the cloud
+    cloud_points: int = 0
     final_position_error_m: float = float("nan")
     final_angle_error_deg: float = float("nan")
     max_slip_m: float = float("nan")

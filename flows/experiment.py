@@ -52,10 +52,11 @@ class _StateCounter:
 def _episode(call: _StateCounter, task: TaskConfig, config: ExperimentConfig, seed: int, index: int) -> str:
     stages = config.stages
     paths = {"scene": call(build_scene, task, seed)}
-    paths["perception"] = call(perceive_object, paths["scene"], stages.perception)
+    paths["perception"] = call(perceive_object, paths["scene"], task.robot, stages.perception, stages.sim)
     paths["candidates"] = call(generate_grasp_candidates, paths["scene"], paths["perception"], stages.grasping,
                                task.num_candidates)
-    paths["selection"] = call(select_grasps, paths["scene"], paths["candidates"], stages.selection)
+    paths["selection"] = call(select_grasps, paths["scene"], paths["perception"], paths["candidates"],
+                              stages.selection)
     paths["refine"] = call(refine_grasps, paths["scene"], paths["perception"], paths["candidates"],
                            paths["selection"], stages.grasping)
     paths["motion"] = call(plan_motion, paths["scene"], paths["refine"], paths["selection"], task.robot,

@@ -18,14 +18,13 @@ from collabot.config import (
     TaskConfig,
 )
 from collabot.grasping import Candidate, GraspPose, Selection
-from collabot.perception import PointCloud
 from collabot.result import EpisodeResult
 from collabot.scene import Scene, sample_scene
 from collabot.sim.rollout import RolloutRecord
 from tasks.store import StageCache, load, pass_failure, run_stage
 
 STAGE_VERSIONS = {
-    "scene": "1", "perception": "1", "candidates": "1", "selection": "1", "refine": "1", "motion": "2",
+    "scene": "1", "perception": "2", "candidates": "2", "selection": "2", "refine": "2", "motion": "2",
     "rollout": "1", "result": "1",
 }
 
@@ -47,36 +46,39 @@ def build_scene(task_config: TaskConfig, seed: int) -> str:
 
 
 @_stage_task("perception", "perceive-object")
-def perceive_object(scene_path: str, options: PerceptionOptions) -> str:
-    """The object point cloud P_obj."""
+def perceive_object(scene_path: str, robot: RobotSpecConfig, options: PerceptionOptions, sim: SimOptions) -> str:
+    """The object point cloud P_obj (with capture timings and quality figures)."""
     scene = load(scene_path, Scene)
-    return pass_failure("perception", scene) or run_stage("perception", lambda: episode.perceive(scene.value, options))
+    return pass_failure("perception", scene) or run_stage(
+        "perception", lambda: episode.perceive(scene.value, robot, options, sim))
 
 
 @_stage_task("candidates", "generate-grasp-candidates")
 def generate_grasp_candidates(scene_path: str, cloud_path: str, options: GraspOptions, count: int) -> str:
     """K numbered grasp candidates."""
-    scene, cloud = load(scene_path, Scene), load(cloud_path, PointCloud)
-    return pass_failure("candidates", scene, cloud) or run_stage(
-        "candidates", lambda: episode.propose_candidates(scene.value, cloud.value, options, count))
+    scene, perception = load(scene_path, Scene), load(cloud_path, episode.Perception)
+    return pass_failure("candidates", scene, perception) or run_stage(
+        "candidates", lambda: episode.propose_candidates(scene.value, perception.value.cloud, options, count))
 
 
 @_stage_task("selection", "select-grasps")
-def select_grasps(scene_path: str, candidates_path: str, options: SelectionOptions) -> str:
+def select_grasps(scene_path: str, cloud_path: str, candidates_path: str, options: SelectionOptions) -> str:
     """N of the K candidates, chosen by the configured selector."""
-    scene, candidates = load(scene_path, Scene), load(candidates_path, list[Candidate])
-    return pass_failure("selection", scene, candidates) or run_stage(
-        "selection", lambda: episode.choose_grasps(scene.value, candidates.value, options))
+    scene, perception = load(scene_path, Scene), load(cloud_path, episode.Perception)
+    candidates = load(candidates_path, list[Candidate])
+    return pass_failure("selection", scene, perception, candidates) or run_stage(
+        "selection", lambda: episode.choose_grasps(scene.value, perception.value.cloud, candidates.value, options))
 
 
 @_stage_task("refine", "refine-grasps")
 def refine_grasps(scene_path: str, cloud_path: str, candidates_path: str, selection_path: str,
                   options: GraspOptions) -> str:
     """The selected grasps, slid along their edges to balance the object."""
-    scene, cloud = load(scene_path, Scene), load(cloud_path, PointCloud)
+    scene, perception = load(scene_path, Scene), load(cloud_path, episode.Perception)
     candidates, selection = load(candidates_path, list[Candidate]), load(selection_path, Selection)
-    return pass_failure("refine", scene, cloud, candidates, selection) or run_stage(
-        "refine", lambda: episode.refine(scene.value, cloud.value, candidates.value, selection.value, options))
+    return pass_failure("refine", scene, perception, candidates, selection) or run_stage(
+        "refine", lambda: episode.refine(scene.value, perception.value.cloud, candidates.value, selection.value,
+                                         options))
 
 
 @_stage_task("motion", "plan-motion")
@@ -105,7 +107,7 @@ def summarize_episode(task_config: TaskConfig, stages: StageOptions, episode_ind
     """The EpisodeResult row, with the failure category of the first stage that failed."""
     scene = load(paths["scene"], Scene).value
     loaded = {
-        "perception": load(paths["perception"], PointCloud),
+        "perception": load(paths["perception"], episode.Perception),
         "candidates": load(paths["candidates"], list[Candidate]),
         "selection": load(paths["selection"], Selection),
         "refine": load(paths["refine"], list[GraspPose]),
@@ -121,6 +123,7 @@ def summarize_episode(task_config: TaskConfig, stages: StageOptions, episode_ind
         motion=loaded["motion"].value, record=loaded["rollout"].value, failure=failure,
         num_candidates=len(candidates) if candidates else 0,
         selected_labels=" ".join(map(str, selection.labels)) if selection else "",
+        perception=loaded["perception"].value,
     )
     return run_stage("result", lambda: result)
 

@@ -70,7 +70,9 @@ def _shifted_options(
             continue
         center_w = T_w_o @ np.r_[grasp.T_o_g[:3, 3] + s * tangent, 1.0]
         approach_w = T_w_o[:3, :3] @ grasp.approach
-        pinch = antipodal_pinch(center_w[:3], approach_w, cloud.points, cloud.normals, grasp.width, gripper, friction)
+        underside_seen = int(np.count_nonzero(cloud.normals[:, 2] < -0.9)) >= 10
+        pinch = antipodal_pinch(center_w[:3], approach_w, cloud.points, cloud.normals, grasp.width, gripper, friction,
+                                underside_seen=underside_seen)
         if pinch is None:
             continue
         T_w_g, contacts_w, inward_w = pinch

@@ -20,7 +20,8 @@ def episodes_frame(results: Sequence[EpisodeResult]) -> pd.DataFrame:
 def success_table(results: Sequence[EpisodeResult]) -> pd.DataFrame:
     """Task, robots, successes / episodes, success rate, mean wall time and the failure categories."""
     frame = episodes_frame(results)
-    time_columns = [c for c in frame.columns if c.startswith("time_")]
+    parts = {"time_capture_s", "time_segment_s", "time_fuse_s"}  # already inside time_perception_s
+    time_columns = [c for c in frame.columns if c.startswith("time_") and c not in parts]
     frame["time_total_s"] = frame[time_columns].fillna(0.0).sum(axis=1)
     rows = []
     for task, group in frame.groupby("task", sort=False):
@@ -37,8 +38,17 @@ def success_table(results: Sequence[EpisodeResult]) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def write_episode_report(results: Sequence[EpisodeResult], folder: Path, title: str) -> tuple[Path, Path]:
-    """Write ``episodes.csv`` and ``success.md`` into ``folder`` (atomically) and return their paths."""
+def perception_table(results: Sequence[EpisodeResult]) -> pd.DataFrame:
+    """Per task and perception source: mean segmentation IoU and fused-cloud quality (camera runs)."""
+    frame = episodes_frame(results)
+    columns = {"segmentation_iou": "IoU", "cloud_accuracy_m": "accuracy [m]", "cloud_chamfer_m": "Chamfer [m]",
+               "cloud_coverage": "coverage (1 cm)", "cloud_points": "points"}
+    grouped = frame.groupby(["task", "perception_source"], sort=False)[list(columns)].mean()
+    return grouped.rename(columns=columns).reset_index()
+
+
+def write_episode_report(results: Sequence[EpisodeResult], folder: Path, title: str) -> list[Path]:
+    """Write ``episodes.csv``, ``success.md`` and ``perception.md`` into ``folder`` (atomically)."""
     folder = Path(folder)
     buffer = io.StringIO()
     episodes_frame(results).to_csv(buffer, index=False)
@@ -49,4 +59,10 @@ def write_episode_report(results: Sequence[EpisodeResult], folder: Path, title: 
             "contact, level while carried (checks and order: PROTOCOL.md). One row per episode: "
             "`episodes.csv`.\n")
     md_path = atomic_write_text(folder / "success.md", text)
-    return csv_path, md_path
+    perception = perception_table(results).to_markdown(index=False, floatfmt=".4f")
+    perception_text = (f"# {title}: perception\n\n{perception}\n\nIoU against the simulator's instance masks; "
+                       "accuracy = mean distance of the fused cloud to the true surface, Chamfer = mean of accuracy "
+                       "and completeness, coverage = share of the true surface within 1 cm of the cloud (the unseen "
+                       "underside counts as uncovered). Empty for `mesh` perception.\n")
+    perception_path = atomic_write_text(folder / "perception.md", perception_text)
+    return [csv_path, md_path, perception_path]

@@ -5,7 +5,8 @@ tasks:
   - task: ../tasks/table2.yaml
     episodes: 3
 stages:
-  perception: {source: mesh, num_points: 6000, noise_std_m: 0.002}
+  # RGB-D from each robot's mast camera, geometric segmentation (no simulator masks), fusion
+  perception: {source: cameras, segmenter: geometric, image_width: 320, image_height: 240}
   grasping: {friction: 0.5}
   selection: {selector: geometric}
 report_dir: reports/smoke

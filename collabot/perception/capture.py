@@ -1,0 +1,70 @@
+"""Capture from every robot's mast camera and perception of the object cloud from those images."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from collabot.perception.camera import CameraView, SceneRenderer, look_at
+from collabot.perception.cloud import PointCloud
+from collabot.perception.fuse import cloud_quality, fuse_views
+from collabot.perception.segment import geometric_segment, mask_iou, oracle_segmenter, seem_segmenter
+from collabot.sim.env import CollaborativeCarryEnv
+
+MAST_HEIGHT = 1.6  # [m] camera height on the base's mast
+LOOK_AT_HEIGHT = 0.4  # [m] above p_init: the middle of a table-sized object
+
+
+@dataclass(frozen=True)
+class PerceptionReport:
+    """Per-stage times [s] and quality figures of one perception run."""
+
+    capture_s: float
+    segment_s: float
+    fuse_s: float
+    iou: tuple[float, ...]
+    quality: dict[str, float]
+
+
+def capture_robot_views(env: CollaborativeCarryEnv, target: np.ndarray, width: int, height: int,
+                        fovy_deg: float = 60.0) -> list[CameraView]:
+    """One view per robot from its mast camera, turned to look at ``target`` (p_init)."""
+    renderer = SceneRenderer(env.mj_model, width, height, fovy_deg)
+    views = []
+    try:
+        for robot in range(len(env.robot_indices)):
+            x, y, _ = env.base_poses[robot]
+            position = np.array([x, y, MAST_HEIGHT])
+            aim = target + np.array([0.0, 0.0, LOOK_AT_HEIGHT])
+            views.append(renderer.capture(env.mj_data, look_at(position, aim), robot))
+    finally:
+        renderer.close()
+    return views
+
+
+def perceive_from_cameras(
+    env: CollaborativeCarryEnv, T_w_init: np.ndarray, category: str, segmenter: str, seem_checkpoint: str,
+    width: int, height: int, fovy_deg: float, surface: np.ndarray,
+) -> tuple[PointCloud, PerceptionReport]:
+    """Capture, segment and fuse; quality against the true surface samples (S, 3)."""
+    started = time.perf_counter()
+    views = capture_robot_views(env, T_w_init[:3, 3], width, height, fovy_deg)
+    captured = time.perf_counter()
+    object_geoms = {g for g in range(env.mj_model.ngeom) if env.mj_model.geom_bodyid[g] == env.object_body_id}
+    truth = oracle_segmenter(object_geoms)
+    if segmenter == "oracle":
+        segment = truth
+    elif segmenter == "geometric":
+        segment = geometric_segment
+    else:
+        segment = seem_segmenter(seem_checkpoint)
+    masks = [segment(view, category) for view in views]
+    segmented = time.perf_counter()
+    cloud = fuse_views(views, masks)
+    fused = time.perf_counter()
+    iou = tuple(mask_iou(mask, truth(view, category)) for view, mask in zip(views, masks, strict=True))
+    report = PerceptionReport(captured - started, segmented - captured, fused - segmented, iou,
+                              cloud_quality(cloud, surface))
+    return cloud, report
