@@ -25,7 +25,7 @@ from tasks.store import StageCache, load, pass_failure, run_stage
 
 STAGE_VERSIONS = {
     "scene": "1", "perception": "2", "candidates": "2", "selection": "2", "refine": "2", "motion": "2",
-    "rollout": "1", "result": "1",
+    "rollout": "1", "result": "2",
 }
 
 
@@ -105,7 +105,8 @@ def summarize_episode(task_config: TaskConfig, stages: StageOptions, episode_ind
     # ``stages`` enters the key whole, but every stage before this one is already cached, so a
     # change of a success tolerance recomputes only this cheap step.
     """The EpisodeResult row, with the failure category of the first stage that failed."""
-    scene = load(paths["scene"], Scene).value
+    scene_artifact = load(paths["scene"], Scene)
+    scene = scene_artifact.value
     loaded = {
         "perception": load(paths["perception"], episode.Perception),
         "candidates": load(paths["candidates"], list[Candidate]),
@@ -114,7 +115,8 @@ def summarize_episode(task_config: TaskConfig, stages: StageOptions, episode_ind
         "motion": load(paths["motion"], episode.PlannedMotion),
         "rollout": load(paths["rollout"], RolloutRecord),
     }
-    timings = {stage: item.seconds for stage, item in loaded.items() if item.failure is None}
+    timings = {"scene": scene_artifact.seconds}
+    timings.update({stage: item.seconds for stage, item in loaded.items() if item.failure is None})
     timings.pop("motion", None)
     failure = next((item.failure for item in loaded.values() if item.failure is not None), None)
     candidates, selection = loaded["candidates"].value, loaded["selection"].value
