@@ -34,6 +34,7 @@ from collabot.grasping import (
     select_grasps,
 )
 from collabot.grasping.candidates import estimate_center_of_mass
+from collabot.grasping.metrics import evaluate_grasps
 from collabot.grasping.refine import refine_for_balance
 from collabot.perception import PointCloud, sample_object_cloud
 from collabot.perception.capture import PerceptionReport, perceive_from_cameras
@@ -177,6 +178,7 @@ def run_episode(
         selection = timed("selection", choose_grasps, scene, cloud, candidates, stages.selection)
         partial["selected_labels"] = " ".join(map(str, selection.labels))
         grasps = timed("refine", refine, scene, cloud, candidates, selection, stages.grasping)
+        partial["grasps"] = grasps
         motion = timed("plan", plan, scene, grasps, selection, task.robot, stages.planning, stages.sim)
         record = timed("rollout", simulate, scene, motion, task.robot, stages.sim, video)
     except StageFailure as failure:
@@ -190,6 +192,7 @@ def summarize(
     scene: Scene, task: TaskConfig, stages: StageOptions, episode: int, timings: dict[str, float],
     motion: PlannedMotion | None = None, record: RolloutRecord | None = None, failure: StageFailure | None = None,
     num_candidates: int = 0, selected_labels: str = "", perception: Perception | None = None,
+    grasps: list[GraspPose] | None = None,
 ) -> EpisodeResult:
     """Assemble the EpisodeResult from whatever stages ran."""
     source = stages.perception.source
@@ -205,6 +208,11 @@ def summarize(
                       cloud_chamfer_m=report.quality["chamfer_m"], cloud_coverage=report.quality["coverage"],
                       cloud_points=len(perception.cloud.points))
         timings = {**timings, "capture": report.capture_s, "segment": report.segment_s, "fuse": report.fuse_s}
+    if grasps:
+        metrics = evaluate_grasps(grasps, scene.object.center_of_mass, scene.object.mass, stages.grasping.friction,
+                                  gravity_o=scene.T_w_init[:3, :3].T @ np.array([0.0, 0.0, -1.0]))
+        common.update(grasp_omega=metrics.omega, grasp_msv=metrics.msv, grasp_f_max=metrics.f_max,
+                      grasp_metric_status=metrics.status)
     if motion is not None:
         timings = {**timings, "model": motion.model_s, "ik": motion.ik_s, "stage1": motion.plan.stage1_s,
                    "stage2": motion.plan.stage2_s}

@@ -43,6 +43,10 @@ class EpisodeResult:
     cloud_chamfer_m: float = float("nan")  # mean of accuracy and completeness
     cloud_coverage: float = float("nan")  # fraction of the true surface within 1 cm of the cloud
     cloud_points: int = 0
+    grasp_omega: float = float("nan")  # ω of the executed grasps (true mass and CoM, μ of the grasp stage)
+    grasp_msv: float = float("nan")
+    grasp_f_max: float = float("nan")  # NaN when the contact-force problem is infeasible
+    grasp_metric_status: str = ""
     final_position_error_m: float = float("nan")
     final_angle_error_deg: float = float("nan")
     max_slip_m: float = float("nan")

@@ -25,7 +25,7 @@ from tasks.store import StageCache, load, pass_failure, run_stage
 
 STAGE_VERSIONS = {
     "scene": "1", "perception": "2", "candidates": "2", "selection": "2", "refine": "2", "motion": "2",
-    "rollout": "1", "result": "2",
+    "rollout": "1", "result": "3",
 }
 
 
@@ -125,7 +125,7 @@ def summarize_episode(task_config: TaskConfig, stages: StageOptions, episode_ind
         motion=loaded["motion"].value, record=loaded["rollout"].value, failure=failure,
         num_candidates=len(candidates) if candidates else 0,
         selected_labels=" ".join(map(str, selection.labels)) if selection else "",
-        perception=loaded["perception"].value,
+        perception=loaded["perception"].value, grasps=loaded["refine"].value,
     )
     return run_stage("result", lambda: result)
 
