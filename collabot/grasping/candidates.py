@@ -13,17 +13,17 @@ open gripper collides with no point of the cloud.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import ConvexHull
+from scipy.spatial import ConvexHull, cKDTree
 
 from collabot.errors import StageFailure
 from collabot.geometry import invert_transform, make_transform, rotation_from_approach_closing
 from collabot.grasping.grasp import Candidate, GraspPose
 from collabot.grasping.gripper import GripperModel
+from collabot.grasping.kmedoids import k_medoids
 from collabot.perception import PointCloud
 
 CONTACT_SUPPORT_RADIUS = 0.012  # [m] cloud points within this radius support a contact
 MIN_EDGE_LENGTH = 0.05  # [m] outline edges shorter than this are corner chords
-RIM_SUPPORT_RADIUS = 0.045  # [m] rim points this close (horizontally) support an unseen lower contact
 
 
 def generate_edge_candidates(
@@ -35,7 +35,12 @@ def generate_edge_candidates(
     finger_depth: float,
     friction: float,
 ) -> list[Candidate]:
-    """Up to ``num_candidates`` collision-free antipodal rim grasps, well spread (farthest points).
+    """Up to ``num_candidates`` collision-free antipodal rim grasps, spread by k-medoids, all in one view.
+
+    Validity is judged on the fused cloud (P_CF); the candidates shown to a selector come from the
+    single view that sees most of them (P^i_CF = P_CF ∩ P^i_obj, a grasp being seen by a view when
+    that view saw the top surface where its upper finger lands), clustered into K medoids and
+    numbered counter-clockwise around the object.
 
     Args:
         cloud: object cloud in the world frame.
@@ -55,13 +60,10 @@ def generate_edge_candidates(
     mid = 0.5 * (z_top + z_bottom)
     top_xy = _top_points(points, normals, z_top)
     ring = top_xy[ConvexHull(top_xy).vertices]
-    rim = rim_mask(points, ring, z_top, z_bottom)
     corners = _corners(top_xy)
-    sites = _spaced(np.flatnonzero(rim), points, edge_spacing)
     T_o_w = invert_transform(T_w_o)
     valid: list[tuple[GraspPose, float, np.ndarray]] = []
-    for index in sites:
-        edge_xy, n_h = _nearest_edge(ring, points[index, :2])
+    for edge_xy, n_h in _outline_sites(ring, edge_spacing):
         approach = np.array([-n_h[0], -n_h[1], 0.0])
         center = np.array([edge_xy[0], edge_xy[1], mid]) + finger_depth * approach
         grasp_w = antipodal_pinch(center, approach, points, normals, thickness, gripper, friction,
@@ -77,8 +79,25 @@ def generate_edge_candidates(
             normals=inward_w @ T_o_w[:3, :3].T,
         )
         valid.append((pose, margin, center))
-    chosen = _farthest_points(np.array([c for _, _, c in valid]).reshape(-1, 3), num_candidates)
-    return [Candidate(label=k + 1, grasp=valid[i][0], edge_margin=valid[i][1]) for k, i in enumerate(chosen)]
+    if not valid:
+        return []
+    centers = np.array([c for _, _, c in valid])
+    seen_by = _views_seeing(cloud, centers + np.array([0.0, 0.0, thickness / 2]))
+    views = sorted({v for views in seen_by for v in views})
+    view = max(views, key=lambda v: (sum(v in s for s in seen_by), -v)) if views else 0
+    members = [i for i, s in enumerate(seen_by) if view in s] or list(range(len(valid)))
+    medoids, _ = k_medoids(centers[members], num_candidates)
+    chosen = [members[m] for m in medoids]
+    middle = centers[chosen].mean(axis=0)
+    chosen.sort(key=lambda i: np.arctan2(centers[i, 1] - middle[1], centers[i, 0] - middle[0]))
+    return [Candidate(label=k + 1, grasp=valid[i][0], edge_margin=valid[i][1], view_id=int(view))
+            for k, i in enumerate(chosen)]
+
+
+def _views_seeing(cloud: PointCloud, spots: np.ndarray, radius: float = 0.03) -> list[set[int]]:
+    """For each (S, 3) spot, the ids of the views whose points lie within ``radius`` of it."""
+    tree = cKDTree(cloud.points)
+    return [{int(cloud.view_ids[j]) for j in tree.query_ball_point(spot, radius)} for spot in spots]
 
 
 def _top_slab(points: np.ndarray, normals: np.ndarray) -> tuple[float, float, bool]:
@@ -122,23 +141,6 @@ def _outline_distance(xy: np.ndarray, ring: np.ndarray) -> np.ndarray:
     return best
 
 
-def _nearest_edge(ring: np.ndarray, xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The point of the outline nearest to ``xy`` (2,) and that edge's outward unit normal (2,).
-
-    Short hull edges (the chords a sampled outline cuts across corners) are skipped: their normals
-    point diagonally out of the corner, not across the edge a gripper would pinch.
-    """
-    edges = np.roll(ring, -1, axis=0) - ring
-    long_edges = np.linalg.norm(edges, axis=1) >= MIN_EDGE_LENGTH
-    if np.any(long_edges):
-        ring, edges = ring[long_edges], edges[long_edges]
-    t = np.clip(np.einsum("ij,ij->i", xy - ring, edges) / np.einsum("ij,ij->i", edges, edges), 0.0, 1.0)
-    feet = ring + t[:, None] * edges
-    nearest = int(np.argmin(np.linalg.norm(xy - feet, axis=1)))
-    e = edges[nearest]
-    return feet[nearest], np.array([e[1], -e[0]]) / np.linalg.norm(e)
-
-
 def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray) -> np.ndarray:
     """(3,) centre of mass in the object frame, estimated from the cloud alone.
 
@@ -176,13 +178,18 @@ def _corners(xy: np.ndarray, min_turn_deg: float = 30.0) -> np.ndarray:
     return ring[sharp] if np.any(sharp) else ring
 
 
-def _spaced(indices: np.ndarray, points: np.ndarray, spacing: float) -> list[int]:
-    """Greedy subset of ``indices`` whose points are at least ``spacing`` apart (deterministic order)."""
-    kept: list[int] = []
-    for i in indices:
-        if all(np.linalg.norm(points[i] - points[j]) >= spacing for j in kept):
-            kept.append(int(i))
-    return kept
+def _outline_sites(ring: np.ndarray, spacing: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Points every ``spacing`` [m] along the outline's long edges, with each edge's outward normal."""
+    sites = []
+    for a, b in zip(ring, np.roll(ring, -1, axis=0), strict=True):
+        e = b - a
+        length = float(np.linalg.norm(e))
+        if length < MIN_EDGE_LENGTH:
+            continue
+        normal = np.array([e[1], -e[0]]) / length
+        count = max(int(length / spacing), 1)
+        sites += [(a + e * (k + 0.5) / count, normal) for k in range(count)]
+    return sites
 
 
 def antipodal_pinch(
@@ -197,8 +204,11 @@ def antipodal_pinch(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """Grasp pose, contacts and inward normals (world frame) if the vertical pinch at ``center`` is valid.
 
-    With ``underside_seen`` false the lower contact is supported by the observed rim below the
-    grasp's mid-plane instead, and its surface normal is taken as straight down (a flat slab).
+    With ``underside_seen`` false (cameras above the top never see it) the lower contact is
+    inferred: the top is taken as a flat slab of the thickness measured on the rim that was seen,
+    so the lower contact lies that far below the observed upper one with its normal straight down.
+    The rim below a far edge is often unseen too; requiring it would leave only the edges facing
+    the cameras, which rarely admit a balanced set of grasps.
     """
     if thickness >= gripper.stroke:
         return None
@@ -208,9 +218,6 @@ def antipodal_pinch(
     cone = np.cos(np.arctan(friction))
     for contact, sign in zip(contacts, (1.0, -1.0), strict=True):
         if sign < 0 and not underside_seen:
-            rim = (points[:, 2] < center[2]) & (points[:, 2] > contact[2] - 0.005)
-            if not np.any(rim & (np.linalg.norm(points[:, :2] - contact[:2], axis=1) < RIM_SUPPORT_RADIUS)):
-                return None
             inward.append(np.array([0.0, 0.0, 1.0]))
             continue
         near = np.linalg.norm(points - contact, axis=1) < CONTACT_SUPPORT_RADIUS
@@ -228,16 +235,3 @@ def antipodal_pinch(
     if gripper.collides(local):
         return None
     return T_w_g, contacts, np.array(inward)
-
-
-def _farthest_points(centers: np.ndarray, count: int) -> list[int]:
-    """Farthest-point order over grasp centres, starting from the one farthest from their mean."""
-    if len(centers) == 0:
-        return []
-    chosen = [int(np.argmax(np.linalg.norm(centers - centers.mean(axis=0), axis=1)))]
-    distance = np.linalg.norm(centers - centers[chosen[0]], axis=1)
-    while len(chosen) < min(count, len(centers)):
-        nxt = int(np.argmax(distance))
-        chosen.append(nxt)
-        distance = np.minimum(distance, np.linalg.norm(centers - centers[nxt], axis=1))
-    return chosen
