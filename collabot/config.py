@@ -124,7 +124,7 @@ class GraspOptions(StrictModel):
     """Analytic edge-grasp candidates and their balance refinement."""
 
     edge_spacing_m: PositiveFloat = 0.05
-    finger_depth_m: PositiveFloat = 0.02  # how far the fingertips reach in from the edge
+    finger_depth_m: PositiveFloat = 0.015  # how far the fingertips reach in from the edge
     friction: PositiveFloat = 0.5  # μ for the friction-cone check
 
 
