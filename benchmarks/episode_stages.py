@@ -15,6 +15,8 @@ from collabot.episode import run_episode
 from collabot.result import STAGES
 from collabot.scene import episode_seed
 
+PARTS = {"capture", "segment", "fuse"}  # inside "perception"
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -27,14 +29,15 @@ def main() -> None:
     task = config.tasks[0].task
     seed = args.seed if args.seed is not None else episode_seed(config.seed, 0, 0)
     runs = [run_episode(task, config.stages, seed) for _ in range(args.repeat)]
-    total = statistics.median(sum(r.timings.values()) for r in runs)
+    total = statistics.median(sum(v for k, v in r.timings.items() if k not in PARTS) for r in runs)
     print(f"TABLE-2 episode, seed {seed}, {args.repeat} run(s), success: {[r.success for r in runs]}")
     print(f"{'stage':<12}{'median [s]':>12}{'share':>8}")
     for stage in STAGES:
         values = [r.timings[stage] for r in runs if stage in r.timings]
         if values:
             median = statistics.median(values)
-            print(f"{stage:<12}{median:>12.3f}{median / total:>8.1%}")
+            name = f"  {stage}" if stage in PARTS else stage
+            print(f"{name:<12}{median:>12.3f}{median / total:>8.1%}")
     print(f"{'total':<12}{total:>12.3f}")
     sim = statistics.median(r.sim_time_s for r in runs)
     rollout = statistics.median(r.timings["rollout"] for r in runs)

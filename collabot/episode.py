@@ -61,11 +61,12 @@ class PlannedMotion:
     model_s: float
 
 
-def make_env(scene: Scene, robot: RobotSpecConfig, sim: SimOptions, renderer: bool = False) -> CollaborativeCarryEnv:
-    """A freshly reset environment of the scene."""
+def make_env(scene: Scene, robot: RobotSpecConfig, sim: SimOptions) -> CollaborativeCarryEnv:
+    """A freshly reset environment of the scene (cameras and video render with their own
+    ``mujoco.Renderer``, so robosuite's offscreen renderer is never built)."""
     env = CollaborativeCarryEnv(scene.object, scene.T_w_init, scene.base_poses, arm=robot.arm, base=robot.base,
                                 gripper=robot.gripper, torso_height=robot.torso_height_m, timestep=sim.timestep_s,
-                                noslip_iterations=sim.noslip_iterations, renderer=renderer)
+                                noslip_iterations=sim.noslip_iterations)
     env.reset()
     return env
 
@@ -86,7 +87,7 @@ def perceive(scene: Scene, robot: RobotSpecConfig, options: PerceptionOptions, s
         cloud = sample_object_cloud(scene.object, scene.T_w_init, options.num_points, options.noise_std_m, rng)
     else:
         surface = sample_object_cloud(scene.object, scene.T_w_init, 20000, 0.0, rng).points
-        cloud, report = perceive_from_cameras(make_env(scene, robot, sim, renderer=True), scene.T_w_init,
+        cloud, report = perceive_from_cameras(make_env(scene, robot, sim), scene.T_w_init,
                                               scene.object.category, options.segmenter, options.seem_checkpoint,
                                               options.image_width, options.image_height, options.fovy_deg, surface)
     if len(cloud.points) == 0:
@@ -143,7 +144,7 @@ def plan(scene: Scene, grasps: list[GraspPose], selection: Selection, robot: Rob
 def simulate(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: SimOptions,
              video: Path | None = None) -> RolloutRecord:
     """robosuite physics rollout of the plan, optionally recording a video."""
-    env = make_env(scene, robot, sim, renderer=video is not None)
+    env = make_env(scene, robot, sim)
     if video is None:
         return rollout(env, motion.plan.trajectory)
     from collabot.sim.video import VideoRecorder

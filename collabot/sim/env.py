@@ -88,7 +88,6 @@ class CollaborativeCarryEnv(ManipulationEnv):
         timestep: physics step [s].
         noslip_iterations: MuJoCo no-slip solver passes (cuts grasp creep, NOTES.md).
         torso_height: height [m] the base's lift column is set to and held at.
-        renderer: build an offscreen renderer (for cameras and video).
     """
 
     def __init__(
@@ -102,7 +101,6 @@ class CollaborativeCarryEnv(ManipulationEnv):
         timestep: float = 0.002,
         noslip_iterations: int = 10,
         torso_height: float = 0.0,
-        renderer: bool = False,
     ) -> None:
         import robosuite.macros as macros
 
@@ -120,7 +118,7 @@ class CollaborativeCarryEnv(ManipulationEnv):
             base_types=[base] * num,
             use_camera_obs=False,
             has_renderer=False,
-            has_offscreen_renderer=renderer,
+            has_offscreen_renderer=False,
             hard_reset=False,
             ignore_done=True,
             control_freq=20,
