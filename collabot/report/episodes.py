@@ -47,22 +47,28 @@ def perception_table(results: Sequence[EpisodeResult]) -> pd.DataFrame:
     return grouped.rename(columns=columns).reset_index()
 
 
+SUCCESS_FOOTER = ("Success = final pose within tolerance, never dropped or slipped, closed chain held, no harmful "
+                  "contact, level while carried (checks and order: PROTOCOL.md). One row per episode: `episodes.csv`.")
+PERCEPTION_FOOTER = ("IoU against the simulator's instance masks; accuracy = mean distance of the fused cloud to the "
+                     "true surface, Chamfer = mean of accuracy and completeness, coverage = share of the true surface "
+                     "within 1 cm of the cloud (the unseen underside counts as uncovered). "
+                     "Empty for `mesh` perception.")
+
+
+def _write_markdown(path: Path, heading: str, table: pd.DataFrame, footer: str, floatfmt: str) -> Path:
+    text = f"# {heading}\n\n{table.to_markdown(index=False, floatfmt=floatfmt)}\n\n{footer}\n"
+    return atomic_write_text(path, text)
+
+
 def write_episode_report(results: Sequence[EpisodeResult], folder: Path, title: str) -> list[Path]:
     """Write ``episodes.csv``, ``success.md`` and ``perception.md`` into ``folder`` (atomically)."""
     folder = Path(folder)
     buffer = io.StringIO()
     episodes_frame(results).to_csv(buffer, index=False)
-    csv_path = atomic_write_text(folder / "episodes.csv", buffer.getvalue())
-    table = success_table(results).to_markdown(index=False, floatfmt=".2f")
-    text = (f"# {title}: success per task\n\n{table}\n\n"
-            "Success = final pose within tolerance, never dropped or slipped, closed chain held, no harmful "
-            "contact, level while carried (checks and order: PROTOCOL.md). One row per episode: "
-            "`episodes.csv`.\n")
-    md_path = atomic_write_text(folder / "success.md", text)
-    perception = perception_table(results).to_markdown(index=False, floatfmt=".4f")
-    perception_text = (f"# {title}: perception\n\n{perception}\n\nIoU against the simulator's instance masks; "
-                       "accuracy = mean distance of the fused cloud to the true surface, Chamfer = mean of accuracy "
-                       "and completeness, coverage = share of the true surface within 1 cm of the cloud (the unseen "
-                       "underside counts as uncovered). Empty for `mesh` perception.\n")
-    perception_path = atomic_write_text(folder / "perception.md", perception_text)
-    return [csv_path, md_path, perception_path]
+    return [
+        atomic_write_text(folder / "episodes.csv", buffer.getvalue()),
+        _write_markdown(folder / "success.md", f"{title}: success per task", success_table(results),
+                        SUCCESS_FOOTER, ".2f"),
+        _write_markdown(folder / "perception.md", f"{title}: perception", perception_table(results),
+                        PERCEPTION_FOOTER, ".4f"),
+    ]
