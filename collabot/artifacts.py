@@ -100,11 +100,6 @@ def _decode(hint: Any, data: Any) -> Any:
     return data
 
 
-def write_json(path: Path, value: Any) -> Path:
-    """Serialise ``value`` (dataclass or plain data) to canonical JSON, atomically."""
-    return atomic_write_text(path, json.dumps(to_jsonable(value), sort_keys=True, indent=1))
-
-
 def read_json(path: Path, cls: type[T] | None = None) -> T | Any:
     """Read a JSON artifact, optionally decoding it into ``cls``."""
     try:

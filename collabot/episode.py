@@ -73,9 +73,11 @@ def make_env(scene: Scene, robot: RobotSpecConfig, sim: SimOptions) -> Collabora
 
 @dataclass(frozen=True)
 class Perception:
-    """The object cloud and, for camera perception, its timings and quality figures."""
+    """The object cloud, the centre of mass estimated from it (object frame [m]; what every later
+    stage uses) and, for camera perception, its timings and quality figures."""
 
     cloud: PointCloud
+    center_of_mass_o: np.ndarray
     report: PerceptionReport | None
 
 
@@ -100,7 +102,7 @@ def perceive(scene: Scene, robot: RobotSpecConfig, options: PerceptionOptions, s
         raise StageFailure("perception", "no object top found in the cloud") from None
     if np.linalg.norm(estimate[:2] - scene.object.center_of_mass[:2]) > PERCEPTION_TOLERANCE_M:
         raise StageFailure("perception", "the perceived object centre is more than 10 cm off the object's")
-    return Perception(cloud, report)
+    return Perception(cloud, estimate, report)
 
 
 def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, count: int) -> list[Candidate]:
@@ -109,20 +111,18 @@ def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, c
                                     options.finger_depth_m, options.friction)
 
 
-def choose_grasps(scene: Scene, cloud: PointCloud, candidates: list[Candidate], options: SelectionOptions) -> Selection:
-    """N labels from the configured selector (centre of mass estimated from the cloud, not read from the simulator)."""
+def choose_grasps(scene: Scene, com_o: np.ndarray, candidates: list[Candidate], options: SelectionOptions) -> Selection:
+    """N labels from the configured selector, with the perceived (not the simulator's) centre of mass."""
     rng = np.random.default_rng([scene.seed, 2])
-    com = estimate_center_of_mass(cloud, scene.T_w_init)
-    return select_grasps(options.selector, candidates, scene.num_robots, com, rng)
+    return select_grasps(options.selector, candidates, scene.num_robots, com_o, rng)
 
 
-def refine(scene: Scene, cloud: PointCloud, candidates: list[Candidate], selection: Selection,
+def refine(scene: Scene, cloud: PointCloud, com_o: np.ndarray, candidates: list[Candidate], selection: Selection,
            options: GraspOptions) -> list[GraspPose]:
     """The selected candidates' grasps, slid along their edges to balance the object."""
     by_label = {c.label: c for c in candidates}
     grasps = [by_label[label].grasp for label in selection.labels]
-    com = estimate_center_of_mass(cloud, scene.T_w_init)
-    return refine_for_balance(grasps, cloud, scene.T_w_init, com, ROBOTIQ_2F85, options.friction)
+    return refine_for_balance(grasps, cloud, scene.T_w_init, com_o, ROBOTIQ_2F85, options.friction)
 
 
 def plan(scene: Scene, grasps: list[GraspPose], selection: Selection, robot: RobotSpecConfig,
@@ -176,9 +176,10 @@ def run_episode(
         partial["perception"] = perception
         candidates = timed("candidates", propose_candidates, scene, cloud, stages.grasping, task.num_candidates)
         partial["num_candidates"] = len(candidates)
-        selection = timed("selection", choose_grasps, scene, cloud, candidates, stages.selection)
+        com_o = perception.center_of_mass_o
+        selection = timed("selection", choose_grasps, scene, com_o, candidates, stages.selection)
         partial["selected_labels"] = " ".join(map(str, selection.labels))
-        grasps = timed("refine", refine, scene, cloud, candidates, selection, stages.grasping)
+        grasps = timed("refine", refine, scene, cloud, com_o, candidates, selection, stages.grasping)
         partial["grasps"] = grasps
         motion = timed("plan", plan, scene, grasps, selection, task.robot, stages.planning, stages.sim)
         record = timed("rollout", simulate, scene, motion, task.robot, stages.sim, video)

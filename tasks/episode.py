@@ -24,7 +24,7 @@ from collabot.sim.rollout import RolloutRecord
 from tasks.store import StageCache, load, pass_failure, run_stage
 
 STAGE_VERSIONS = {
-    "scene": "1", "perception": "2", "candidates": "2", "selection": "2", "refine": "2", "motion": "2",
+    "scene": "1", "perception": "3", "candidates": "2", "selection": "3", "refine": "3", "motion": "2",
     "rollout": "1", "result": "3",
 }
 
@@ -67,7 +67,8 @@ def select_grasps(scene_path: str, cloud_path: str, candidates_path: str, option
     scene, perception = load(scene_path, Scene), load(cloud_path, episode.Perception)
     candidates = load(candidates_path, list[Candidate])
     return pass_failure("selection", scene, perception, candidates) or run_stage(
-        "selection", lambda: episode.choose_grasps(scene.value, perception.value.cloud, candidates.value, options))
+        "selection", lambda: episode.choose_grasps(scene.value, perception.value.center_of_mass_o, candidates.value,
+                                                   options))
 
 
 @_stage_task("refine", "refine-grasps")
@@ -77,8 +78,8 @@ def refine_grasps(scene_path: str, cloud_path: str, candidates_path: str, select
     scene, perception = load(scene_path, Scene), load(cloud_path, episode.Perception)
     candidates, selection = load(candidates_path, list[Candidate]), load(selection_path, Selection)
     return pass_failure("refine", scene, perception, candidates, selection) or run_stage(
-        "refine", lambda: episode.refine(scene.value, perception.value.cloud, candidates.value, selection.value,
-                                         options))
+        "refine", lambda: episode.refine(scene.value, perception.value.cloud, perception.value.center_of_mass_o,
+                                         candidates.value, selection.value, options))
 
 
 @_stage_task("motion", "plan-motion")

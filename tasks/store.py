@@ -21,7 +21,7 @@ from prefect.cache_policies import CachePolicy
 from prefect.context import TaskRunContext
 from pydantic import BaseModel
 
-from collabot.artifacts import atomic_write_bytes, file_digest, from_jsonable, to_jsonable
+from collabot.artifacts import atomic_write_bytes, file_digest, from_jsonable, read_json, to_jsonable
 from collabot.errors import StageFailure
 
 T = TypeVar("T")
@@ -63,7 +63,7 @@ def pass_failure(stage: str, *inputs: Loaded) -> str | None:
 
 def load(path: str, cls: Any) -> Loaded:
     """Read an artifact, decoding its value into ``cls`` (a dataclass or a typing hint)."""
-    record = json.loads(Path(path).read_text())
+    record = read_json(Path(path))
     if "failure" in record:
         failure = StageFailure(record["failure"]["category"], record["failure"]["reason"])
         return Loaded(None, failure, record["seconds"])

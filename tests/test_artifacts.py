@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 
-from collabot.artifacts import atomic_write_text, from_jsonable, read_json, to_jsonable, write_json
+from collabot.artifacts import atomic_write_text, from_jsonable, read_json, to_jsonable
 from collabot.errors import ArtifactError
 from collabot.scene import Scene
 
 
 def test_scene_round_trips_through_json(tmp_path, scene):
-    path = write_json(tmp_path / "scene.json", scene)
+    path = atomic_write_text(tmp_path / "scene.json", json.dumps(to_jsonable(scene)))
     back = read_json(path, Scene)
     assert back.object.id == scene.object.id
     np.testing.assert_array_equal(back.base_poses, scene.base_poses)

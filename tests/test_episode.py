@@ -49,10 +49,11 @@ def test_episode_lifts_and_carries_the_table_by_friction(smoke):
 def test_planning_is_deterministic(smoke):
     task, stages = smoke.tasks[0].task, smoke.stages
     scene = sample_scene(task, episode_seed(smoke.seed, 0, 2))
-    cloud = episode.perceive(scene, task.robot, stages.perception, stages.sim).cloud
+    perception = episode.perceive(scene, task.robot, stages.perception, stages.sim)
+    cloud = perception.cloud
     candidates = episode.propose_candidates(scene, cloud, stages.grasping, task.num_candidates)
-    selection = episode.choose_grasps(scene, cloud, candidates, stages.selection)
-    grasps = episode.refine(scene, cloud, candidates, selection, stages.grasping)
+    selection = episode.choose_grasps(scene, perception.center_of_mass_o, candidates, stages.selection)
+    grasps = episode.refine(scene, cloud, perception.center_of_mass_o, candidates, selection, stages.grasping)
     plans = [episode.plan(scene, grasps, selection, task.robot, stages.planning, stages.sim) for _ in range(2)]
     np.testing.assert_array_equal(plans[0].plan.trajectory.q, plans[1].plan.trajectory.q)
     assert plans[0].plan.closed_chain_position_error < 1e-3

@@ -55,7 +55,7 @@ def generate_edge_candidates(
         StageFailure: ``local_grasp`` when no top slab can be found in the cloud.
     """
     points, normals = cloud.points, cloud.normals
-    z_top, z_bottom, underside_seen = _top_slab(points, normals)
+    z_top, z_bottom, underside_seen = top_slab(points, normals)
     thickness = z_top - z_bottom
     mid = 0.5 * (z_top + z_bottom)
     top_xy = _top_points(points, normals, z_top)
@@ -100,7 +100,7 @@ def _views_seeing(cloud: PointCloud, spots: np.ndarray, radius: float = 0.03) ->
     return [{int(cloud.view_ids[j]) for j in tree.query_ball_point(spot, radius)} for spot in spots]
 
 
-def _top_slab(points: np.ndarray, normals: np.ndarray) -> tuple[float, float, bool]:
+def top_slab(points: np.ndarray, normals: np.ndarray) -> tuple[float, float, bool]:
     """Heights [m] of the top's upper and lower faces, and whether the lower face was observed.
 
     Cameras above the top never see its underside; then the lower face is where the rim (the
@@ -150,7 +150,7 @@ def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray) -> np.ndarray:
     selectors use this, not the simulator's true value.
     """
     points, normals = cloud.points, cloud.normals
-    z_top, _, _ = _top_slab(points, normals)
+    z_top, _, _ = top_slab(points, normals)
     ring = (top_xy := _top_points(points, normals, z_top))[ConvexHull(top_xy).vertices]
     best_area, center = np.inf, ring.mean(axis=0)
     for a, b in zip(ring, np.roll(ring, -1, axis=0), strict=True):

@@ -14,7 +14,7 @@ import itertools
 
 import numpy as np
 
-from collabot.grasping.candidates import antipodal_pinch
+from collabot.grasping.candidates import antipodal_pinch, top_slab
 from collabot.grasping.grasp import GraspPose
 from collabot.grasping.gripper import GripperModel
 from collabot.grasping.selectors import hull_distance
@@ -37,7 +37,8 @@ def refine_for_balance(
     shifted pinch is invalid keep their original pose.
     """
     offsets = np.arange(-search, search + 1e-9, step)
-    options = [_shifted_options(g, offsets, cloud, T_w_o, gripper, friction) for g in grasps]
+    _, _, underside_seen = top_slab(cloud.points, cloud.normals)  # the same slab inference as the candidates
+    options = [_shifted_options(g, offsets, cloud, T_w_o, gripper, friction, underside_seen) for g in grasps]
     best = list(grasps)
     best_cost = _cost(best, com_o, 0.0)
     for combo in itertools.product(*options) if len(grasps) <= 3 else []:
@@ -55,7 +56,7 @@ def _cost(grasps: list[GraspPose], com_o: np.ndarray, total_shift: float) -> flo
 
 def _shifted_options(
     grasp: GraspPose, offsets: np.ndarray, cloud: PointCloud, T_w_o: np.ndarray, gripper: GripperModel,
-    friction: float,
+    friction: float, underside_seen: bool,
 ) -> list[tuple[GraspPose, float]]:
     """Valid shifted copies of ``grasp`` along its edge (gripper z axis), with their shifts."""
     T_o_w = np.linalg.inv(T_w_o)
@@ -70,7 +71,6 @@ def _shifted_options(
             continue
         center_w = T_w_o @ np.r_[grasp.T_o_g[:3, 3] + s * tangent, 1.0]
         approach_w = T_w_o[:3, :3] @ grasp.approach
-        underside_seen = int(np.count_nonzero(cloud.normals[:, 2] < -0.9)) >= 10
         pinch = antipodal_pinch(center_w[:3], approach_w, cloud.points, cloud.normals, grasp.width, gripper, friction,
                                 underside_seen=underside_seen)
         if pinch is None:
