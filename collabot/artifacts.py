@@ -48,8 +48,12 @@ def atomic_write_text(path: Path, text: str) -> Path:
 
 def file_digest(path: Path) -> str:
     """SHA-256 of a file's bytes."""
+    digest = hashlib.sha256()
     try:
-        return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+        with open(path, "rb") as handle:
+            while chunk := handle.read(1 << 22):  # streamed: shards can be gigabytes
+                digest.update(chunk)
+        return digest.hexdigest()
     except FileNotFoundError:
         raise ArtifactError(f"{path}: artifact not found") from None
 

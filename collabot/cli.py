@@ -32,10 +32,12 @@ def _prepare_prefect() -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from collabot.config import load_experiment
+    from collabot.config import DatasetConfig, load_run_config
 
-    config = load_experiment(Path(args.experiment), args.set)
+    config = load_run_config(Path(args.experiment), args.set)
     _prepare_prefect()
+    if isinstance(config, DatasetConfig):
+        return _run_dataset(config)
     from collabot.report import success_table
     from flows.experiment import run_experiment
 
@@ -46,6 +48,24 @@ def cmd_run(args: argparse.Namespace) -> int:
     if outcome.computed == 0:
         print("nothing recomputed: every task result came from the cache")
     print("report: " + ", ".join(outcome.report_files))
+    return 0
+
+
+def _run_dataset(config) -> int:
+    from prefect.task_runners import ThreadPoolTaskRunner
+
+    from flows.dataset import build_dataset
+
+    runner = ThreadPoolTaskRunner(max_workers=config.max_workers)
+    outcome = build_dataset.with_options(task_runner=runner)(config)
+    counts = outcome.counts
+    print(f"dataset {config.name}: {counts['objects']} objects ({counts['skipped']} skipped), "
+          f"{counts['samples']} samples ({counts['train_samples']} train / {counts['test_samples']} test)")
+    states = ", ".join(f"{count} {name.lower()}" for name, count in sorted(outcome.task_states.items()))
+    print(f"task runs: {states}")
+    if outcome.computed == 0:
+        print("nothing recomputed: every task result came from the cache")
+    print(f"manifest: {outcome.manifest}")
     return 0
 
 
@@ -78,7 +98,7 @@ def cmd_doctor(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="collabot", description=__doc__.splitlines()[0])
     commands = parser.add_subparsers(dest="command", required=True)
-    run = commands.add_parser("run", help="run an experiment YAML under Prefect (cached) and write its report")
+    run = commands.add_parser("run", help="run an experiment or dataset YAML under Prefect (cached)")
     run.add_argument("experiment")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a config value, e.g. tasks.0.episodes=1 (repeatable)")

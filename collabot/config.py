@@ -194,6 +194,79 @@ class ExperimentConfig(StrictModel):
         return Path(self.report_dir or f"reports/{self.name}")
 
 
+class FamilyEntry(StrictModel):
+    """How many objects of one procedural family, and any parameter ranges that differ from its defaults."""
+
+    count: Annotated[int, Field(ge=0)] = 1
+    ranges: dict[str, tuple[float, float]] = Field(default_factory=dict)
+
+
+class ShapeNetSource(StrictModel):
+    """Meshes a user has on disk (ShapeNetCore / ShapeNetSem / a flat folder), DA²-normalised."""
+
+    root: str
+    limit: Annotated[int, Field(ge=1)] | None = None
+
+
+class ObjectSources(StrictModel):
+    """Where the dataset's objects come from: procedural families and optionally local meshes."""
+
+    families: dict[str, FamilyEntry] = Field(default_factory=dict)
+    shapenet: ShapeNetSource | None = None
+
+
+class AnnotationOptions(StrictModel):
+    """Antipodal two-finger grasp annotation on an object's mesh (Robotiq 2F-85)."""
+
+    friction: PositiveFloat = 0.5  # μ of the friction-cone check
+    surface_samples: Annotated[int, Field(ge=10)] = 3000  # first contacts drawn on the surface
+    cone_fraction: Annotated[float, Field(gt=0, le=1)] = 0.8  # ray directions within this share of the cone
+    approach_angles: Annotated[int, Field(ge=1)] = 12  # approach directions tried about the closing axis
+    min_width_m: PositiveFloat = 0.004
+    width_margin_m: NonNegativeFloat = 0.005  # widths up to stroke − margin
+    collision_spacing_m: PositiveFloat = 0.005  # spacing of the surface points the gripper is checked against
+    max_grasps: Annotated[int, Field(ge=1)] = 400
+    pairs: Annotated[int, Field(ge=0)] = 64  # dual grasps scored per object
+    min_pair_distance_m: NonNegativeFloat = 0.3
+    default_mass_kg: PositiveFloat = 10.0  # for meshes without a known mass (weight scales f_max only)
+
+
+class SampleOptions(StrictModel):
+    """Local samples, paper Eq. (3): a virtual RGB-D view per random rotation and crops around grasps."""
+
+    views_per_object: Annotated[int, Field(ge=1)] = 10
+    samples_per_view: Annotated[int, Field(ge=1)] = 12
+    image_width: Annotated[int, Field(ge=16)] = 640
+    image_height: Annotated[int, Field(ge=16)] = 480
+    fovy_deg: Annotated[float, Field(gt=10, lt=150)] = 60.0
+    depth_noise_m: NonNegativeFloat = 0.0
+    crop_half_size_m: PositiveFloat = 0.1  # r of Eq. (3): the crop is the cube ‖x − p‖∞ < r
+    reference_offset_m: NonNegativeFloat = 0.02  # p = contact + U(−δ, δ)³
+    visibility_distance_m: PositiveFloat = 0.01  # a contact is seen when a view point lies this close
+    min_visible_contacts: Annotated[int, Field(ge=1, le=2)] = 1
+    num_points: Annotated[int, Field(ge=16)] = 2048
+    min_crop_points: Annotated[int, Field(ge=1)] = 64
+
+
+class DatasetConfig(StrictModel):
+    """Root config of a dataset run (``kind: dataset``): objects, annotation, samples, storage."""
+
+    kind: Literal["dataset"] = "dataset"
+    name: str
+    seed: Annotated[int, Field(ge=0)] = 0
+    objects: ObjectSources
+    annotation: AnnotationOptions = AnnotationOptions()
+    samples: SampleOptions = SampleOptions()
+    train_fraction: Annotated[float, Field(gt=0, lt=1)] = 0.7
+    shard_size: Annotated[int, Field(ge=1)] = 4096
+    output_dir: str = Field(default="", description="defaults to datasets/<name>")
+    max_workers: Annotated[int, Field(ge=1)] = 2  # threads of the task runner
+
+    @property
+    def output_path(self) -> Path:
+        return Path(self.output_dir or f"datasets/{self.name}")
+
+
 def read_yaml(path: Path) -> dict:
     """Read a YAML mapping, naming the file in every error."""
     if not path.is_file():
@@ -280,6 +353,17 @@ def load_experiment(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> 
         keys, value = parse_override(text)
         apply_override(data, keys, value)
     return validate(ExperimentConfig, data, str(path))  # type: ignore[return-value]
+
+
+def load_run_config(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> ExperimentConfig | DatasetConfig:
+    """Load what ``collabot run`` was given: a dataset config (``kind: dataset``) or an experiment."""
+    data = read_yaml(path)
+    if data.get("kind") == "dataset":
+        for text in overrides:
+            keys, value = parse_override(text)
+            apply_override(data, keys, value)
+        return validate(DatasetConfig, data, str(path))  # type: ignore[return-value]
+    return load_experiment(path, overrides)
 
 
 def _resolve(reference: str, folder: Path) -> Path:

@@ -70,6 +70,14 @@ def load(path: str, cls: Any) -> Loaded:
     return Loaded(from_jsonable(cls, record["value"]), None, record["seconds"])
 
 
+def write_blob(stage: str, data: bytes, suffix: str) -> str:
+    """Store binary output (npz, h5, ply) content-addressed as ``<store>/<stage>/<digest><suffix>``."""
+    path = store_root() / stage / f"{hashlib.sha256(data).hexdigest()[:20]}{suffix}"
+    if not path.exists():
+        atomic_write_bytes(path, data)
+    return str(path)
+
+
 def _write(stage: str, record: dict) -> str:
     data = json.dumps(record, sort_keys=True).encode()
     path = store_root() / stage / f"{hashlib.sha256(data).hexdigest()[:20]}.json"
@@ -100,7 +108,9 @@ class StageCache(CachePolicy):
 def _canonical(value: Any) -> Any:
     if isinstance(value, BaseModel):
         return value.model_dump(mode="json")
-    if isinstance(value, str) and value.endswith(".json") and Path(value).is_file() and \
+    if isinstance(value, str) and Path(value).is_absolute() and Path(value).is_file() and \
             Path(value).resolve().is_relative_to(store_root()):
         return {"artifact": file_digest(Path(value))}
+    if isinstance(value, list | tuple):
+        return [_canonical(item) for item in value]
     return value

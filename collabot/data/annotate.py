@@ -1,0 +1,263 @@
+"""Antipodal two-finger grasp annotation on a mesh (the DA²-style labels LoGNet learns from).
+
+A first contact is drawn on the surface (area-weighted); a ray from it, inside the friction cone
+around the inward normal, finds the opposite surface where it leaves the object. The pair is an
+antipodal grasp when the width fits the Robotiq 2F-85 stroke and the exit normal also lies
+within the cone. Each pair is then tried with several approach directions about its closing
+axis; an approach is kept only if no surface point lies inside the open gripper's boxes or in
+the space the fingers sweep while closing. Dual grasps (pairs of grasps far apart) are scored
+with ω, MSV and f_max from first principles.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import open3d as o3d
+import trimesh
+from scipy.spatial import cKDTree
+
+from collabot.config import AnnotationOptions
+from collabot.data.grasp_set import GraspSet
+from collabot.errors import StageFailure
+from collabot.grasping.gripper import ROBOTIQ_2F85, GripperModel
+from collabot.grasping.metrics import GRAVITY, contact_forces, grasp_matrix, min_singular_value, omega
+
+_RAY_EPSILON = 1e-5
+_CONTACT_TOLERANCE = 0.002  # surface points this close to a contact plane belong to the grasped face
+
+
+def sample_surface(mesh: trimesh.Trimesh, count: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """``count`` area-weighted surface points (count, 3) and their outward face normals (count, 3)."""
+    areas = mesh.area_faces
+    faces = rng.choice(len(areas), size=count, p=areas / areas.sum())
+    u, v = rng.random(count), rng.random(count)
+    flip = u + v > 1.0
+    u[flip], v[flip] = 1.0 - u[flip], 1.0 - v[flip]
+    corners = mesh.triangles[faces]
+    points = corners[:, 0] + u[:, None] * (corners[:, 1] - corners[:, 0]) + v[:, None] * (corners[:, 2] - corners[:, 0])
+    return points, mesh.face_normals[faces]
+
+
+def raycasting_scene(mesh: trimesh.Trimesh) -> o3d.t.geometry.RaycastingScene:
+    """An open3d ray-casting scene of the mesh (used for antipodal rays and virtual depth views)."""
+    scene = o3d.t.geometry.RaycastingScene()
+    scene.add_triangles(o3d.core.Tensor(np.asarray(mesh.vertices, dtype=np.float32)),
+                        o3d.core.Tensor(np.asarray(mesh.faces, dtype=np.uint32)))
+    return scene
+
+
+def _plane_basis(axes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Two unit vectors (m, 3) spanning the plane perpendicular to each unit axis, right-handed with it."""
+    helper = np.where(np.abs(axes[:, :1]) < 0.9, np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, 1.0, 0.0]]))
+    first = np.cross(axes, helper)
+    first /= np.linalg.norm(first, axis=1, keepdims=True)
+    return first, np.cross(axes, first)
+
+
+def _directions_in_cone(axes: np.ndarray, half_angle: float, rng: np.random.Generator) -> np.ndarray:
+    """Unit directions drawn uniformly on the spherical cap of ``half_angle`` around each axis (m, 3)."""
+    m = len(axes)
+    cos_theta = 1.0 - rng.random(m) * (1.0 - np.cos(half_angle))
+    sin_theta = np.sqrt(np.clip(1.0 - cos_theta**2, 0.0, None))
+    phi = rng.random(m) * 2.0 * np.pi
+    t1, t2 = _plane_basis(axes)
+    return cos_theta[:, None] * axes + sin_theta[:, None] * (np.cos(phi)[:, None] * t1 + np.sin(phi)[:, None] * t2)
+
+
+def antipodal_pairs(mesh: trimesh.Trimesh, scene: o3d.t.geometry.RaycastingScene, options: AnnotationOptions,
+                    gripper: GripperModel, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """Contact pairs (m, 2, 3) and inward normals (m, 2, 3) that pass the width and friction-cone tests."""
+    points, outward = sample_surface(mesh, options.surface_samples, rng)
+    inward = -outward
+    half_angle = np.arctan(options.friction)
+    directions = _directions_in_cone(inward, options.cone_fraction * half_angle, rng)
+    rays = np.hstack([points + _RAY_EPSILON * directions, directions]).astype(np.float32)
+    hit = scene.cast_rays(o3d.core.Tensor(rays))
+    distance = hit["t_hit"].numpy().astype(float) + _RAY_EPSILON
+    exit_outward = hit["primitive_normals"].numpy().astype(float)
+    finite = np.isfinite(distance)
+    width_ok = finite & (distance >= options.min_width_m) & (distance <= gripper.stroke - options.width_margin_m)
+    cos_limit = np.cos(half_angle)
+    # The ray must leave the solid (exit face points along it) within the cone at the far contact.
+    cone_ok = np.einsum("ij,ij->i", directions, exit_outward) >= cos_limit
+    keep = width_ok & cone_ok
+    far = points[keep] + distance[keep, None] * directions[keep]
+    contacts = np.stack([points[keep], far], axis=1)
+    normals = np.stack([inward[keep], -exit_outward[keep]], axis=1)
+    return contacts, normals
+
+
+def _finger_regions(gripper: GripperModel, half_width: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The two open fingers plus their sweeps from the open stroke down to the contacts."""
+    fingers = gripper.boxes()[:2]
+    lower_x, upper_x = -gripper.finger_length, gripper.finger_tip_extent
+    z = gripper.finger_half_depth
+    inner = half_width + _CONTACT_TOLERANCE
+    if inner >= gripper.stroke / 2:
+        return fingers
+    return [*fingers,
+            (np.array([lower_x, inner, -z]), np.array([upper_x, gripper.stroke / 2, z])),
+            (np.array([lower_x, -gripper.stroke / 2, -z]), np.array([upper_x, -inner, z]))]
+
+
+def _inflate(regions: list[tuple[np.ndarray, np.ndarray]], margin: float,
+             axes: tuple[int, ...] = (0, 1, 2)) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Boxes grown by ``margin`` along ``axes`` (gripper frame)."""
+    grow = np.zeros(3)
+    grow[list(axes)] = margin
+    return [(lower - grow, upper + grow) for lower, upper in regions]
+
+
+def _reach(regions: list[tuple[np.ndarray, np.ndarray]]) -> float:
+    corners = np.array([corner for box in regions for corner in box])
+    return float(np.max(np.linalg.norm(corners, axis=1)))
+
+
+def _blocked(rel: np.ndarray, frame: tuple[np.ndarray, ...], cos_t: np.ndarray, sin_t: np.ndarray,
+             regions: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """(A,) whether any point (P, 3), relative to the grasp centre, lies in a region at each approach angle."""
+    y, a0, b0 = frame
+    py = rel @ y
+    slab = np.zeros(len(rel), dtype=bool)
+    for lower, upper in regions:
+        slab |= (py > lower[1]) & (py < upper[1])
+    rel, py = rel[slab], py[slab]
+    blocked = np.zeros(len(cos_t), dtype=bool)
+    if len(rel) == 0:
+        return blocked
+    xa, xb = rel @ a0, rel @ b0
+    # x = cos θ a₀ + sin θ b₀ and z = x × y = −cos θ b₀ + sin θ a₀ (a₀, b₀, y orthonormal, b₀ = y × a₀)
+    px = np.outer(xa, cos_t) + np.outer(xb, sin_t)  # (P, A)
+    pz = np.outer(xa, sin_t) - np.outer(xb, cos_t)
+    for lower, upper in regions:
+        in_y = (py > lower[1]) & (py < upper[1])
+        inside = in_y[:, None] & (px > lower[0]) & (px < upper[0]) & (pz > lower[2]) & (pz < upper[2])
+        blocked |= inside.any(axis=0)
+    return blocked
+
+
+class GripperClearance:
+    """Checks an open gripper and its closing fingers against surface points of one mesh.
+
+    The surface is sampled densely and then thinned to one point per ``spacing`` voxel, which
+    bounds the gaps between points (random sampling alone leaves holes a palm corner slips
+    through). Boxes are inflated by half the spacing (the fingers only along x and z, since along
+    y they start at the grasped faces), so a surface crossing a box between two points is still
+    caught; this errs on the side of rejecting a grasp.
+    """
+
+    def __init__(self, mesh: trimesh.Trimesh, spacing: float, gripper: GripperModel, rng: np.random.Generator):
+        self.gripper = gripper
+        self.margin = spacing / 2.0
+        dense = int(np.clip(4.0 * mesh.area / spacing**2, 8000, 1_600_000))
+        points, _ = sample_surface(mesh, dense, rng)
+        cells = np.floor(points / spacing).astype(np.int64)
+        keys = (cells[:, 0] * 73856093) ^ (cells[:, 1] * 19349663) ^ (cells[:, 2] * 83492791)  # spatial hash
+        _, first = np.unique(keys, return_index=True)
+        self.points = points[np.sort(first)]
+        self.tree = cKDTree(self.points)
+        self.palm = [gripper.boxes()[2]]
+        self.palm_reach = _reach(self.palm)
+
+    def free_angles(self, contacts: np.ndarray, num_angles: int) -> tuple[np.ndarray, np.ndarray]:
+        """For contact pairs (m, 2, 3): closing axes y (m, 3) and a (m, A) mask of collision-free approaches.
+
+        Approach at angle θ_a = 2π a / A is x = cos θ a₀ + sin θ b₀, with (a₀, b₀) = ``_plane_basis(y)``.
+        """
+        centers = contacts.mean(axis=1)
+        y = contacts[:, 0] - contacts[:, 1]
+        widths = np.linalg.norm(y, axis=1)
+        y /= widths[:, None]
+        a0, b0 = _plane_basis(y)
+        theta = 2.0 * np.pi * np.arange(num_angles) / num_angles
+        cos_t, sin_t = np.cos(theta), np.sin(theta)
+        free = np.zeros((len(contacts), num_angles), dtype=bool)
+        finger_reach = _reach(_finger_regions(self.gripper, 0.0)) + self.margin
+        near_fingers = self.tree.query_ball_point(centers, finger_reach, return_sorted=False)
+        for i in range(len(contacts)):
+            frame = (y[i], a0[i], b0[i])
+            # along y the finger boxes start at the contacts: growing them there would hit the grasped faces
+            fingers = _inflate(_finger_regions(self.gripper, widths[i] / 2), self.margin, axes=(0, 2))
+            blocked = _blocked(self.points[near_fingers[i]] - centers[i], frame, cos_t, sin_t, fingers)
+            if not blocked.all():
+                near = self.tree.query_ball_point(centers[i], self.palm_reach + self.margin, return_sorted=False)
+                blocked |= _blocked(self.points[near] - centers[i], frame, cos_t, sin_t,
+                                    _inflate(self.palm, self.margin))
+            free[i] = ~blocked
+        return y, free
+
+
+def _grasp_transforms(contacts: np.ndarray, y: np.ndarray, approach: np.ndarray) -> np.ndarray:
+    transforms = np.tile(np.eye(4), (len(contacts), 1, 1))
+    transforms[:, :3, 0] = approach
+    transforms[:, :3, 1] = y
+    transforms[:, :3, 2] = np.cross(approach, y)
+    transforms[:, :3, 3] = contacts.mean(axis=1)
+    return transforms
+
+
+def score_pairs(grasps: GraspSet, pairs: np.ndarray, center_of_mass: np.ndarray, mass: float,
+                friction: float) -> dict[str, np.ndarray]:
+    """ω, MSV and f_max (per unit weight; NaN when infeasible) of each dual grasp under gravity −z."""
+    weight = mass * GRAVITY
+    wrench = np.array([0.0, 0.0, -weight, 0.0, 0.0, 0.0])
+    scores = {"force_closure": [], "dexterity": [], "torque_optimization": []}
+    for i, j in pairs:
+        points = np.concatenate([grasps.contacts[i], grasps.contacts[j]])
+        normals = np.concatenate([grasps.normals[i], grasps.normals[j]])
+        G = grasp_matrix(points, normals, center_of_mass)
+        forces, _ = contact_forces(G, wrench, friction)
+        f_max = np.nan if forces is None else float(np.max(np.linalg.norm(forces.reshape(-1, 3), axis=1)) / weight)
+        scores["force_closure"].append(omega(G))
+        scores["dexterity"].append(min_singular_value(G))
+        scores["torque_optimization"].append(f_max)
+    return {key: np.asarray(values, dtype=float) for key, values in scores.items()}
+
+
+def _dual_pairs(centers: np.ndarray, count: int, min_distance: float, rng: np.random.Generator) -> np.ndarray:
+    """Up to ``count`` distinct index pairs whose grasp centres lie at least ``min_distance`` apart."""
+    n = len(centers)
+    if n < 2 or count == 0:
+        return np.zeros((0, 2), dtype=np.int64)
+    i, j = np.triu_indices(n, k=1)
+    far = np.linalg.norm(centers[i] - centers[j], axis=1) >= min_distance
+    options = np.flatnonzero(far)
+    chosen = rng.choice(options, size=min(count, len(options)), replace=False) if len(options) else options
+    return np.stack([i[np.sort(chosen)], j[np.sort(chosen)]], axis=1).astype(np.int64)
+
+
+def annotate_grasps(mesh: trimesh.Trimesh, options: AnnotationOptions, rng: np.random.Generator,
+                    center_of_mass: np.ndarray | None = None, mass_kg: float | None = None,
+                    gripper: GripperModel = ROBOTIQ_2F85) -> GraspSet:
+    """Collision-free antipodal grasps on ``mesh`` and scored dual-grasp pairs.
+
+    Raises:
+        StageFailure("local_grasp"): the mesh yields no collision-free antipodal grasp.
+    """
+    scene = raycasting_scene(mesh)
+    contacts, normals = antipodal_pairs(mesh, scene, options, gripper, rng)
+    if len(contacts) == 0:
+        raise StageFailure("local_grasp", "no antipodal contact pair fits the gripper stroke and friction cone")
+    clearance = GripperClearance(mesh, options.collision_spacing_m, gripper, rng)
+    y, free = clearance.free_angles(contacts, options.approach_angles)
+    usable = np.flatnonzero(free.any(axis=1))
+    if len(usable) == 0:
+        raise StageFailure("local_grasp", "every antipodal pair collides with the gripper at every approach")
+    if len(usable) > options.max_grasps:
+        usable = np.sort(rng.choice(usable, size=options.max_grasps, replace=False))
+    theta = 2.0 * np.pi / options.approach_angles
+    angle_index = np.array([rng.choice(np.flatnonzero(free[i])) for i in usable])
+    a0, b0 = _plane_basis(y[usable])
+    approach = np.cos(theta * angle_index)[:, None] * a0 + np.sin(theta * angle_index)[:, None] * b0
+    chosen = contacts[usable]
+    grasps = GraspSet(
+        transforms=_grasp_transforms(chosen, y[usable], approach),
+        contacts=chosen,
+        normals=normals[usable],
+        widths=np.linalg.norm(chosen[:, 0] - chosen[:, 1], axis=1),
+    )
+    com = np.asarray(mesh.center_mass if mesh.is_volume else mesh.centroid, dtype=float) \
+        if center_of_mass is None else np.asarray(center_of_mass, dtype=float)
+    pairs = _dual_pairs(grasps.centers, options.pairs, options.min_pair_distance_m, rng)
+    quality = score_pairs(grasps, pairs, com, mass_kg or options.default_mass_kg, options.friction)
+    return GraspSet(grasps.transforms, grasps.contacts, grasps.normals, grasps.widths, pairs, quality)

@@ -1,0 +1,78 @@
+"""``collabot run configs/datasets/<name>.yaml``: objects → DA² grasp files → local samples → shards.
+
+Every object and every object × view is its own cached task, submitted to the task runner so
+they run in parallel; changing one family's parameters changes only that family's object
+records, so only their annotations and views are recomputed.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+from prefect import flow, get_run_logger
+from prefect.artifacts import create_progress_artifact, update_progress_artifact
+from prefect.futures import as_completed
+from prefect.task_runners import ThreadPoolTaskRunner
+
+from collabot.artifacts import file_digest
+from collabot.config import DatasetConfig
+from collabot.data.shards import read_manifest
+from collabot.objects import family_ranges
+from collabot.objects.shapenet import find_meshes
+from tasks.dataset import annotate_object, assemble_dataset, import_mesh, make_object, sample_object_view
+
+
+@dataclass(frozen=True)
+class DatasetOutcome:
+    """The manifest written and how many task runs were computed versus read from the cache."""
+
+    manifest: str
+    counts: dict[str, int]
+    task_states: dict[str, int]
+
+    @property
+    def computed(self) -> int:
+        return self.task_states.get("Completed", 0)
+
+
+def _object_futures(config: DatasetConfig) -> list:
+    futures = []
+    for family, entry in sorted(config.objects.families.items()):
+        family_ranges(family, entry.ranges)  # unknown family or parameter: a ConfigError before any work
+        futures += [make_object.submit(family, index, dict(entry.ranges), config.seed) for index in range(entry.count)]
+    if config.objects.shapenet is not None:
+        sources = find_meshes(Path(config.objects.shapenet.root))[: config.objects.shapenet.limit]
+        futures += [import_mesh.submit(str(source.path), source.id, source.category, file_digest(source.path), index,
+                                       config.seed)
+                    for index, source in enumerate(sources)]
+    return futures
+
+
+@flow(name="dataset", flow_run_name="dataset-{config.name}", log_prints=True,
+      task_runner=ThreadPoolTaskRunner(max_workers=2))
+def build_dataset(config: DatasetConfig) -> DatasetOutcome:
+    """Generate (or load from the cache) every part of the dataset and assemble it."""
+    logger = get_run_logger()
+    objects = _object_futures(config)
+    grasps = [annotate_object.submit(obj, config.annotation, config.seed) for obj in objects]
+    views = [[sample_object_view.submit(obj, grasp, view, config.samples, config.seed)
+              for view in range(config.samples.views_per_object)] for obj, grasp in zip(objects, grasps, strict=True)]
+    every = objects + grasps + [future for row in views for future in row]
+    progress = create_progress_artifact(0.0, key=f"dataset-{config.name.lower().replace('_', '-')}",
+                                        description=f"dataset {config.name}: object and view tasks done")
+    for done, _ in enumerate(as_completed(every), start=1):
+        if done % max(1, len(every) // 20) == 0 or done == len(every):
+            update_progress_artifact(progress, 100.0 * done / len(every))
+            logger.info("%d / %d object and view tasks done", done, len(every))
+    manifest_task = assemble_dataset
+    if not (config.output_path / "manifest.json").is_file():
+        manifest_task = assemble_dataset.with_options(refresh_cache=True)  # the folder was removed: rewrite it
+    manifest = manifest_task.submit([f.result() for f in objects], [f.result() for f in grasps],
+                                    [[f.result() for f in row] for row in views], config)
+    states = Counter(future.state.name for future in [*every, manifest])
+    manifest.result()
+    counts = read_manifest(config.output_path)["counts"]
+    logger.info("dataset %s: %s", config.name, counts)
+    return DatasetOutcome(manifest.result(), counts, dict(states))
