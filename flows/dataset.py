@@ -71,8 +71,8 @@ def build_dataset(config: DatasetConfig) -> DatasetOutcome:
         manifest_task = assemble_dataset.with_options(refresh_cache=True)  # the folder was removed: rewrite it
     manifest = manifest_task.submit([f.result() for f in objects], [f.result() for f in grasps],
                                     [[f.result() for f in row] for row in views], config)
+    manifest_path = manifest.result()
     states = Counter(future.state.name for future in [*every, manifest])
-    manifest.result()
     counts = read_manifest(config.output_path)["counts"]
     logger.info("dataset %s: %s", config.name, counts)
-    return DatasetOutcome(manifest.result(), counts, dict(states))
+    return DatasetOutcome(manifest_path, counts, dict(states))

@@ -15,7 +15,7 @@ from prefect import task
 
 from collabot.config import AnnotationOptions, DatasetConfig, SampleOptions
 from collabot.data.annotate import annotate_grasps, raycasting_scene
-from collabot.data.da2 import read_da2, write_da2
+from collabot.data.da2 import da2_filename, read_da2, write_da2
 from collabot.data.dataset_object import DatasetObject, derived_rng, load_mesh_file, mesh_bytes
 from collabot.data.local_samples import random_rotations, sample_view
 from collabot.data.shards import ObjectEntry, write_dataset
@@ -129,7 +129,7 @@ def assemble_dataset(object_paths: list[str], grasp_paths: list[str], view_paths
             continue
         records = [load(path, ViewRecord) for path in views]
         stem = _file_stem(obj.value.id)
-        mesh_file, grasps_file = f"meshes/{stem}.ply", f"grasps/{stem}_{obj.value.scale:.4f}.h5"
+        mesh_file, grasps_file = f"meshes/{stem}.ply", f"grasps/{da2_filename(stem, obj.value.scale)}"
         files[mesh_file], files[grasps_file] = Path(obj.value.mesh_file), Path(grasps.value.da2_file)
         entries.append(ObjectEntry(
             id=obj.value.id, category=obj.value.category, source=obj.value.source, scale=obj.value.scale,

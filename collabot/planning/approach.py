@@ -42,12 +42,17 @@ def plan_base_route(ctx: PlanningContext, i: int, q_base_start: np.ndarray, q_ba
 
 
 def object_footprint(parts, T_w_o: np.ndarray) -> np.ndarray:
-    """(B, 5) floor rectangles of an object's boxes at pose ``T_w_o`` (upright objects)."""
+    """(B, 5) floor rectangles of an object's parts at pose ``T_w_o`` (upright objects).
+
+    Each rectangle is the part's object-frame bounding box turned by the object's yaw, so
+    cylinders and rotated boards are covered too (exactly the box itself for an axis-aligned box).
+    """
     yaw = float(np.arctan2(T_w_o[1, 0], T_w_o[0, 0]))
     boxes = []
     for part in parts:
         center = T_w_o[:3, :3] @ part.center + T_w_o[:3, 3]
-        boxes.append([center[0], center[1], part.half_size[0], part.half_size[1], yaw])
+        half = part.half_extents
+        boxes.append([center[0], center[1], half[0], half[1], yaw])
     return np.array(boxes)
 
 

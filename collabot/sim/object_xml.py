@@ -1,29 +1,35 @@
-"""MJCF of an ObjectModel as a robosuite object: one free body of box geoms, uniform density."""
+"""MJCF of an ObjectModel as a robosuite object: one free body of box and cylinder geoms.
+
+The body carries an explicit ``<inertial>`` from the ObjectModel, so MuJoCo takes mass and
+inertia from there instead of summing geom densities: overlapping parts (a rung entering a leg)
+would otherwise count their shared volume twice. The geoms keep the density anyway, so a model
+compiled with ``inertiafromgeom="true"`` still weighs the same for objects whose parts only touch.
+"""
 
 from __future__ import annotations
 
 import tempfile
 from pathlib import Path
 
+import numpy as np
 from robosuite.models.objects import MujocoXMLObject
 
-from collabot.objects import ObjectModel
+from collabot.geometry import quat_wxyz_from_matrix
+from collabot.objects import BoxPart, CylinderPart, ObjectModel
+from collabot.objects.parts import Part
 
 
 def object_mjcf(obj: ObjectModel) -> str:
-    """The object's MJCF text; MuJoCo derives mass and inertia from the geoms' density."""
-    geoms = "\n".join(
-        f'        <geom name="{part.name}" type="box" pos="{_vec(part.center)}" size="{_vec(part.half_size)}" '
-        f'density="{obj.density:.6f}" friction="{obj.friction} 0.005 0.0001" condim="4" '
-        f'solref="0.004 1" solimp="0.95 0.99 0.001" rgba="0.55 0.38 0.22 1" group="0"/>'
-        for part in obj.parts
-    )
-    top = max(part.center[2] + part.half_size[2] for part in obj.parts)
-    radius = max(abs(part.center[0]) + part.half_size[0] for part in obj.parts)
+    """The object's MJCF text: geoms for contact, the body's mass and inertia from ``obj``."""
+    geoms = "\n".join(_geom(part, obj) for part in obj.parts)
+    lower, upper = obj.bounds
+    top = upper[2]
+    radius = max(abs(lower[0]), abs(upper[0]))
     return f"""<mujoco model="{obj.id}">
   <worldbody>
     <body>
       <body name="object">
+        {_inertial(obj)}
 {geoms}
       </body>
       <site rgba="0 0 0 0" size="0.005" pos="0 0 0" name="bottom_site"/>
@@ -35,8 +41,32 @@ def object_mjcf(obj: ObjectModel) -> str:
 """
 
 
-def _vec(v) -> str:
-    return " ".join(f"{float(x):.6f}" for x in v)
+def _inertial(obj: ObjectModel) -> str:
+    """``<inertial>`` with full precision: MuJoCo diagonalises ``fullinertia`` (ixx iyy izz ixy ixz iyz)."""
+    J = obj.inertia
+    full = [J[0, 0], J[1, 1], J[2, 2], J[0, 1], J[0, 2], J[1, 2]]
+    return (f'<inertial pos="{_vec(obj.center_of_mass, 17)}" mass="{float(obj.mass):.17g}" '
+            f'fullinertia="{_vec(full, 17)}"/>')
+
+
+def _geom(part: Part, obj: ObjectModel) -> str:
+    if isinstance(part, BoxPart):
+        shape = f'type="box" pos="{_vec(part.center)}" size="{_vec(part.half_size)}"'
+    elif isinstance(part, CylinderPart):
+        shape = f'type="cylinder" pos="{_vec(part.center)}" size="{part.radius:.6f} {part.half_height:.6f}"'
+    else:
+        raise TypeError(f"part {part.name!r}: no MuJoCo geom for {type(part).__name__}")
+    # identity rotations are left out so axis-aligned objects keep their former MJCF text
+    if not np.array_equal(part.rotation, np.eye(3)):
+        shape += f' quat="{_vec(quat_wxyz_from_matrix(part.rotation), 17)}"'
+    return (f'        <geom name="{part.name}" {shape} '
+            f'density="{obj.density:.6f}" friction="{obj.friction} 0.005 0.0001" condim="4" '
+            f'solref="0.004 1" solimp="0.95 0.99 0.001" rgba="0.55 0.38 0.22 1" group="0"/>')
+
+
+def _vec(v, digits: int = 0) -> str:
+    """Space-separated numbers: fixed 6 decimals (µm) for geometry, ``digits`` significant if given."""
+    return " ".join(f"{float(x):.{digits}g}" if digits else f"{float(x):.6f}" for x in v)
 
 
 def make_robosuite_object(obj: ObjectModel, name: str = "target") -> MujocoXMLObject:

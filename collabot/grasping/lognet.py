@@ -1,0 +1,264 @@
+"""LoGNet's loss (paper Eq. 4), checkpoints, and world-frame inference around reference points.
+
+The model itself lives in ``collabot.grasping.lognet_model``; its public names are re-exported here
+so callers import everything LoGNet from one module.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import torch
+from scipy.spatial import cKDTree
+
+from collabot.errors import ArtifactError, ConfigError
+from collabot.geometry.grasp_frame import rotation_from_approach_angle
+from collabot.grasping.lognet_model import (
+    LoGNet,
+    LoGNetConfig,
+    LoGNetOutput,
+    angle_from_vector,
+    angle_to_vector,
+)
+
+__all__ = [
+    "CHECKPOINT_FORMAT",
+    "LoGNet",
+    "LoGNetConfig",
+    "LoGNetOutput",
+    "angle_from_vector",
+    "angle_to_vector",
+    "load_checkpoint",
+    "lognet_loss",
+    "predict_world_grasps",
+    "save_checkpoint",
+]
+
+CHECKPOINT_FORMAT = "collabot.lognet/1"
+NORM_EPS = 1e-12  # inside the square root of ‖·‖₂: its gradient is undefined at 0 otherwise
+
+
+def _distance(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """(B,) ‖a − b‖₂ with a finite gradient at a = b; exactly 0 there (√ε is subtracted)."""
+    squared = torch.sum((a - b) ** 2, dim=-1)
+    return torch.sqrt(squared + NORM_EPS) - NORM_EPS**0.5
+
+
+def lognet_loss(output: LoGNetOutput, target_translation: torch.Tensor, target_approach: torch.Tensor,
+                target_angle: torch.Tensor, weights: tuple[float, float, float] = (1.0, 1.0, 1.0),
+                ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    """Eq. (4): λ1‖v̂ − v‖₂ + λ2‖t̂ − t‖₂ + λ3 sin²(α̂ − α), averaged over the batch.
+
+    The paper sums over the data set; the mean differs by the constant factor 1/B, which only
+    rescales the learning rate, and keeps the loss comparable across batch sizes. sin²(α̂ − α) is
+    computed from the predicted unit vector (c, s) = (cos 2α̂, sin 2α̂) as
+    (1 − (c cos 2α + s sin 2α)) / 2, which is zero for a perfect prediction and identical for α and
+    α + π (the gripper's symmetry).
+
+    Args:
+        output: predictions for B crops (``approach`` and ``angle_vector`` unit, as ``LoGNet`` returns).
+        target_translation: (B, 3) grasp centre minus reference point [m].
+        target_approach: (B, 3) unit approach vectors.
+        target_angle: (B,) in-plane angles [rad].
+        weights: (λ1, λ2, λ3) for the approach, translation and angle terms (the paper uses 1, 1, 1).
+
+    Returns:
+        The scalar loss (with gradient) and its unweighted batch-mean terms ``approach``,
+        ``translation`` and ``angle`` (detached, for logging).
+    """
+    dtype = output.translation.dtype
+    t = target_translation.to(output.translation.device, dtype)
+    v = target_approach.to(output.approach.device, dtype)
+    alpha = target_angle.to(output.angle_vector.device, dtype).reshape(-1)
+    approach = _distance(output.approach, v)
+    translation = _distance(output.translation, t)
+    cosine = torch.sum(output.angle_vector * angle_to_vector(alpha), dim=-1)  # cos 2(α̂ − α)
+    angle = (1.0 - cosine) / 2.0
+    l1, l2, l3 = weights
+    total = (l1 * approach + l2 * translation + l3 * angle).mean()
+    parts = {"approach": approach.mean().detach(), "translation": translation.mean().detach(),
+             "angle": angle.mean().detach()}
+    return total, parts
+
+
+# --------------------------------------------------------------------------------------------- checkpoints
+
+def _check_plain(value: object, where: str) -> None:
+    """Raise TypeError unless ``value`` is what ``torch.load(weights_only=True)`` can read back."""
+    if value is None or isinstance(value, (bool, int, float, str, torch.Tensor)):
+        return
+    if isinstance(value, Mapping):
+        for key, item in value.items():
+            if not isinstance(key, (str, int)):
+                raise TypeError(f"{where}: key {key!r} is a {type(key).__name__}, not a str or int")
+            _check_plain(item, f"{where}[{key!r}]")
+        return
+    if isinstance(value, (list, tuple)):
+        for index, item in enumerate(value):
+            _check_plain(item, f"{where}[{index}]")
+        return
+    raise TypeError(f"{where}: a {type(value).__module__}.{type(value).__name__} is not a tensor or primitive")
+
+
+def save_checkpoint(path: Path | str, model: LoGNet, config: LoGNetConfig, extra: dict | None = None) -> Path:
+    """Write the model's weights, its config and ``extra`` (epoch, optimizer state, ...) atomically.
+
+    The file is written to a temporary file in the same folder and moved into place with
+    ``os.replace``, so a crash mid-write never leaves a truncated checkpoint under ``path``.
+    Everything stored is plain tensors and primitives, so ``torch.load(weights_only=True)`` (which
+    executes no pickled code) reads it back.
+
+    Args:
+        path: destination file (its folder is created).
+        model: the network.
+        config: its configuration (normally ``model.config``).
+        extra: more plain values to keep; an optimizer's ``state_dict()`` qualifies.
+
+    Returns:
+        ``path`` as a ``Path``.
+    """
+    path = Path(path)
+    extra = dict(extra or {})
+    _check_plain(extra, "extra")
+    payload = {
+        "format": CHECKPOINT_FORMAT,
+        "config": config.to_dict(),
+        "state_dict": {name: tensor.detach().cpu() for name, tensor in model.state_dict().items()},
+        "extra": extra,
+    }
+    path.parent.mkdir(parents=True, exist_ok=True)
+    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "wb") as stream:
+            torch.save(payload, stream)
+            stream.flush()
+            os.fsync(stream.fileno())
+        os.replace(temporary, path)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def load_checkpoint(path: Path | str, device: str | torch.device = "cpu") -> tuple[LoGNet, dict]:
+    """Rebuild a LoGNet from ``save_checkpoint``'s file, in eval mode on ``device``.
+
+    Raises:
+        ArtifactError: the file is missing, unreadable, not a LoGNet checkpoint, or its weights do
+            not fit its config; the message names the file.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ArtifactError(f"{path}: LoGNet checkpoint not found")
+    try:
+        payload = torch.load(path, map_location=device, weights_only=True)
+    except Exception as error:
+        raise ArtifactError(f"{path}: unreadable LoGNet checkpoint ({type(error).__name__}: {error})") from error
+    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
+        found = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
+        raise ArtifactError(f"{path}: not a {CHECKPOINT_FORMAT} checkpoint (found {found!r})")
+    try:
+        config = LoGNetConfig(**payload["config"])
+        model = LoGNet(config)
+        model.load_state_dict(payload["state_dict"])
+    except (KeyError, TypeError, ConfigError, RuntimeError) as error:
+        raise ArtifactError(f"{path}: checkpoint does not fit a LoGNet ({type(error).__name__}: {error})") from error
+    return model.to(device).eval(), dict(payload.get("extra", {}))
+
+
+# --------------------------------------------------------------------------------------------- inference
+
+def _resample(count: int, size: int, rng: np.random.Generator) -> np.ndarray:
+    """Indices of ``size`` of ``count`` points: without repetition when possible, else all plus repeats.
+
+    The same rule as the training samples (``collabot.data.local_samples``), so inference crops have
+    the statistics the network was trained on.
+    """
+    if count >= size:
+        return rng.choice(count, size=size, replace=False)
+    return np.concatenate([rng.permutation(count), rng.choice(count, size=size - count, replace=True)])
+
+
+def _rotation_world_cam(T_world_cam: np.ndarray | None) -> np.ndarray:
+    if T_world_cam is None:
+        return np.eye(3)
+    T = np.asarray(T_world_cam, dtype=float)
+    if T.shape not in ((3, 3), (4, 4)):
+        raise ValueError(f"T_world_cam must be a (3, 3) rotation or (4, 4) pose, got shape {T.shape}")
+    R = T[:3, :3]
+    if not (np.allclose(R.T @ R, np.eye(3), atol=1e-6) and np.linalg.det(R) > 0):
+        raise ValueError("T_world_cam's rotation is not a proper rotation matrix")
+    return R
+
+
+def predict_world_grasps(model: LoGNet, cloud_world: np.ndarray, reference_points_world: np.ndarray,
+                         crop_half_size: float, num_points: int, rng: np.random.Generator, *,
+                         T_world_cam: np.ndarray | None = None, min_crop_points: int = 64,
+                         bf16: bool = False) -> np.ndarray:
+    """One world-frame gripper pose per reference point, from one batched forward pass.
+
+    Each crop is {x ∈ cloud : ‖x − p‖∞ < crop_half_size} (the cube axis-aligned in the world frame,
+    as the training crops are axis-aligned in the object frame), centred on p, rotated into the
+    camera frame and resampled to ``num_points`` like the training samples. The network predicts
+    (t̂, v̂, α̂) in the camera frame; the pose is centre p + R_world_cam t̂ and rotation
+    R_world_cam · R(v̂, α̂) (``collabot.geometry.grasp_frame``: x approach, y closing, z = x × y,
+    origin between the fingers). α̂ is turned into a rotation in the camera frame because its
+    reference axes depend on the frame v̂ is expressed in.
+
+    Args:
+        model: a LoGNet; run in eval mode (its mode is restored afterwards) on its own device.
+        cloud_world: (M, 3) points in the world frame [m].
+        reference_points_world: (K, 3) reference points p in the world frame [m].
+        crop_half_size: r, half the crop cube's edge [m] (the dataset's ``crop_half_size_m``).
+        num_points: points per crop fed to the network (normally ``model.config.num_points``).
+        rng: random source of the resampling.
+        T_world_cam: camera pose in the world frame, (3, 3) or (4, 4); only its rotation is used
+            (crops are centred, so the camera position does not matter). Default: identity, i.e.
+            the network sees world-frame crops.
+        min_crop_points: crops with fewer points yield a NaN pose (too little surface to grasp).
+        bf16: run under ``torch.autocast(dtype=torch.bfloat16)``.
+
+    Returns:
+        (K, 4, 4) float64 poses T_world_gripper; every entry NaN where the crop had too few points.
+    """
+    cloud = np.asarray(cloud_world, dtype=float).reshape(-1, 3)
+    references = np.asarray(reference_points_world, dtype=float)
+    if references.ndim != 2 or references.shape[1] != 3:
+        raise ValueError(f"reference_points_world must be (K, 3), got shape {references.shape}")
+    if not crop_half_size > 0 or num_points < 1 or min_crop_points < 1:
+        raise ValueError("crop_half_size, num_points and min_crop_points must be positive")
+    R_world_cam = _rotation_world_cam(T_world_cam)
+    poses = np.full((len(references), 4, 4), np.nan)
+    crops, valid = [], []
+    if len(cloud) and len(references):
+        # Chebyshev ball of radius r = the closed cube; the strict "< r" of Eq. (3) is applied below.
+        neighbours = cKDTree(cloud).query_ball_point(references, crop_half_size, p=np.inf)
+        for k, (reference, indices) in enumerate(zip(references, neighbours)):
+            local = cloud[np.sort(np.asarray(indices, dtype=np.int64))] - reference
+            local = local[np.all(np.abs(local) < crop_half_size, axis=1)]
+            if len(local) < min_crop_points:
+                continue
+            crops.append(local[_resample(len(local), num_points, rng)] @ R_world_cam)  # rows: R_cam_world x
+            valid.append(k)
+    if not valid:
+        return poses
+    device = next(model.parameters()).device
+    batch = torch.from_numpy(np.stack(crops).astype(np.float32)).to(device)
+    was_training = model.training
+    model.eval()
+    try:
+        with torch.no_grad(), torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
+            output = model(batch)
+    finally:
+        model.train(was_training)
+    translation = output.translation.double().cpu().numpy()
+    R_cam_grasp = rotation_from_approach_angle(output.approach.double().cpu().numpy(),
+                                               output.angle.double().cpu().numpy())
+    poses[valid, :3, :3] = R_world_cam @ R_cam_grasp
+    poses[valid, :3, 3] = references[valid] + translation @ R_world_cam.T
+    poses[valid, 3] = (0.0, 0.0, 0.0, 1.0)
+    return poses

@@ -1,0 +1,225 @@
+"""LoGNet (paper, "Network Architecture"): a PointNet backbone and three MLP heads for t, v and α.
+
+The backbone is PointNet without T-Nets: a shared per-point MLP 3 → 64 → 64 → 64 → 128 → 1024 and a
+max-pool over the points, giving a 1024-d feature of the crop. Three heads 1024 → 256 → 128 → out
+predict the grasp centre relative to the reference point t (3), the approach v (3, unit) and the
+in-plane angle α as the unit 2-vector (cos 2α, sin 2α).
+
+Why (cos 2α, sin 2α): a two-finger gripper is the same grasp at α and α + π, so α lives on a circle
+of circumference π. Doubling the angle maps that circle once onto the unit circle: the vector is
+continuous in the grasp (no jump at α = 0 ≡ π, unlike regressing α itself) and identical for α and
+α + π, so the network is never asked to tell the two apart. α̂ = atan2(s, c) / 2 mod π.
+
+Why BatchNorm in the backbone and LayerNorm in the heads (the defaults): the per-point layers see
+B·N rows per step (2048 points per crop), so their batch statistics are well estimated even at
+batch 1–4, and in eval mode a BatchNorm folds into the preceding ``Linear`` for free (see the fused
+path below). The heads see only B rows, where BatchNorm statistics are noisy at small batches (and
+undefined at B = 1), so they use LayerNorm, which does not depend on the batch at all.
+
+Speed (eval mode): the (B·N, 1024) output of the last shared layer is 8 MB per crop in fp32, so the
+plain path is bound by memory traffic, not arithmetic. The fused path runs the shared MLP on chunks
+of about 1024 points that stay in the L2 cache, folds BatchNorm into the weights, and takes the max
+*before* the last bias and ReLU (exact: max_n relu(z_n + b) = relu(max_n z_n + b) per channel).
+``benchmarks/lognet_inference.py`` measures the gain.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+from typing import Literal
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from collabot.errors import ConfigError
+
+Norm = Literal["batch", "layer", "none"]
+NORMS = ("batch", "layer", "none")
+
+
+@dataclass(frozen=True)
+class LoGNetConfig:
+    """Widths and input conventions of a LoGNet; saved with every checkpoint.
+
+    Attributes:
+        point_dims: output widths of the shared per-point MLP; the last is the global feature size.
+        head_dims: hidden widths of each of the three heads.
+        num_points: points per crop the network is trained on (the backbone itself accepts any N).
+        point_norm: normalisation after each shared layer: ``"batch"``, ``"layer"`` or ``"none"``.
+        head_norm: normalisation after each hidden head layer.
+        point_scale_m: length mapped to 1 inside the network [m]: points are divided by it and the
+            translation head's output multiplied by it, so activations are O(1) for a crop of
+            half-size ``point_scale_m`` (the dataset's r = 0.1 m by default).
+    """
+
+    point_dims: tuple[int, ...] = (64, 64, 64, 128, 1024)
+    head_dims: tuple[int, ...] = (256, 128)
+    num_points: int = 2048
+    point_norm: Norm = "batch"
+    head_norm: Norm = "layer"
+    point_scale_m: float = 0.1
+
+    def __post_init__(self) -> None:
+        for name in ("point_dims", "head_dims"):
+            dims = tuple(getattr(self, name))
+            object.__setattr__(self, name, dims)  # lists (e.g. from a checkpoint) become tuples
+            if not all(isinstance(d, int) and d > 0 for d in dims) or (name == "point_dims" and not dims):
+                raise ConfigError(f"must be a non-empty tuple of positive ints, got {dims!r}", field=name)
+        for name in ("point_norm", "head_norm"):
+            if getattr(self, name) not in NORMS:
+                raise ConfigError(f"must be one of {NORMS}, got {getattr(self, name)!r}", field=name)
+        if not (isinstance(self.num_points, int) and self.num_points > 0):
+            raise ConfigError(f"must be a positive int, got {self.num_points!r}", field="num_points")
+        if not (math.isfinite(self.point_scale_m) and self.point_scale_m > 0):
+            raise ConfigError(f"must be a positive length [m], got {self.point_scale_m!r}", field="point_scale_m")
+
+    @property
+    def feature_dim(self) -> int:
+        return self.point_dims[-1]
+
+    def to_dict(self) -> dict:
+        """Plain ``dict`` of primitives and tuples (what a checkpoint stores)."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class LoGNetOutput:
+    """Predictions for a batch of B crops, all in the crops' frame (the camera frame in training).
+
+    Attributes:
+        translation: (B, 3) grasp centre minus reference point [m].
+        approach: (B, 3) unit approach vectors.
+        angle_vector: (B, 2) unit vectors (cos 2α, sin 2α).
+    """
+
+    translation: torch.Tensor
+    approach: torch.Tensor
+    angle_vector: torch.Tensor
+
+    @property
+    def angle(self) -> torch.Tensor:
+        """(B,) in-plane angles α̂ = atan2(s, c) / 2 in [0, π) [rad]."""
+        return angle_from_vector(self.angle_vector)
+
+
+def angle_from_vector(angle_vector: torch.Tensor) -> torch.Tensor:
+    """(...,) angles in [0, π) [rad] from (..., 2) vectors (cos 2α, sin 2α)."""
+    half = torch.atan2(angle_vector[..., 1], angle_vector[..., 0]) / 2
+    return torch.remainder(half, math.pi)
+
+
+def angle_to_vector(angle: torch.Tensor) -> torch.Tensor:
+    """(..., 2) unit vectors (cos 2α, sin 2α) from angles (...,) [rad]; equal for α and α + π."""
+    return torch.stack([torch.cos(2 * angle), torch.sin(2 * angle)], dim=-1)
+
+
+def _norm_layer(kind: Norm, width: int) -> nn.Module:
+    if kind == "batch":
+        return nn.BatchNorm1d(width)
+    if kind == "layer":
+        return nn.LayerNorm(width)
+    return nn.Identity()
+
+
+def _head(in_dim: int, hidden: tuple[int, ...], out_dim: int, norm: Norm) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    for width in hidden:
+        layers += [nn.Linear(in_dim, width, bias=norm != "batch"), _norm_layer(norm, width), nn.ReLU()]
+        in_dim = width
+    layers.append(nn.Linear(in_dim, out_dim))
+    return nn.Sequential(*layers)
+
+
+class LoGNet(nn.Module):
+    """PointNet backbone (no T-Nets) + heads for translation, approach and (cos 2α, sin 2α).
+
+    Args:
+        config: widths and conventions.
+        eval_chunk_points: rows per chunk of the fused eval path (does not change the result beyond
+            float rounding; about 1024 keeps a chunk's (rows, 1024) fp32 features within the L2 cache).
+    """
+
+    def __init__(self, config: LoGNetConfig | None = None, eval_chunk_points: int = 1024) -> None:
+        super().__init__()
+        self.config = config or LoGNetConfig()
+        if eval_chunk_points < 1:
+            raise ConfigError(f"must be positive, got {eval_chunk_points}", field="eval_chunk_points")
+        self.eval_chunk_points = eval_chunk_points
+        dims = (3, *self.config.point_dims)
+        use_bias = self.config.point_norm != "batch"  # a BatchNorm's shift makes the bias redundant
+        self.point_linears = nn.ModuleList(nn.Linear(i, o, bias=use_bias) for i, o in zip(dims[:-1], dims[1:]))
+        self.point_norms = nn.ModuleList(_norm_layer(self.config.point_norm, o) for o in dims[1:])
+        feature, hidden, norm = self.config.feature_dim, self.config.head_dims, self.config.head_norm
+        self.translation_head = _head(feature, hidden, 3, norm)
+        self.approach_head = _head(feature, hidden, 3, norm)
+        self.angle_head = _head(feature, hidden, 2, norm)
+
+    def forward(self, points: torch.Tensor) -> LoGNetOutput:
+        """Predict one grasp per crop.
+
+        Args:
+            points: (B, N, 3) crops centred on their reference points [m], any N ≥ 1.
+
+        Returns:
+            ``LoGNetOutput`` with float32 tensors (also under bf16 autocast).
+        """
+        if points.ndim != 3 or points.shape[-1] != 3 or points.shape[1] == 0:
+            raise ValueError(f"points must be (B, N, 3) with N ≥ 1, got {tuple(points.shape)}")
+        x = points / self.config.point_scale_m
+        feature = self._feature_reference(x) if self.training else self._feature_fused(x)
+        translation = self.translation_head(feature).float() * self.config.point_scale_m
+        approach = F.normalize(self.approach_head(feature).float(), dim=-1, eps=1e-8)
+        angle_vector = F.normalize(self.angle_head(feature).float(), dim=-1, eps=1e-8)
+        return LoGNetOutput(translation, approach, angle_vector)
+
+    def _feature_reference(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, F) global features the textbook way; used in training, where BatchNorm needs all rows."""
+        batch, count, _ = x.shape
+        h = x.reshape(batch * count, 3)
+        for linear, norm in zip(self.point_linears, self.point_norms):
+            h = F.relu(norm(linear(h)))
+        return h.view(batch, count, -1).amax(dim=1)
+
+    def _folded_layers(self) -> list[tuple[torch.Tensor, torch.Tensor | None, nn.Module | None]]:
+        """Per shared layer (W, b, LayerNorm or None) with an eval-mode BatchNorm folded into W and b."""
+        layers = []
+        for linear, norm in zip(self.point_linears, self.point_norms):
+            weight, bias = linear.weight, linear.bias
+            if isinstance(norm, nn.BatchNorm1d):
+                scale = norm.weight * torch.rsqrt(norm.running_var + norm.eps)
+                shift = norm.running_mean if bias is None else norm.running_mean - bias
+                weight, bias = weight * scale[:, None], norm.bias - shift * scale
+            layers.append((weight, bias, norm if isinstance(norm, nn.LayerNorm) else None))
+        return layers
+
+    def _feature_fused(self, x: torch.Tensor) -> torch.Tensor:
+        """(B, F) global features chunk by chunk (eval mode only: BatchNorm uses running statistics)."""
+        batch, count, _ = x.shape
+        *hidden, (last_weight, last_bias, last_norm) = self._folded_layers()
+        crops_per_chunk = max(1, self.eval_chunk_points // count)
+        pieces = max(1, math.ceil(count / self.eval_chunk_points))
+        bounds = [round(i * count / pieces) for i in range(pieces + 1)]
+        # Without a LayerNorm after it, the last layer's bias and ReLU commute with the max.
+        late_bias = last_norm is None
+        features = []
+        for b0 in range(0, batch, crops_per_chunk):
+            b1 = min(batch, b0 + crops_per_chunk)
+            best = None
+            for i0, i1 in zip(bounds[:-1], bounds[1:]):
+                h = x[b0:b1, i0:i1].reshape(-1, 3)
+                for weight, bias, norm in hidden:
+                    h = F.linear(h, weight, bias)
+                    h = F.relu(norm(h) if norm is not None else h)
+                if late_bias:
+                    h = F.linear(h, last_weight)
+                else:
+                    h = F.relu(last_norm(F.linear(h, last_weight, last_bias)))
+                piece = h.view(b1 - b0, i1 - i0, -1).amax(dim=1)
+                best = piece if best is None else torch.maximum(best, piece)
+            features.append(best)
+        feature = torch.cat(features)
+        if late_bias:
+            feature = F.relu(feature + last_bias) if last_bias is not None else F.relu(feature)
+        return feature
