@@ -52,11 +52,12 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _run_dataset(config) -> int:
-    from prefect.task_runners import ThreadPoolTaskRunner
+    from prefect.task_runners import ProcessPoolTaskRunner, ThreadPoolTaskRunner
 
     from flows.dataset import build_dataset
 
-    runner = ThreadPoolTaskRunner(max_workers=config.max_workers)
+    runners = {"threads": ThreadPoolTaskRunner, "processes": ProcessPoolTaskRunner}
+    runner = runners[config.task_runner](max_workers=config.max_workers)
     outcome = build_dataset.with_options(task_runner=runner)(config)
     counts = outcome.counts
     print(f"dataset {config.name}: {counts['objects']} objects ({counts['skipped']} skipped), "

@@ -260,7 +260,8 @@ class DatasetConfig(StrictModel):
     train_fraction: Annotated[float, Field(gt=0, lt=1)] = 0.7
     shard_size: Annotated[int, Field(ge=1)] = 4096
     output_dir: str = Field(default="", description="defaults to datasets/<name>")
-    max_workers: Annotated[int, Field(ge=1)] = 2  # threads of the task runner
+    task_runner: Literal["threads", "processes"] = "threads"  # processes sidestep the GIL for CPU-bound work
+    max_workers: Annotated[int, Field(ge=1)] = 2
 
     @property
     def output_path(self) -> Path:

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from collabot.grasping.grasp import GraspPose
-from collabot.grasping.metrics import evaluate_grasps, grasp_matrix, min_singular_value, omega
+from collabot.grasping.metrics import contact_forces, evaluate_grasps, grasp_matrix, min_singular_value, omega
 
 
 def pinch(x: float, half_thickness: float = 0.015) -> GraspPose:
@@ -93,3 +93,19 @@ def test_omega_and_msv_are_invariant_to_relabelling_and_rigid_motion(contacts, s
     G_moved = grasp_matrix(points @ R.T + t, normals @ R.T, R @ com + t)
     assert omega(G_moved) == pytest.approx(omega(G), abs=1e-9)
     assert min_singular_value(G_moved) == pytest.approx(min_singular_value(G), abs=1e-9)
+
+
+def test_contact_forces_are_thread_safe():
+    """Task runners solve from several threads at once: each thread must get its own cvxpy problem."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    rng = np.random.default_rng(0)
+    points = rng.normal(size=(4, 3))
+    normals = -points / np.linalg.norm(points, axis=1, keepdims=True)
+    G = grasp_matrix(points, normals, np.zeros(3))
+    wrench = np.array([0.0, 0.0, -9.81, 0.0, 0.0, 0.0])
+    expected, _ = contact_forces(G, wrench, 0.8)
+    with ThreadPoolExecutor(4) as pool:
+        results = list(pool.map(lambda _: contact_forces(G, wrench, 0.8)[0], range(40)))
+    for forces in results:
+        np.testing.assert_allclose(forces, expected, atol=1e-4)  # interior-point tolerance

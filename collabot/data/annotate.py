@@ -11,6 +11,8 @@ with ω, MSV and f_max from first principles.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import open3d as o3d
 import trimesh
@@ -87,53 +89,83 @@ def antipodal_pairs(mesh: trimesh.Trimesh, scene: o3d.t.geometry.RaycastingScene
     return contacts, normals
 
 
-def _finger_regions(gripper: GripperModel, half_width: float) -> list[tuple[np.ndarray, np.ndarray]]:
-    """The two open fingers plus their sweeps from the open stroke down to the contacts."""
-    fingers = gripper.boxes()[:2]
-    lower_x, upper_x = -gripper.finger_length, gripper.finger_tip_extent
-    z = gripper.finger_half_depth
-    inner = half_width + _CONTACT_TOLERANCE
-    if inner >= gripper.stroke / 2:
-        return fingers
-    return [*fingers,
-            (np.array([lower_x, inner, -z]), np.array([upper_x, gripper.stroke / 2, z])),
-            (np.array([lower_x, -gripper.stroke / 2, -z]), np.array([upper_x, -inner, z]))]
+def _finger_regions(gripper: GripperModel, half_widths: np.ndarray, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """Per grasp (m,), lower and upper corners (m, 4, 3) of the two open fingers and their closing sweeps.
+
+    The sweeps run from each contact (plus a tolerance) out to the open stroke. Boxes grow by
+    ``margin`` along x and z only: along y they start at the grasped faces, which growing would hit.
+    """
+    m = len(half_widths)
+    (f1_lo, f1_up), (f2_lo, f2_up) = gripper.boxes()[:2]
+    grow = np.array([margin, 0.0, margin])
+    lower = np.empty((m, 4, 3))
+    upper = np.empty((m, 4, 3))
+    lower[:, 0], upper[:, 0] = f1_lo - grow, f1_up + grow
+    lower[:, 1], upper[:, 1] = f2_lo - grow, f2_up + grow
+    inner = half_widths + _CONTACT_TOLERANCE  # an empty sweep (inner ≥ stroke / 2) contains no point
+    x_lo, x_up = -gripper.finger_length - margin, gripper.finger_tip_extent + margin
+    z = gripper.finger_half_depth + margin
+    lower[:, 2] = np.column_stack([np.full(m, x_lo), inner, np.full(m, -z)])
+    upper[:, 2] = np.column_stack([np.full(m, x_up), np.full(m, gripper.stroke / 2), np.full(m, z)])
+    lower[:, 3] = np.column_stack([np.full(m, x_lo), np.full(m, -gripper.stroke / 2), np.full(m, -z)])
+    upper[:, 3] = np.column_stack([np.full(m, x_up), -inner, np.full(m, z)])
+    return lower, upper
 
 
-def _inflate(regions: list[tuple[np.ndarray, np.ndarray]], margin: float,
-             axes: tuple[int, ...] = (0, 1, 2)) -> list[tuple[np.ndarray, np.ndarray]]:
-    """Boxes grown by ``margin`` along ``axes`` (gripper frame)."""
-    grow = np.zeros(3)
-    grow[list(axes)] = margin
-    return [(lower - grow, upper + grow) for lower, upper in regions]
+def _reach(lower: np.ndarray, upper: np.ndarray) -> float:
+    """Largest distance from the grasp centre to a corner of any box (lower, upper of shape (..., 3))."""
+    corners = np.abs(np.stack([lower, upper])).max(axis=0)
+    return float(np.max(np.linalg.norm(corners.reshape(-1, 3), axis=1)))
 
 
-def _reach(regions: list[tuple[np.ndarray, np.ndarray]]) -> float:
-    corners = np.array([corner for box in regions for corner in box])
-    return float(np.max(np.linalg.norm(corners, axis=1)))
+def _blocked(points: np.ndarray, neighbours: list, owners: np.ndarray, centers: np.ndarray,
+             frames: tuple[np.ndarray, np.ndarray, np.ndarray], lower: np.ndarray, upper: np.ndarray,
+             cos_t: np.ndarray, sin_t: np.ndarray) -> np.ndarray:
+    """(m, A): whether any neighbour point of grasp ``owners[k]`` lies in one of its boxes at approach angle a.
 
-
-def _blocked(rel: np.ndarray, frame: tuple[np.ndarray, ...], cos_t: np.ndarray, sin_t: np.ndarray,
-             regions: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
-    """(A,) whether any point (P, 3), relative to the grasp centre, lies in a region at each approach angle."""
-    y, a0, b0 = frame
-    py = rel @ y
-    slab = np.zeros(len(rel), dtype=bool)
-    for lower, upper in regions:
-        slab |= (py > lower[1]) & (py < upper[1])
-    rel, py = rel[slab], py[slab]
-    blocked = np.zeros(len(cos_t), dtype=bool)
+    All grasps of a chunk are tested at once on a flat array of (point, grasp) rows, so the cost is
+    numpy work on the points rather than Python work per grasp.
+    """
+    y, a0, b0 = frames
+    blocked = np.zeros((len(owners), len(cos_t)), dtype=bool)
+    lengths = np.fromiter((len(neighbours[k]) for k in range(len(owners))), dtype=np.int64, count=len(owners))
+    if lengths.sum() == 0:
+        return blocked
+    row = np.repeat(np.arange(len(owners)), lengths)
+    index = np.fromiter(itertools.chain.from_iterable(neighbours), dtype=np.int64, count=int(lengths.sum()))
+    grasp = owners[row]
+    rel = points[index] - centers[grasp]
+    py = np.einsum("ij,ij->i", rel, y[grasp])
+    # cheap 1-D slab test first: |y| between the boxes' nearest and farthest reach from the closing plane
+    straddle = (lower[:, :, 1] < 0.0) & (upper[:, :, 1] > 0.0)
+    nearest = np.where(straddle, 0.0, np.minimum(np.abs(lower[:, :, 1]), np.abs(upper[:, :, 1]))).min(axis=1)
+    farthest = np.maximum(np.abs(lower[:, :, 1]), np.abs(upper[:, :, 1])).max(axis=1)
+    keep = (np.abs(py) > nearest[row]) & (np.abs(py) < farthest[row])
+    rel, grasp, row, py = rel[keep], grasp[keep], row[keep], py[keep]
     if len(rel) == 0:
         return blocked
-    xa, xb = rel @ a0, rel @ b0
+    lo, up = lower[row], upper[row]
+    in_y = (py[:, None] > lo[:, :, 1]) & (py[:, None] < up[:, :, 1])  # (P, R)
+    xa = np.einsum("ij,ij->i", rel, a0[grasp])
+    xb = np.einsum("ij,ij->i", rel, b0[grasp])
     # x = cos θ a₀ + sin θ b₀ and z = x × y = −cos θ b₀ + sin θ a₀ (a₀, b₀, y orthonormal, b₀ = y × a₀)
     px = np.outer(xa, cos_t) + np.outer(xb, sin_t)  # (P, A)
     pz = np.outer(xa, sin_t) - np.outer(xb, cos_t)
-    for lower, upper in regions:
-        in_y = (py > lower[1]) & (py < upper[1])
-        inside = in_y[:, None] & (px > lower[0]) & (px < upper[0]) & (pz > lower[2]) & (pz < upper[2])
-        blocked |= inside.any(axis=0)
+    inside = np.zeros(px.shape, dtype=bool)
+    for r in range(lo.shape[1]):
+        inside |= in_y[:, r, None] & (px > lo[:, r, 0, None]) & (px < up[:, r, 0, None]) \
+            & (pz > lo[:, r, 2, None]) & (pz < up[:, r, 2, None])
+    starts = np.flatnonzero(np.r_[True, row[1:] != row[:-1]])
+    blocked[row[starts]] = np.logical_or.reduceat(inside, starts, axis=0)
     return blocked
+
+
+def _thin(points: np.ndarray, spacing: float) -> np.ndarray:
+    """One point per ``spacing`` voxel (the first drawn), which bounds the gaps random sampling leaves."""
+    cells = np.floor(points / spacing).astype(np.int64)
+    keys = (cells[:, 0] * 73856093) ^ (cells[:, 1] * 19349663) ^ (cells[:, 2] * 83492791)  # spatial hash
+    _, first = np.unique(keys, return_index=True)
+    return points[np.sort(first)]
 
 
 class GripperClearance:
@@ -151,40 +183,47 @@ class GripperClearance:
         self.margin = spacing / 2.0
         dense = int(np.clip(4.0 * mesh.area / spacing**2, 8000, 1_600_000))
         points, _ = sample_surface(mesh, dense, rng)
-        cells = np.floor(points / spacing).astype(np.int64)
-        keys = (cells[:, 0] * 73856093) ^ (cells[:, 1] * 19349663) ^ (cells[:, 2] * 83492791)  # spatial hash
-        _, first = np.unique(keys, return_index=True)
-        self.points = points[np.sort(first)]
+        self.points = _thin(points, spacing)
         self.tree = cKDTree(self.points)
-        self.palm = [gripper.boxes()[2]]
-        self.palm_reach = _reach(self.palm)
+        self.coarse = _thin(points, 3.0 * spacing)
+        self.coarse_tree = cKDTree(self.coarse)
+        self.palm = gripper.boxes()[2]
 
-    def free_angles(self, contacts: np.ndarray, num_angles: int) -> tuple[np.ndarray, np.ndarray]:
+    def free_angles(self, contacts: np.ndarray, num_angles: int, chunk: int = 64) -> tuple[np.ndarray, np.ndarray]:
         """For contact pairs (m, 2, 3): closing axes y (m, 3) and a (m, A) mask of collision-free approaches.
 
         Approach at angle θ_a = 2π a / A is x = cos θ a₀ + sin θ b₀, with (a₀, b₀) = ``_plane_basis(y)``.
+        Fingers are tested first; the palm (a larger neighbourhood) only where a finger test passed.
         """
         centers = contacts.mean(axis=1)
         y = contacts[:, 0] - contacts[:, 1]
         widths = np.linalg.norm(y, axis=1)
         y /= widths[:, None]
         a0, b0 = _plane_basis(y)
+        frames = (y, a0, b0)
         theta = 2.0 * np.pi * np.arange(num_angles) / num_angles
         cos_t, sin_t = np.cos(theta), np.sin(theta)
-        free = np.zeros((len(contacts), num_angles), dtype=bool)
-        finger_reach = _reach(_finger_regions(self.gripper, 0.0)) + self.margin
-        near_fingers = self.tree.query_ball_point(centers, finger_reach, return_sorted=False)
-        for i in range(len(contacts)):
-            frame = (y[i], a0[i], b0[i])
-            # along y the finger boxes start at the contacts: growing them there would hit the grasped faces
-            fingers = _inflate(_finger_regions(self.gripper, widths[i] / 2), self.margin, axes=(0, 2))
-            blocked = _blocked(self.points[near_fingers[i]] - centers[i], frame, cos_t, sin_t, fingers)
-            if not blocked.all():
-                near = self.tree.query_ball_point(centers[i], self.palm_reach + self.margin, return_sorted=False)
-                blocked |= _blocked(self.points[near] - centers[i], frame, cos_t, sin_t,
-                                    _inflate(self.palm, self.margin))
-            free[i] = ~blocked
-        return y, free
+        lower, upper = _finger_regions(self.gripper, widths / 2, self.margin)
+        finger_reach = _reach(*_finger_regions(self.gripper, np.zeros(1), self.margin))
+        palm_lower, palm_upper = self.palm[0][None, None], self.palm[1][None, None]
+        blocked = np.zeros((len(contacts), num_angles), dtype=bool)
+        for start in range(0, len(contacts), chunk):
+            owners = np.arange(start, min(start + chunk, len(contacts)))
+            near = self.tree.query_ball_point(centers[owners], finger_reach, return_sorted=False)
+            blocked[owners] = _blocked(self.points, near, owners, centers, frames, lower[owners], upper[owners],
+                                       cos_t, sin_t)
+            # The palm: real surface points inside the exact box reject for sure, so a coarse pass
+            # discards most grasps cheaply; survivors are checked densely against the inflated box.
+            for points, tree, grow in ((self.coarse, self.coarse_tree, 0.0), (self.points, self.tree, self.margin)):
+                open_ = owners[~blocked[owners].all(axis=1)]
+                if len(open_) == 0:
+                    break
+                box_lower = np.broadcast_to(palm_lower - grow, (len(open_), 1, 3))
+                box_upper = np.broadcast_to(palm_upper + grow, (len(open_), 1, 3))
+                near = tree.query_ball_point(centers[open_], _reach(box_lower[:1], box_upper[:1]),
+                                             return_sorted=False)
+                blocked[open_] |= _blocked(points, near, open_, centers, frames, box_lower, box_upper, cos_t, sin_t)
+        return y, ~blocked
 
 
 def _grasp_transforms(contacts: np.ndarray, y: np.ndarray, approach: np.ndarray) -> np.ndarray:

@@ -16,6 +16,7 @@ cvxpy problem stays parametrised (DPP): a new geometry only changes parameter va
 
 from __future__ import annotations
 
+import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import lru_cache
@@ -72,9 +73,14 @@ def min_singular_value(G: np.ndarray) -> float:
     return float(np.linalg.svd(G, compute_uv=False)[-1])
 
 
-@lru_cache(maxsize=16)
-def _force_problem(num_contacts: int) -> tuple[cp.Problem, cp.Parameter, cp.Parameter, cp.Parameter, cp.Variable]:
-    """The DPP contact-force problem for ``num_contacts`` contacts, built once per contact count."""
+@lru_cache(maxsize=64)
+def _force_problem(num_contacts: int, thread: int) -> tuple[cp.Problem, cp.Parameter, cp.Parameter, cp.Parameter,
+                                                             cp.Variable]:
+    """The DPP contact-force problem for ``num_contacts`` contacts, built once per contact count and thread.
+
+    A cvxpy problem holds its solver's state, which two threads must not share (Clarabel raises
+    "Already mutably borrowed"), so each thread of a task runner gets its own.
+    """
     G = cp.Parameter((6, 3 * num_contacts), name="G")
     wrench = cp.Parameter(6, name="w_ext")
     mu = cp.Parameter(nonneg=True, name="mu")
@@ -89,7 +95,7 @@ def contact_forces(G: np.ndarray, wrench: np.ndarray, friction: float) -> tuple[
     """Minimum-norm contact forces (3m,) balancing ``wrench``, or None with the reason."""
     if np.linalg.matrix_rank(G, tol=1e-9) < 6:
         return None, "rank_deficient"
-    problem, G_param, w_param, mu_param, f = _force_problem(G.shape[1] // 3)
+    problem, G_param, w_param, mu_param, f = _force_problem(G.shape[1] // 3, threading.get_ident())
     G_param.value, w_param.value, mu_param.value = G, wrench, friction
     try:
         problem.solve(solver=cp.CLARABEL)
