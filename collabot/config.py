@@ -241,6 +241,8 @@ class SampleOptions(StrictModel):
     fovy_deg: Annotated[float, Field(gt=10, lt=150)] = 60.0
     depth_noise_m: NonNegativeFloat = 0.0
     crop_half_size_m: PositiveFloat = 0.1  # r of Eq. (3): the crop is the cube ‖x − p‖∞ < r
+    # "whole": the entire view, centred on p, as a tabletop network would see a large object (baseline)
+    crop_mode: Literal["local", "whole"] = "local"
     reference_offset_m: NonNegativeFloat = 0.02  # p = contact + U(−δ, δ)³
     visibility_distance_m: PositiveFloat = 0.01  # a contact is seen when a view point lies this close
     min_visible_contacts: Annotated[int, Field(ge=1, le=2)] = 1

@@ -119,3 +119,13 @@ def test_rewriting_a_dataset_replaces_it_whole(tmp_path, views):
     write_dataset(folder, _entries(views, 2), {}, [], 0.5, 0, shard_size=1000, generator={})
     assert len(list((folder / "shards").iterdir())) == 2 < many
     assert not any(path.name.startswith(".") for path in tmp_path.iterdir())
+
+
+def test_whole_view_mode_keeps_every_view_point(annotated):
+    mesh, grasps = annotated
+    whole = SAMPLES.model_copy(update={"crop_mode": "whole"})
+    rng = np.random.default_rng(3)
+    view = sample_view(raycasting_scene(mesh), mesh.vertices, grasps, random_rotations(1, rng)[0], whole, rng)
+    assert len(view) > 0 and np.all(view.crop_size == view.view_points)
+    extent = np.abs(view.points.astype(float) @ view.T_cam_obj[:3, :3]).max()
+    assert extent > 3 * SAMPLES.crop_half_size_m  # reaches far beyond the local cube

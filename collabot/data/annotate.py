@@ -120,8 +120,13 @@ def _reach(lower: np.ndarray, upper: np.ndarray) -> float:
 
 def _blocked(points: np.ndarray, neighbours: list, owners: np.ndarray, centers: np.ndarray,
              frames: tuple[np.ndarray, np.ndarray, np.ndarray], lower: np.ndarray, upper: np.ndarray,
-             cos_t: np.ndarray, sin_t: np.ndarray) -> np.ndarray:
+             cos_t: np.ndarray, sin_t: np.ndarray, sweeps: tuple[int, ...] = (), face_slope: float = 0.0,
+             ) -> np.ndarray:
     """(m, A): whether any neighbour point of grasp ``owners[k]`` lies in one of its boxes at approach angle a.
+
+    In the ``sweeps`` boxes a point counts only beyond the grasped face: a face may tilt by up to
+    the friction cone (slope μ) against the closing line, so at in-plane distance ρ from the contact
+    its points lie up to μ ρ further out and are where the finger lands, not an obstacle.
 
     All grasps of a chunk are tested at once on a flat array of (point, grasp) rows, so the cost is
     numpy work on the points rather than Python work per grasp.
@@ -153,8 +158,12 @@ def _blocked(points: np.ndarray, neighbours: list, owners: np.ndarray, centers: 
     pz = np.outer(xa, sin_t) - np.outer(xb, cos_t)
     inside = np.zeros(px.shape, dtype=bool)
     for r in range(lo.shape[1]):
-        inside |= in_y[:, r, None] & (px > lo[:, r, 0, None]) & (px < up[:, r, 0, None]) \
+        box = in_y[:, r, None] & (px > lo[:, r, 0, None]) & (px < up[:, r, 0, None]) \
             & (pz > lo[:, r, 2, None]) & (pz < up[:, r, 2, None])
+        if r in sweeps:
+            face = np.minimum(np.abs(lo[:, r, 1]), np.abs(up[:, r, 1]))
+            box &= np.abs(py)[:, None] > face[:, None] + face_slope * np.hypot(px, pz)
+        inside |= box
     starts = np.flatnonzero(np.r_[True, row[1:] != row[:-1]])
     blocked[row[starts]] = np.logical_or.reduceat(inside, starts, axis=0)
     return blocked
@@ -173,14 +182,16 @@ class GripperClearance:
 
     The surface is sampled densely and then thinned to one point per ``spacing`` voxel, which
     bounds the gaps between points (random sampling alone leaves holes a palm corner slips
-    through). Boxes are inflated by half the spacing (the fingers only along x and z, since along
-    y they start at the grasped faces), so a surface crossing a box between two points is still
-    caught; this errs on the side of rejecting a grasp.
+    through). Boxes are inflated by ``margin`` (default half the spacing; the fingers only along x
+    and z, since along y they start at the grasped faces), so a surface crossing a box between two
+    points is still caught; annotation thereby errs on the side of rejecting a grasp.
     """
 
-    def __init__(self, mesh: trimesh.Trimesh, spacing: float, gripper: GripperModel, rng: np.random.Generator):
+    def __init__(self, mesh: trimesh.Trimesh, spacing: float, gripper: GripperModel, rng: np.random.Generator,
+                 margin: float | None = None, face_slope: float = 0.5):
         self.gripper = gripper
-        self.margin = spacing / 2.0
+        self.face_slope = face_slope  # μ: how far a grasped face may tilt into the finger sweeps
+        self.margin = spacing / 2.0 if margin is None else margin
         dense = int(np.clip(4.0 * mesh.area / spacing**2, 8000, 1_600_000))
         points, _ = sample_surface(mesh, dense, rng)
         self.points = _thin(points, spacing)
@@ -189,29 +200,40 @@ class GripperClearance:
         self.coarse_tree = cKDTree(self.coarse)
         self.palm = gripper.boxes()[2]
 
-    def free_angles(self, contacts: np.ndarray, num_angles: int, chunk: int = 64) -> tuple[np.ndarray, np.ndarray]:
+    def free_angles(self, contacts: np.ndarray, num_angles: int) -> tuple[np.ndarray, np.ndarray]:
         """For contact pairs (m, 2, 3): closing axes y (m, 3) and a (m, A) mask of collision-free approaches.
 
         Approach at angle θ_a = 2π a / A is x = cos θ a₀ + sin θ b₀, with (a₀, b₀) = ``_plane_basis(y)``.
-        Fingers are tested first; the palm (a larger neighbourhood) only where a finger test passed.
         """
         centers = contacts.mean(axis=1)
         y = contacts[:, 0] - contacts[:, 1]
         widths = np.linalg.norm(y, axis=1)
         y /= widths[:, None]
-        a0, b0 = _plane_basis(y)
-        frames = (y, a0, b0)
         theta = 2.0 * np.pi * np.arange(num_angles) / num_angles
-        cos_t, sin_t = np.cos(theta), np.sin(theta)
-        lower, upper = _finger_regions(self.gripper, widths / 2, self.margin)
+        blocked = self.blocked(centers, (y, *_plane_basis(y)), widths / 2, np.cos(theta), np.sin(theta))
+        return y, ~blocked
+
+    def collides(self, transforms: np.ndarray, half_widths: np.ndarray) -> np.ndarray:
+        """(m,) whether gripper poses (m, 4, 4), closed to ``half_widths`` (m,), touch the surface anywhere else."""
+        x, y = transforms[:, :3, 0], transforms[:, :3, 1]
+        frames = (y, x, np.cross(y, x))  # θ = 0 of the basis (a₀, b₀) = (x, y × x) is the pose's own approach
+        return self.blocked(transforms[:, :3, 3], frames, half_widths, np.ones(1), np.zeros(1))[:, 0]
+
+    def blocked(self, centers: np.ndarray, frames: tuple[np.ndarray, np.ndarray, np.ndarray],
+                half_widths: np.ndarray, cos_t: np.ndarray, sin_t: np.ndarray, chunk: int = 64) -> np.ndarray:
+        """(m, A): whether the gripper at each centre, closing axis y and approach angle collides.
+
+        Fingers are tested first; the palm (a larger neighbourhood) only where the fingers passed.
+        """
+        lower, upper = _finger_regions(self.gripper, half_widths, self.margin)
         finger_reach = _reach(*_finger_regions(self.gripper, np.zeros(1), self.margin))
         palm_lower, palm_upper = self.palm[0][None, None], self.palm[1][None, None]
-        blocked = np.zeros((len(contacts), num_angles), dtype=bool)
-        for start in range(0, len(contacts), chunk):
-            owners = np.arange(start, min(start + chunk, len(contacts)))
+        blocked = np.zeros((len(centers), len(cos_t)), dtype=bool)
+        for start in range(0, len(centers), chunk):
+            owners = np.arange(start, min(start + chunk, len(centers)))
             near = self.tree.query_ball_point(centers[owners], finger_reach, return_sorted=False)
             blocked[owners] = _blocked(self.points, near, owners, centers, frames, lower[owners], upper[owners],
-                                       cos_t, sin_t)
+                                       cos_t, sin_t, sweeps=(2, 3), face_slope=self.face_slope)
             # The palm: real surface points inside the exact box reject for sure, so a coarse pass
             # discards most grasps cheaply; survivors are checked densely against the inflated box.
             for points, tree, grow in ((self.coarse, self.coarse_tree, 0.0), (self.points, self.tree, self.margin)):
@@ -223,7 +245,7 @@ class GripperClearance:
                 near = tree.query_ball_point(centers[open_], _reach(box_lower[:1], box_upper[:1]),
                                              return_sorted=False)
                 blocked[open_] |= _blocked(points, near, open_, centers, frames, box_lower, box_upper, cos_t, sin_t)
-        return y, ~blocked
+        return blocked
 
 
 def _grasp_transforms(contacts: np.ndarray, y: np.ndarray, approach: np.ndarray) -> np.ndarray:
@@ -277,7 +299,7 @@ def annotate_grasps(mesh: trimesh.Trimesh, options: AnnotationOptions, rng: np.r
     contacts, normals = antipodal_pairs(mesh, scene, options, gripper, rng)
     if len(contacts) == 0:
         raise StageFailure("local_grasp", "no antipodal contact pair fits the gripper stroke and friction cone")
-    clearance = GripperClearance(mesh, options.collision_spacing_m, gripper, rng)
+    clearance = GripperClearance(mesh, options.collision_spacing_m, gripper, rng, face_slope=options.friction)
     y, free = clearance.free_angles(contacts, options.approach_angles)
     usable = np.flatnonzero(free.any(axis=1))
     if len(usable) == 0:

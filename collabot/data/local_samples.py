@@ -9,6 +9,9 @@ visible grasp, the reference point p is one of its seen contacts plus a uniform 
 as in the paper), translated so p is the origin, rotated into the camera frame and resampled to a
 fixed number of points. Targets, all in the camera frame: t = grasp centre − p, v = approach, α
 the in-plane angle of ``collabot.geometry.grasp_frame``, plus the width.
+
+``crop_mode: whole`` keeps the entire view instead of the cube (still centred on p): the input a
+tabletop grasp network gets when it is handed a large object, the baseline the paper argues against.
 """
 
 from __future__ import annotations
@@ -127,7 +130,10 @@ def sample_view(scene: o3d.t.geometry.RaycastingScene, vertices: np.ndarray, gra
     for index in chosen:
         contact = rng.choice(np.flatnonzero(seen[index]))
         reference = grasps.contacts[index, contact] + rng.uniform(-1.0, 1.0, 3) * options.reference_offset_m
-        inside = np.all(np.abs(cloud - reference) < options.crop_half_size_m, axis=1)
+        if options.crop_mode == "whole":
+            inside = np.ones(len(cloud), dtype=bool)
+        else:
+            inside = np.all(np.abs(cloud - reference) < options.crop_half_size_m, axis=1)
         crop = cloud[inside] - reference
         if len(crop) < options.min_crop_points:
             continue
