@@ -225,7 +225,7 @@ class AnnotationOptions(StrictModel):
     min_width_m: PositiveFloat = 0.004
     width_margin_m: NonNegativeFloat = 0.005  # widths up to stroke − margin
     collision_spacing_m: PositiveFloat = 0.005  # spacing of the surface points the gripper is checked against
-    max_grasps: Annotated[int, Field(ge=1)] = 400
+    max_grasps: Annotated[int, Field(ge=1)] = 200  # 10 views × 12 samples draw from these
     pairs: Annotated[int, Field(ge=0)] = 64  # dual grasps scored per object
     min_pair_distance_m: NonNegativeFloat = 0.3
     default_mass_kg: PositiveFloat = 10.0  # for meshes without a known mass (weight scales f_max only)

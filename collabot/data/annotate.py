@@ -25,6 +25,7 @@ from collabot.grasping.gripper import ROBOTIQ_2F85, GripperModel
 from collabot.grasping.metrics import GRAVITY, contact_forces, grasp_matrix, min_singular_value, omega
 
 _RAY_EPSILON = 1e-5
+_CHUNK = 256  # contact pairs per clearance check
 _CONTACT_TOLERANCE = 0.002  # surface points this close to a contact plane belong to the grasped face
 
 
@@ -196,7 +197,9 @@ class GripperClearance:
         points, _ = sample_surface(mesh, dense, rng)
         self.points = _thin(points, spacing)
         self.tree = cKDTree(self.points)
-        self.coarse = _thin(points, 3.0 * spacing)
+        self.mid = _thin(points, 2.0 * spacing)  # the palm is big: half the density, twice the margin
+        self.mid_tree = cKDTree(self.mid)
+        self.coarse = _thin(points, 4.0 * spacing)
         self.coarse_tree = cKDTree(self.coarse)
         self.palm = gripper.boxes()[2]
 
@@ -235,8 +238,10 @@ class GripperClearance:
             blocked[owners] = _blocked(self.points, near, owners, centers, frames, lower[owners], upper[owners],
                                        cos_t, sin_t, sweeps=(2, 3), face_slope=self.face_slope)
             # The palm: real surface points inside the exact box reject for sure, so a coarse pass
-            # discards most grasps cheaply; survivors are checked densely against the inflated box.
-            for points, tree, grow in ((self.coarse, self.coarse_tree, 0.0), (self.points, self.tree, self.margin)):
+            # discards most grasps cheaply; survivors are checked at half the finger density against
+            # the box grown by twice the margin (an approach clearance for the gripper body).
+            palm_passes = ((self.coarse, self.coarse_tree, 0.0), (self.mid, self.mid_tree, 2 * self.margin))
+            for points, tree, grow in palm_passes:
                 open_ = owners[~blocked[owners].all(axis=1)]
                 if len(open_) == 0:
                     break
@@ -300,12 +305,22 @@ def annotate_grasps(mesh: trimesh.Trimesh, options: AnnotationOptions, rng: np.r
     if len(contacts) == 0:
         raise StageFailure("local_grasp", "no antipodal contact pair fits the gripper stroke and friction cone")
     clearance = GripperClearance(mesh, options.collision_spacing_m, gripper, rng, face_slope=options.friction)
-    y, free = clearance.free_angles(contacts, options.approach_angles)
-    usable = np.flatnonzero(free.any(axis=1))
+    # Pairs are checked in a random order, a chunk at a time, until ``max_grasps`` pass: the clearance
+    # check is the annotation's main cost, and the pairs left unchecked are a random remainder.
+    order = rng.permutation(len(contacts))
+    y = np.zeros((len(contacts), 3))
+    free = np.zeros((len(contacts), options.approach_angles), dtype=bool)
+    found = 0
+    for start in range(0, len(order), _CHUNK):
+        chunk = order[start:start + _CHUNK]
+        y[chunk], free[chunk] = clearance.free_angles(contacts[chunk], options.approach_angles)
+        found += int(free[chunk].any(axis=1).sum())
+        if found >= options.max_grasps:
+            break
+    usable = np.array([i for i in order[:start + _CHUNK] if free[i].any()], dtype=np.int64)[: options.max_grasps]
     if len(usable) == 0:
         raise StageFailure("local_grasp", "every antipodal pair collides with the gripper at every approach")
-    if len(usable) > options.max_grasps:
-        usable = np.sort(rng.choice(usable, size=options.max_grasps, replace=False))
+    usable = np.sort(usable)
     theta = 2.0 * np.pi / options.approach_angles
     angle_index = np.array([rng.choice(np.flatnonzero(free[i])) for i in usable])
     a0, b0 = _plane_basis(y[usable])
