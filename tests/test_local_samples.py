@@ -129,3 +129,7 @@ def test_whole_view_mode_keeps_every_view_point(annotated):
     assert len(view) > 0 and np.all(view.crop_size == view.view_points)
     extent = np.abs(view.points.astype(float) @ view.T_cam_obj[:3, :3]).max()
     assert extent > 3 * SAMPLES.crop_half_size_m  # reaches far beyond the local cube
+    rng = np.random.default_rng(3)
+    local = sample_view(raycasting_scene(mesh), mesh.vertices, grasps, random_rotations(1, rng)[0], SAMPLES, rng)
+    shared = {tuple(np.round(p, 9)) for p in view.reference}
+    assert len(local) > 0 and all(tuple(np.round(p, 9)) in shared for p in local.reference)

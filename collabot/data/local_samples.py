@@ -126,10 +126,14 @@ def sample_view(scene: o3d.t.geometry.RaycastingScene, vertices: np.ndarray, gra
     if len(visible) == 0:
         return empty
     chosen = rng.choice(visible, size=min(options.samples_per_view, len(visible)), replace=False)
-    rows = []
+    # every reference point is drawn before any crop, so the local and whole-view variants of a
+    # dataset share their grasps and reference points (only the crops differ)
+    references = []
     for index in chosen:
         contact = rng.choice(np.flatnonzero(seen[index]))
-        reference = grasps.contacts[index, contact] + rng.uniform(-1.0, 1.0, 3) * options.reference_offset_m
+        references.append(grasps.contacts[index, contact] + rng.uniform(-1.0, 1.0, 3) * options.reference_offset_m)
+    rows = []
+    for index, reference in zip(chosen, references, strict=True):
         if options.crop_mode == "whole":
             inside = np.ones(len(cloud), dtype=bool)
         else:
