@@ -32,12 +32,14 @@ def _prepare_prefect() -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from collabot.config import DatasetConfig, load_run_config
+    from collabot.config import DatasetConfig, TrainingConfig, load_run_config
 
     config = load_run_config(Path(args.experiment), args.set)
     _prepare_prefect()
     if isinstance(config, DatasetConfig):
         return _run_dataset(config)
+    if isinstance(config, TrainingConfig):
+        return _run_training(config)
     from collabot.report import success_table
     from flows.experiment import run_experiment
 
@@ -52,13 +54,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def _run_dataset(config) -> int:
-    from prefect.task_runners import ProcessPoolTaskRunner, ThreadPoolTaskRunner
+    from flows.dataset import run_dataset
 
-    from flows.dataset import build_dataset
-
-    runners = {"threads": ThreadPoolTaskRunner, "processes": ProcessPoolTaskRunner}
-    runner = runners[config.task_runner](max_workers=config.max_workers)
-    outcome = build_dataset.with_options(task_runner=runner)(config)
+    outcome = run_dataset(config)
     counts = outcome.counts
     print(f"dataset {config.name}: {counts['objects']} objects ({counts['skipped']} skipped), "
           f"{counts['samples']} samples ({counts['train_samples']} train / {counts['test_samples']} test)")
@@ -67,6 +65,16 @@ def _run_dataset(config) -> int:
     if outcome.computed == 0:
         print("nothing recomputed: every task result came from the cache")
     print(f"manifest: {outcome.manifest}")
+    return 0
+
+
+def _run_training(config) -> int:
+    from flows.train_lognet import train_lognet_flow
+
+    outcome = train_lognet_flow(config)
+    print(Path(outcome.report).read_text())
+    for variant, folder in outcome.models.items():
+        print(f"{variant} model: {folder}/best.pt")
     return 0
 
 

@@ -270,6 +270,49 @@ class DatasetConfig(StrictModel):
         return Path(self.output_dir or f"datasets/{self.name}")
 
 
+class LoGNetOptions(StrictModel):
+    """Network widths (``collabot.grasping.lognet_model.LoGNetConfig``)."""
+
+    point_dims: tuple[int, ...] = (64, 64, 64, 128, 1024)
+    head_dims: tuple[int, ...] = (256, 128)
+    point_norm: Literal["batch", "layer", "none"] = "batch"
+    head_norm: Literal["batch", "layer", "none"] = "layer"
+
+
+class TrainingConfig(StrictModel):
+    """Root config of a LoGNet training run (``kind: training``).
+
+    ``dataset`` names a dataset config (``configs/datasets/*.yaml``, built first through its cached
+    flow) or an existing dataset folder. With ``whole_view_baseline`` the same network is also
+    trained on the whole-view variant of that dataset (the scale-mismatch baseline of the eval).
+    """
+
+    kind: Literal["training"] = "training"
+    name: str
+    dataset: str
+    seed: Annotated[int, Field(ge=0)] = 0
+    epochs: Annotated[int, Field(ge=1)] = 20
+    batch_size: Annotated[int, Field(ge=1)] = 32
+    learning_rate: PositiveFloat = 1e-3
+    weight_decay: NonNegativeFloat = 0.0
+    schedule: Literal["cosine", "constant"] = "cosine"
+    loss_weights: tuple[PositiveFloat, PositiveFloat, PositiveFloat] = (1.0, 1.0, 1.0)  # λ1 (v), λ2 (t), λ3 (α)
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    threads: Annotated[int, Field(ge=1)] | None = None  # torch CPU threads (default: torch's choice)
+    model: LoGNetOptions = LoGNetOptions()
+    whole_view_baseline: bool = True
+    output_dir: str = Field(default="", description="defaults to .state/models/<name>")
+    report_dir: str = Field(default="", description="defaults to reports/lognet")
+
+    @property
+    def output_path(self) -> Path:
+        return Path(self.output_dir or f".state/models/{self.name}")
+
+    @property
+    def report_path(self) -> Path:
+        return Path(self.report_dir or "reports/lognet")
+
+
 def read_yaml(path: Path) -> dict:
     """Read a YAML mapping, naming the file in every error."""
     if not path.is_file():
@@ -358,14 +401,16 @@ def load_experiment(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> 
     return validate(ExperimentConfig, data, str(path))  # type: ignore[return-value]
 
 
-def load_run_config(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> ExperimentConfig | DatasetConfig:
-    """Load what ``collabot run`` was given: a dataset config (``kind: dataset``) or an experiment."""
+def load_run_config(path: Path, overrides: list[str] | tuple[str, ...] = ()
+                    ) -> ExperimentConfig | DatasetConfig | TrainingConfig:
+    """Load what ``collabot run`` was given: by its ``kind`` a dataset, a training or an experiment config."""
     data = read_yaml(path)
-    if data.get("kind") == "dataset":
+    kinds = {"dataset": DatasetConfig, "training": TrainingConfig}
+    if data.get("kind") in kinds:
         for text in overrides:
             keys, value = parse_override(text)
             apply_override(data, keys, value)
-        return validate(DatasetConfig, data, str(path))  # type: ignore[return-value]
+        return validate(kinds[data["kind"]], data, str(path))  # type: ignore[return-value]
     return load_experiment(path, overrides)
 
 

@@ -14,7 +14,7 @@ from pathlib import Path
 from prefect import flow, get_run_logger
 from prefect.artifacts import create_progress_artifact, update_progress_artifact
 from prefect.futures import as_completed
-from prefect.task_runners import ThreadPoolTaskRunner
+from prefect.task_runners import ProcessPoolTaskRunner, ThreadPoolTaskRunner
 
 from collabot.artifacts import file_digest
 from collabot.config import DatasetConfig
@@ -76,3 +76,9 @@ def build_dataset(config: DatasetConfig) -> DatasetOutcome:
     counts = read_manifest(config.output_path)["counts"]
     logger.info("dataset %s: %s", config.name, counts)
     return DatasetOutcome(manifest_path, counts, dict(states))
+
+
+def run_dataset(config: DatasetConfig) -> DatasetOutcome:
+    """``build_dataset`` on the task runner the config asks for (threads or processes)."""
+    runners = {"threads": ThreadPoolTaskRunner, "processes": ProcessPoolTaskRunner}
+    return build_dataset.with_options(task_runner=runners[config.task_runner](max_workers=config.max_workers))(config)

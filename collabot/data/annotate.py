@@ -190,11 +190,23 @@ class GripperClearance:
 
     def __init__(self, mesh: trimesh.Trimesh, spacing: float, gripper: GripperModel, rng: np.random.Generator,
                  margin: float | None = None, face_slope: float = 0.5):
+        dense = int(np.clip(4.0 * mesh.area / spacing**2, 8000, 1_600_000))
+        points, _ = sample_surface(mesh, dense, rng)
+        self._setup(points, spacing, gripper, margin, face_slope)
+
+    @classmethod
+    def from_points(cls, points: np.ndarray, spacing: float, gripper: GripperModel, rng: np.random.Generator,
+                    margin: float | None = None, face_slope: float = 0.5) -> GripperClearance:
+        """The same check against a point cloud (e.g. a camera crop) instead of a mesh's surface."""
+        clearance = cls.__new__(cls)
+        clearance._setup(np.asarray(points, dtype=float), spacing, gripper, margin, face_slope)
+        return clearance
+
+    def _setup(self, points: np.ndarray, spacing: float, gripper: GripperModel, margin: float | None,
+               face_slope: float) -> None:
         self.gripper = gripper
         self.face_slope = face_slope  # μ: how far a grasped face may tilt into the finger sweeps
         self.margin = spacing / 2.0 if margin is None else margin
-        dense = int(np.clip(4.0 * mesh.area / spacing**2, 8000, 1_600_000))
-        points, _ = sample_surface(mesh, dense, rng)
         self.points = _thin(points, spacing)
         self.tree = cKDTree(self.points)
         self.mid = _thin(points, 2.0 * spacing)  # the palm is big: half the density, twice the margin
@@ -251,6 +263,19 @@ class GripperClearance:
                                              return_sorted=False)
                 blocked[open_] |= _blocked(points, near, open_, centers, frames, box_lower, box_upper, cos_t, sin_t)
         return blocked
+
+
+def grasp_frames(contacts: np.ndarray, y: np.ndarray, free: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Gripper poses (m, 4, 4) for contact pairs, each at one of its free approach angles drawn at random.
+
+    ``y`` and ``free`` are ``GripperClearance.free_angles``'s output; every row of ``free`` must
+    have a free angle.
+    """
+    theta = 2.0 * np.pi / free.shape[1]
+    angle_index = np.array([rng.choice(np.flatnonzero(row)) for row in free], dtype=np.int64)
+    a0, b0 = _plane_basis(y)
+    approach = np.cos(theta * angle_index)[:, None] * a0 + np.sin(theta * angle_index)[:, None] * b0
+    return _grasp_transforms(contacts, y, approach)
 
 
 def _grasp_transforms(contacts: np.ndarray, y: np.ndarray, approach: np.ndarray) -> np.ndarray:
@@ -321,13 +346,9 @@ def annotate_grasps(mesh: trimesh.Trimesh, options: AnnotationOptions, rng: np.r
     if len(usable) == 0:
         raise StageFailure("local_grasp", "every antipodal pair collides with the gripper at every approach")
     usable = np.sort(usable)
-    theta = 2.0 * np.pi / options.approach_angles
-    angle_index = np.array([rng.choice(np.flatnonzero(free[i])) for i in usable])
-    a0, b0 = _plane_basis(y[usable])
-    approach = np.cos(theta * angle_index)[:, None] * a0 + np.sin(theta * angle_index)[:, None] * b0
     chosen = contacts[usable]
     grasps = GraspSet(
-        transforms=_grasp_transforms(chosen, y[usable], approach),
+        transforms=grasp_frames(chosen, y[usable], free[usable], rng),
         contacts=chosen,
         normals=normals[usable],
         widths=np.linalg.norm(chosen[:, 0] - chosen[:, 1], axis=1),

@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import io
 from collections.abc import Sequence
 from pathlib import Path
 
 import pandas as pd
 
-from collabot.artifacts import atomic_write_text
+from collabot.report.markdown import write_csv, write_markdown_table
 from collabot.result import EpisodeResult
 
 
@@ -55,20 +54,13 @@ PERCEPTION_FOOTER = ("IoU against the simulator's instance masks; accuracy = mea
                      "Empty for `mesh` perception.")
 
 
-def _write_markdown(path: Path, heading: str, table: pd.DataFrame, footer: str, floatfmt: str) -> Path:
-    text = f"# {heading}\n\n{table.to_markdown(index=False, floatfmt=floatfmt)}\n\n{footer}\n"
-    return atomic_write_text(path, text)
-
-
 def write_episode_report(results: Sequence[EpisodeResult], folder: Path, title: str) -> list[Path]:
     """Write ``episodes.csv``, ``success.md`` and ``perception.md`` into ``folder`` (atomically)."""
     folder = Path(folder)
-    buffer = io.StringIO()
-    episodes_frame(results).to_csv(buffer, index=False)
     return [
-        atomic_write_text(folder / "episodes.csv", buffer.getvalue()),
-        _write_markdown(folder / "success.md", f"{title}: success per task", success_table(results),
+        write_csv(folder / "episodes.csv", episodes_frame(results)),
+        write_markdown_table(folder / "success.md", f"{title}: success per task", success_table(results),
                         SUCCESS_FOOTER, ".2f"),
-        _write_markdown(folder / "perception.md", f"{title}: perception", perception_table(results),
+        write_markdown_table(folder / "perception.md", f"{title}: perception", perception_table(results),
                         PERCEPTION_FOOTER, ".4f"),
     ]

@@ -1,0 +1,116 @@
+"""LoGNet evaluation on the object-level test split, against the baselines the paper argues against.
+
+For each test sample a method predicts a grasp (t̂, v̂, α̂) in the sample's camera frame; it is
+scored by translation error ‖t̂ − t‖, approach-angle error ∠(v̂, v), in-plane error |α̂ − α| modulo
+the gripper's π symmetry, and — what matters to a robot — physical validity of the predicted pose
+on the *true* mesh (``collabot.grasping.validity``). A method that returns no grasp (NaN) counts as
+invalid and is left out of the error means, and the count of such samples is reported.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from collabot.config import AnnotationOptions
+from collabot.data.dataset_object import derived_rng, load_mesh_file
+from collabot.data.shards import read_manifest
+from collabot.geometry.grasp_frame import approach_angle_from_rotation, rotation_from_approach_angle
+from collabot.grasping.analytic_local import analytic_local_grasp
+from collabot.grasping.lognet_model import LoGNet
+from collabot.grasping.validity import OUTCOMES, GraspValidator
+
+
+@dataclass(frozen=True)
+class Predictions:
+    """Per-sample predictions in the camera frame (NaN rows: no grasp)."""
+
+    translation: np.ndarray
+    approach: np.ndarray
+    angle: np.ndarray
+
+
+def predict_lognet(model: LoGNet, points: np.ndarray, batch_size: int = 64) -> Predictions:
+    """Batched LoGNet predictions for crops (S, n, 3)."""
+    device = next(model.parameters()).device
+    model.eval()
+    parts = {"translation": [], "approach": [], "angle": []}
+    with torch.no_grad():
+        for start in range(0, len(points), batch_size):
+            output = model(torch.as_tensor(points[start:start + batch_size], dtype=torch.float32, device=device))
+            parts["translation"].append(output.translation.double().cpu().numpy())
+            parts["approach"].append(output.approach.double().cpu().numpy())
+            parts["angle"].append(output.angle.double().cpu().numpy())
+    return Predictions(*(np.concatenate(parts[name]) for name in ("translation", "approach", "angle")))
+
+
+def predict_analytic(points: np.ndarray, references: np.ndarray, options: AnnotationOptions, seed: int) -> Predictions:
+    """The analytic antipodal sampler on each crop (``analytic_local_grasp``)."""
+    count = len(points)
+    translation, approach, angle = np.full((count, 3), np.nan), np.full((count, 3), np.nan), np.full(count, np.nan)
+    for k in range(count):
+        pose = analytic_local_grasp(points[k], references[k], options, derived_rng(seed, "analytic", k))
+        if np.isfinite(pose).all():
+            translation[k] = pose[:3, 3]
+            approach[k], angle[k] = approach_angle_from_rotation(pose[:3, :3])
+    return Predictions(translation, approach, angle)
+
+
+def object_frame_poses(split: dict[str, np.ndarray], predictions: Predictions) -> np.ndarray:
+    """Predicted gripper poses (S, 4, 4) in each sample's object (mesh) frame."""
+    T_cam_obj = split["T_cam_obj"].astype(float)
+    R_cam = rotation_from_approach_angle(np.nan_to_num(predictions.approach, nan=1.0),
+                                         np.nan_to_num(predictions.angle))
+    center_cam = split["reference"].astype(float) + predictions.translation
+    R, p = T_cam_obj[:, :3, :3], T_cam_obj[:, :3, 3]
+    poses = np.tile(np.eye(4), (len(R), 1, 1))
+    poses[:, :3, :3] = np.einsum("sji,sjk->sik", R, R_cam)  # Rᵀ R_cam
+    poses[:, :3, 3] = np.einsum("sji,sj->si", R, center_cam - p)
+    missing = ~np.isfinite(predictions.translation).all(axis=1)
+    poses[missing] = np.nan
+    return poses
+
+
+def check_validity(dataset_folder: Path, split: dict[str, np.ndarray], poses: np.ndarray,
+                   options: AnnotationOptions, seed: int) -> np.ndarray:
+    """Validity outcome per sample (``validity.OUTCOMES``), each checked on its object's true mesh."""
+    manifest = read_manifest(dataset_folder)
+    outcome = np.full(len(poses), "not_finite", dtype=object)
+    for obj in np.unique(split["object_index"]):
+        rows = np.flatnonzero(split["object_index"] == obj)
+        entry = manifest["objects"][int(obj)]
+        mesh = load_mesh_file(Path(dataset_folder) / entry["mesh_file"])
+        validator = GraspValidator(mesh, options, derived_rng(seed, "validity", entry["id"]))
+        outcome[rows] = validator.check(poses[rows]).outcome
+    return outcome
+
+
+def score(split: dict[str, np.ndarray], predictions: Predictions, outcome: np.ndarray) -> dict[str, float]:
+    """Error means / medians over samples with a prediction, and validity rates over all samples."""
+    have = np.isfinite(predictions.translation).all(axis=1)
+    t_err = np.linalg.norm(predictions.translation - split["translation"], axis=1)[have] * 100.0
+    cos_v = np.clip(np.einsum("ij,ij->i", predictions.approach[have], split["approach"][have]), -1.0, 1.0)
+    v_err = np.degrees(np.arccos(cos_v))
+    d_alpha = np.mod(predictions.angle[have] - split["angle"][have], np.pi)
+    a_err = np.degrees(np.minimum(d_alpha, np.pi - d_alpha))
+    row = {
+        "samples": float(len(have)), "no_prediction": float((~have).sum()),
+        "translation_err_cm_mean": _mean(t_err), "translation_err_cm_median": _median(t_err),
+        "approach_err_deg_mean": _mean(v_err), "approach_err_deg_median": _median(v_err),
+        "inplane_err_deg_mean": _mean(a_err), "inplane_err_deg_median": _median(a_err),
+        "valid_pct": 100.0 * float(np.mean(outcome == "valid")),
+    }
+    for name in OUTCOMES[1:]:
+        row[f"{name}_pct"] = 100.0 * float(np.mean(outcome == name))
+    return row
+
+
+def _mean(values: np.ndarray) -> float:
+    return float(np.mean(values)) if len(values) else float("nan")
+
+
+def _median(values: np.ndarray) -> float:
+    return float(np.median(values)) if len(values) else float("nan")

@@ -1,0 +1,203 @@
+"""LoGNet training: Adam over the train split, test loss every epoch, resumable checkpoints.
+
+The splits are read into memory once (a paper-size train split is about 1.5 GB of float32
+points; the lazy ``LocalGraspDataset`` is for users who cannot afford that). Each epoch shuffles
+with its own generator seeded from (seed, epoch), so a run resumed from its last checkpoint
+ends with the same weights as one that never stopped, and the same config + seed gives the same
+model on the CPU.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import hashlib
+import io
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+import numpy as np
+import torch
+
+from collabot.artifacts import atomic_write_text, file_digest
+from collabot.config import TrainingConfig
+from collabot.data.shards import read_manifest, verify_shards
+from collabot.errors import ConfigError
+from collabot.grasping.lognet import load_checkpoint, lognet_loss, save_checkpoint
+from collabot.grasping.lognet_model import LoGNet, LoGNetConfig
+
+SPLIT_FIELDS = ("points", "translation", "approach", "angle", "reference", "T_cam_obj", "object_index", "grasp_index")
+
+
+@dataclass(frozen=True)
+class EpochRecord:
+    """Losses of one epoch (batch means of Eq. 4's terms, unweighted) and its speed."""
+
+    epoch: int
+    learning_rate: float
+    train_loss: float
+    train_approach: float
+    train_translation: float
+    train_angle: float
+    test_loss: float
+    test_approach: float
+    test_translation: float
+    test_angle: float
+    seconds: float
+    samples_per_second: float
+
+
+@dataclass(frozen=True)
+class TrainingResult:
+    """Where the trained model is and how training went."""
+
+    best_checkpoint: Path
+    last_checkpoint: Path
+    metrics_csv: Path
+    records: tuple[EpochRecord, ...]
+    resumed_at_epoch: int
+    device: str
+
+
+def load_split(folder: Path, split: str) -> dict[str, np.ndarray]:
+    """Every sample of a split as arrays (checksums verified first)."""
+    manifest = read_manifest(folder)
+    verify_shards(folder, manifest, split)
+    parts: dict[str, list[np.ndarray]] = {name: [] for name in SPLIT_FIELDS}
+    for shard in manifest["shards"]:
+        if shard["split"] != split:
+            continue
+        with h5py.File(Path(folder) / shard["file"], "r") as handle:
+            for name in SPLIT_FIELDS:
+                parts[name].append(handle[name][...])
+    if not parts["points"]:
+        raise ConfigError(f"{folder}: the dataset has no {split} samples")
+    return {name: np.concatenate(values) for name, values in parts.items()}
+
+
+def select_device(choice: str) -> torch.device:
+    """``auto`` takes a CUDA GPU when one is present; asking for ``cuda`` without one is a config error."""
+    if choice == "cuda" and not torch.cuda.is_available():
+        raise ConfigError("device: cuda requested but no CUDA GPU is available")
+    return torch.device("cuda" if choice in ("auto", "cuda") and torch.cuda.is_available() else "cpu")
+
+
+def training_digest(config: TrainingConfig, dataset_folder: Path) -> str:
+    """What a checkpoint must match to be resumed: the optimisation settings and the dataset's manifest."""
+    settings = config.model_dump(mode="json", exclude={"name", "output_dir", "report_dir", "device", "threads",
+                                                       "whole_view_baseline", "dataset"})
+    settings["manifest"] = file_digest(Path(dataset_folder) / "manifest.json")
+    return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def _learning_rate(config: TrainingConfig, epoch: int) -> float:
+    if config.schedule == "constant":
+        return config.learning_rate
+    return config.learning_rate * 0.5 * (1.0 + math.cos(math.pi * epoch / config.epochs))
+
+
+def _tensors(split: dict[str, np.ndarray], device: torch.device) -> tuple[torch.Tensor, ...]:
+    return tuple(torch.as_tensor(split[name], dtype=torch.float32, device=device)
+                 for name in ("points", "translation", "approach", "angle"))
+
+
+def _evaluate_loss(model: LoGNet, data: tuple[torch.Tensor, ...], weights: tuple[float, float, float],
+                   batch_size: int) -> dict[str, float]:
+    model.eval()
+    sums = {"loss": 0.0, "approach": 0.0, "translation": 0.0, "angle": 0.0}
+    count = len(data[0])
+    with torch.no_grad():
+        for start in range(0, count, batch_size):
+            points, t, v, alpha = (tensor[start:start + batch_size] for tensor in data)
+            total, parts = lognet_loss(model(points), t, v, alpha, weights)
+            sums["loss"] += float(total) * len(points)
+            for name, value in parts.items():
+                sums[name] += float(value) * len(points)
+    return {name: value / count for name, value in sums.items()}
+
+
+def _write_metrics(path: Path, records: list[EpochRecord]) -> None:
+    buffer = io.StringIO()
+    writer = csv.DictWriter(buffer, fieldnames=[field.name for field in dataclasses.fields(EpochRecord)])
+    writer.writeheader()
+    for record in records:
+        writer.writerow(dataclasses.asdict(record))
+    atomic_write_text(path, buffer.getvalue())
+
+
+def train_lognet(config: TrainingConfig, dataset_folder: Path, out_dir: Path,
+                 on_epoch: Callable[[EpochRecord], None] | None = None) -> TrainingResult:
+    """Train (or resume training) a LoGNet on ``dataset_folder``; checkpoints and metrics go to ``out_dir``.
+
+    ``last.pt`` is written after every epoch with the optimizer state, so an interrupted run
+    continues from the next epoch; ``best.pt`` holds the epoch with the lowest test loss.
+    """
+    if config.threads is not None:
+        torch.set_num_threads(config.threads)
+    device = select_device(config.device)
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    digest = training_digest(config, dataset_folder)
+    train, test = load_split(dataset_folder, "train"), load_split(dataset_folder, "test")
+    train_data, test_data = _tensors(train, device), _tensors(test, device)
+    net_config = LoGNetConfig(**config.model.model_dump(), num_points=int(train["points"].shape[1]))
+    torch.manual_seed(config.seed)
+    model = LoGNet(net_config).to(device)
+    optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)
+    records: list[EpochRecord] = []
+    best_loss, start_epoch = math.inf, 0
+    last, best = out_dir / "last.pt", out_dir / "best.pt"
+    if last.is_file():
+        restored, extra = load_checkpoint(last, device)
+        if extra.get("digest") != digest:
+            raise ConfigError(f"{last}: checkpoint of other settings or data; choose another output_dir or remove it")
+        model.load_state_dict(restored.state_dict())
+        optimizer.load_state_dict(extra["optimizer"])
+        records = [EpochRecord(**record) for record in extra["records"]]
+        best_loss, start_epoch = float(extra["best_loss"]), int(extra["epoch"]) + 1
+    resumed_at = start_epoch
+    weights = tuple(config.loss_weights)
+    count = len(train_data[0])
+    for epoch in range(start_epoch, config.epochs):
+        started = time.perf_counter()
+        rate = _learning_rate(config, epoch)
+        for group in optimizer.param_groups:
+            group["lr"] = rate
+        order = torch.randperm(count, generator=torch.Generator().manual_seed(config.seed * 100_003 + epoch))
+        model.train()
+        sums, seen = np.zeros(4), 0
+        for start in range(0, count, config.batch_size):
+            index = order[start:start + config.batch_size].to(device)
+            points, t, v, alpha = (tensor[index] for tensor in train_data)
+            total, parts = lognet_loss(model(points), t, v, alpha, weights)
+            optimizer.zero_grad(set_to_none=True)
+            total.backward()
+            optimizer.step()
+            batch = len(index)
+            sums += batch * np.array([total.item(), parts["approach"].item(), parts["translation"].item(),
+                                      parts["angle"].item()])
+            seen += batch
+        train_seconds = time.perf_counter() - started
+        test_losses = _evaluate_loss(model, test_data, weights, max(64, config.batch_size))
+        mean = sums / seen
+        record = EpochRecord(epoch, rate, *map(float, mean), test_losses["loss"], test_losses["approach"],
+                             test_losses["translation"], test_losses["angle"], time.perf_counter() - started,
+                             seen / train_seconds)
+        records.append(record)
+        if record.test_loss < best_loss:
+            best_loss = record.test_loss
+            save_checkpoint(best, model, net_config, {"epoch": epoch, "digest": digest, "test_loss": best_loss})
+        save_checkpoint(last, model, net_config, {
+            "epoch": epoch, "digest": digest, "optimizer": optimizer.state_dict(), "best_loss": best_loss,
+            "records": [dataclasses.asdict(r) for r in records]})
+        _write_metrics(out_dir / "metrics.csv", records)
+        if on_epoch is not None:
+            on_epoch(record)
+    if not best.is_file():  # resumed after the last epoch: nothing left to train
+        raise ConfigError(f"{out_dir}: no best.pt beside last.pt; remove the folder to retrain")
+    return TrainingResult(best, last, out_dir / "metrics.csv", tuple(records), resumed_at, str(device))

@@ -1,0 +1,106 @@
+"""LoGNet tasks: train one model on one dataset folder, then evaluate the models against the baselines."""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+from pathlib import Path
+
+from prefect import get_run_logger, task
+from prefect.artifacts import create_progress_artifact, create_table_artifact, update_progress_artifact
+
+from collabot.artifacts import atomic_write_text
+from collabot.config import AnnotationOptions, TrainingConfig
+from collabot.data.shards import read_manifest
+from collabot.grasping.lognet import load_checkpoint
+from collabot.grasping.lognet_eval import (
+    check_validity,
+    object_frame_poses,
+    predict_analytic,
+    predict_lognet,
+    score,
+)
+from collabot.grasping.training import EpochRecord, load_split, train_lognet
+from collabot.report.lognet import write_lognet_report
+from tasks.store import StageCache
+
+STAGE_VERSIONS = {"training": "1", "lognet-eval": "1"}
+
+
+def _artifact_key(text: str) -> str:
+    return "".join(c if c.isalnum() else "-" for c in text.lower())
+
+
+@task(name="train-lognet", cache_policy=StageCache(stage="training", version=STAGE_VERSIONS["training"]),
+      persist_result=True, task_run_name="train-lognet-{variant}")
+def train_model(config: TrainingConfig, dataset_folder: str, manifest_digest: str, variant: str) -> str:
+    """Train (resuming when a checkpoint of the same settings exists); returns the model folder.
+
+    ``manifest_digest`` is an input so that a regenerated dataset misses the cache.
+    """
+    logger = get_run_logger()
+    out = config.output_path / variant
+    progress = create_progress_artifact(0.0, key=_artifact_key(f"train-{config.name}-{variant}"),
+                                        description=f"LoGNet {config.name} ({variant}): epochs done")
+
+    def report(record: EpochRecord) -> None:
+        update_progress_artifact(progress, 100.0 * (record.epoch + 1) / config.epochs)
+        logger.info("%s epoch %d: train %.4f test %.4f (%.0f samples/s)", variant, record.epoch,
+                    record.train_loss, record.test_loss, record.samples_per_second)
+
+    result = train_lognet(config, Path(dataset_folder), out, on_epoch=report)
+    create_table_artifact([dataclasses.asdict(r) for r in result.records],
+                          key=_artifact_key(f"lognet-{config.name}-{variant}-epochs"),
+                          description=f"LoGNet {config.name} ({variant}) per-epoch losses")
+    atomic_write_text(out / "training.json", json.dumps({
+        "device": result.device, "resumed_at_epoch": result.resumed_at_epoch,
+        "train_seconds": sum(r.seconds for r in result.records)}, indent=1))
+    return str(out)
+
+
+@task(name="evaluate-lognet", cache_policy=StageCache(stage="lognet-eval", version=STAGE_VERSIONS["lognet-eval"]),
+      persist_result=True)
+def evaluate_models(config: TrainingConfig, local: dict[str, str], whole: dict[str, str] | None) -> str:
+    """The eval table: LoGNet on local crops, (a) the whole-view network, (b) the analytic sampler.
+
+    ``local`` / ``whole``: ``dataset`` folder, ``model`` folder and the ``digest`` of its checkpoint
+    (so a retrained model misses the cache).
+    """
+    generator = read_manifest(Path(local["dataset"]))["generator"]["config"]
+    options = AnnotationOptions(**generator["annotation"])
+    rows, curves = {}, {}
+    runs = [("LoGNet (local crop)", local)] + ([("(a) whole view", whole)] if whole else [])
+    for method, run in runs:
+        split = load_split(Path(run["dataset"]), "test")
+        model, _ = load_checkpoint(Path(run["model"]) / "best.pt")
+        predictions = predict_lognet(model, split["points"])
+        outcome = check_validity(Path(run["dataset"]), split, object_frame_poses(split, predictions), options,
+                                 config.seed)
+        rows[method] = score(split, predictions, outcome)
+        curves[method] = _records(Path(run["model"]))
+    split = load_split(Path(local["dataset"]), "test")
+    analytic = predict_analytic(split["points"], split["reference"], options, config.seed)
+    outcome = check_validity(Path(local["dataset"]), split, object_frame_poses(split, analytic), options, config.seed)
+    rows["(b) analytic antipodal"] = score(split, analytic, outcome)
+    budget = _budget(config, local, curves)
+    files = write_lognet_report(config.report_path, rows, curves, budget)
+    create_table_artifact([{"method": method, **row} for method, row in rows.items()],
+                          key=_artifact_key(f"lognet-{config.name}-eval"),
+                          description="LoGNet evaluation on the object-level test split")
+    return str(files[-1])
+
+
+def _records(model_folder: Path) -> list[EpochRecord]:
+    with open(model_folder / "metrics.csv") as handle:
+        return [EpochRecord(**{k: (int(v) if k == "epoch" else float(v)) for k, v in row.items()})
+                for row in csv.DictReader(handle)]
+
+
+def _budget(config: TrainingConfig, local: dict[str, str], curves: dict[str, list[EpochRecord]]) -> str:
+    info = json.loads((Path(local["model"]) / "training.json").read_text())
+    train_samples = read_manifest(Path(local["dataset"]))["counts"]["train_samples"]
+    seconds = {method: sum(r.seconds for r in records) for method, records in curves.items()}
+    times = ", ".join(f"{method} {value / 60:.1f} min" for method, value in seconds.items())
+    return (f"{config.epochs} epochs x {train_samples} training samples, batch {config.batch_size}, Adam lr "
+            f"{config.learning_rate} ({config.schedule}), on {info['device']}; wall time {times}.")
