@@ -3,9 +3,10 @@
 Given only the crop (camera frame, centred on the reference point p, camera at −p), it estimates
 normals (open3d, oriented toward the camera), takes seen points near p as first contacts, looks
 for a partner point on the line along the inward normal within the stroke whose normal opposes
-inside the friction cone, and keeps the first approach about that closing line for which the
-open gripper holds no crop point. It returns the pair nearest to p, or NaN when none is found —
-which happens whenever the opposite face is unseen, as it is for a single view of a large object.
+inside the friction cone — or, when the opposite face is unseen (the usual case for one view of
+a large object), infers it from the rim beside the seen face, as the first episode's table-top
+sampler does — and keeps the first approach about that closing line for which the open gripper
+holds no crop point. It returns the grasp nearest to p, or NaN when none is found.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from collabot.grasping.gripper import ROBOTIQ_2F85, GripperModel
 SEED_RADIUS = 0.03  # [m] first contacts are seen points this close to p
 LINE_RADIUS = 0.004  # [m] a partner lies this close to the closing line
 NORMAL_RADIUS = 0.015  # [m] neighbourhood of the normal estimate
+EDGE_RADIUS = 0.05  # [m] a rim within this distance of a first contact tells the slab's thickness
 
 
 def crop_normals(points: np.ndarray, camera: np.ndarray) -> np.ndarray:
@@ -60,12 +62,34 @@ def analytic_local_grasp(points: np.ndarray, reference: np.ndarray, options: Ann
         off_line = np.linalg.norm(rel - along[:, None] * inward, axis=1)
         partners = np.flatnonzero((along > options.min_width_m) & (along < max_width) & (off_line < LINE_RADIUS)
                                   & (normals @ inward >= cos_limit))  # partner's outward normal ≈ +inward
-        if len(partners) == 0:
-            continue
-        j = partners[np.argmin(along[partners])]
-        contacts = np.array([[points[i], points[j]]])
+        if len(partners):
+            far = points[partners[np.argmin(along[partners])]]
+        else:
+            thickness = _slab_thickness(points, normals, i, inward, max_width)
+            if thickness is None:
+                continue
+            far = points[i] + thickness * inward  # the unseen opposite face of a slab, as the rim shows it
+        contacts = np.array([[points[i], far]])
         y, free = clearance.free_angles(contacts, options.approach_angles)
         if not free.any():
             continue
         return grasp_frames(contacts, y, free, rng)[0]
     return pose
+
+
+def _slab_thickness(points: np.ndarray, normals: np.ndarray, seed: int, inward: np.ndarray,
+                    max_width: float) -> float | None:
+    """Thickness of the slab under a seen face, from the edge face beside it (normals ⟂ the face's).
+
+    A single view of a board, a table top or a seat never shows its opposite face, but often shows
+    its rim; the rim's extent along the inward normal is the slab's thickness (the first episode's
+    table-top sampler makes the same inference). None when no rim is seen near the seed.
+    """
+    rel = points - points[seed]
+    near = np.linalg.norm(rel, axis=1) < EDGE_RADIUS
+    rim = near & (np.abs(normals @ inward) < 0.3)
+    if rim.sum() < 5:
+        return None
+    depth = rel[rim] @ inward
+    thickness = float(np.percentile(depth, 95) - max(0.0, float(np.percentile(depth, 5))))
+    return thickness if 0.004 < thickness < max_width else None

@@ -1,0 +1,106 @@
+"""LoGNet training and evaluation on a tiny generated dataset: determinism, resume, frames, baselines."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from collabot.config import AnnotationOptions, SampleOptions, TableFamily, TrainingConfig
+from collabot.data.annotate import annotate_grasps, raycasting_scene
+from collabot.data.local_samples import random_rotations, sample_view
+from collabot.data.shards import ObjectEntry, write_dataset
+from collabot.errors import ConfigError
+from collabot.grasping.analytic_local import analytic_local_grasp
+from collabot.grasping.lognet import load_checkpoint
+from collabot.grasping.lognet_eval import Predictions, check_validity, object_frame_poses, score
+from collabot.grasping.training import load_split, train_lognet
+from collabot.objects import sample_table
+
+ANNOTATION = AnnotationOptions(surface_samples=1000, max_grasps=80, pairs=0)
+SAMPLES = SampleOptions(image_width=320, image_height=240, samples_per_view=6, num_points=256)
+SMALL_NET = {"point_dims": (32, 64, 128), "head_dims": (64,)}
+
+
+@pytest.fixture(scope="module")
+def dataset(tmp_path_factory):
+    """Four tables (two views each) written as a dataset with their meshes."""
+    folder = tmp_path_factory.mktemp("data") / "tables"
+    staging = tmp_path_factory.mktemp("meshes")
+    entries, files = [], {}
+    for i in range(4):
+        table = sample_table(TableFamily(), np.random.default_rng(10 + i))
+        mesh = table.mesh()
+        grasps = annotate_grasps(mesh, ANNOTATION, np.random.default_rng(i), table.center_of_mass, table.mass)
+        rng = np.random.default_rng(100 + i)
+        views = tuple(sample_view(raycasting_scene(mesh), mesh.vertices, grasps, R, SAMPLES, rng)
+                      for R in random_rotations(2, rng))
+        mesh_path = staging / f"{i}.ply"
+        mesh.export(mesh_path)
+        files[f"meshes/{i}.ply"] = mesh_path
+        entries.append(ObjectEntry(f"table-{i}", "table", "test", 1.0, f"meshes/{i}.ply", f"grasps/{i}.h5",
+                                   len(grasps), views))
+    generator = {"config": {"annotation": ANNOTATION.model_dump(mode="json")}}
+    write_dataset(folder, entries, files, [], 0.5, 0, shard_size=64, generator=generator)
+    return folder
+
+
+def _config(**changes) -> TrainingConfig:
+    base = {"name": "t", "dataset": "unused", "epochs": 2, "batch_size": 8, "threads": 1, "model": SMALL_NET}
+    return TrainingConfig(**{**base, **changes})
+
+
+def _weights(path) -> dict[str, torch.Tensor]:
+    return load_checkpoint(path)[0].state_dict()
+
+
+def test_training_is_deterministic_and_resumes_to_the_same_weights(dataset, tmp_path):
+    full = train_lognet(_config(), dataset, tmp_path / "full")
+    again = train_lognet(_config(), dataset, tmp_path / "again")
+    assert len(full.records) == 2 and full.metrics_csv.is_file()
+    for name, tensor in _weights(full.last_checkpoint).items():
+        torch.testing.assert_close(tensor, _weights(again.last_checkpoint)[name], rtol=0, atol=0)
+
+    class Interrupted(Exception):
+        pass
+
+    def stop_after_first(record):
+        if record.epoch == 0:
+            raise Interrupted
+
+    with pytest.raises(Interrupted):
+        train_lognet(_config(), dataset, tmp_path / "resumed", on_epoch=stop_after_first)
+    resumed = train_lognet(_config(), dataset, tmp_path / "resumed")
+    assert resumed.resumed_at_epoch == 1 and [r.epoch for r in resumed.records] == [0, 1]
+    for name, tensor in _weights(full.last_checkpoint).items():
+        torch.testing.assert_close(tensor, _weights(resumed.last_checkpoint)[name], rtol=0, atol=0)
+
+    with pytest.raises(ConfigError, match="other settings"):
+        train_lognet(_config(learning_rate=0.01), dataset, tmp_path / "full")
+
+
+def test_ground_truth_poses_are_valid_on_the_true_meshes(dataset):
+    """The frame chain camera → object of the evaluation, checked with the annotated grasps themselves."""
+    split = load_split(dataset, "test")
+    truth = Predictions(split["translation"].astype(float), split["approach"].astype(float),
+                        split["angle"].astype(float))
+    outcome = check_validity(dataset, split, object_frame_poses(split, truth), ANNOTATION, seed=0)
+    row = score(split, truth, outcome)
+    assert row["valid_pct"] >= 90.0, row
+    assert row["translation_err_cm_mean"] < 1e-4 and row["inplane_err_deg_mean"] < 1e-3
+    shifted = Predictions(truth.translation + np.array([0.0, 0.0, 0.5]), truth.approach, truth.angle)
+    assert score(split, shifted, check_validity(dataset, split, object_frame_poses(split, shifted), ANNOTATION,
+                                                seed=0))["valid_pct"] < row["valid_pct"]
+
+
+def test_analytic_baseline_grasps_a_seen_slab_from_its_rim():
+    """A crop of a 3 cm board's top face and rim (its underside unseen): the slab is inferred."""
+    rng = np.random.default_rng(0)
+    top = np.column_stack([rng.uniform(-0.1, 0.05, 3000), rng.uniform(-0.1, 0.1, 3000), np.full(3000, 0.015)])
+    rim = np.column_stack([np.full(600, 0.05), rng.uniform(-0.1, 0.1, 600), rng.uniform(-0.015, 0.015, 600)])
+    crop = np.concatenate([top, rim]) - np.array([0.04, 0.0, 0.015])  # reference point on the top, near the rim
+    camera_offset = np.array([0.5, 0.0, 0.6])  # p in the camera frame; the camera is at −p: above and outside
+    pose = analytic_local_grasp(crop, -camera_offset, ANNOTATION, rng)
+    assert np.isfinite(pose).all()
+    np.testing.assert_allclose(abs(pose[2, 1]), 1.0, atol=0.05)  # closes vertically across the slab
+    assert pose[0, 0] < -0.5  # approaches from outside the rim, along −x
