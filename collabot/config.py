@@ -121,11 +121,25 @@ class PerceptionOptions(StrictModel):
 
 
 class GraspOptions(StrictModel):
-    """Analytic edge-grasp candidates and their balance refinement."""
+    """Where grasp candidates come from, and their balance refinement.
 
+    ``source: analytic`` is the rim sampler of the first episode (no learning, the baseline);
+    ``lognet`` predicts local grasps with the LoGNet checkpoint at ``checkpoint``.
+    """
+
+    source: Literal["analytic", "lognet"] = "analytic"
+    checkpoint: str = ""  # a LoGNet best.pt, e.g. .state/models/small/local/best.pt
+    reference_spacing_m: PositiveFloat = 0.05  # P_obj thinned to one LoGNet reference point per voxel
+    crop_half_size_m: PositiveFloat = 0.1  # r of the crops (the training dataset's)
     edge_spacing_m: PositiveFloat = 0.05
     finger_depth_m: PositiveFloat = 0.015  # how far the fingertips reach in from the edge
     friction: PositiveFloat = 0.5  # μ for the friction-cone check
+
+    @model_validator(mode="after")
+    def _checkpoint_given(self) -> GraspOptions:
+        if self.source == "lognet" and not self.checkpoint:
+            raise ValueError("source lognet needs checkpoint: the path of a LoGNet best.pt")
+        return self
 
 
 class SelectionOptions(StrictModel):

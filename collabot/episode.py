@@ -106,7 +106,16 @@ def perceive(scene: Scene, robot: RobotSpecConfig, options: PerceptionOptions, s
 
 
 def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, count: int) -> list[Candidate]:
-    """K numbered grasp candidates on the object."""
+    """K numbered grasp candidates on the object, from the analytic rim sampler or from LoGNet."""
+    if options.source == "lognet":
+        # torch is imported only here: episodes with analytic candidates never pay its import time
+        from collabot.grasping.lognet import load_checkpoint
+        from collabot.grasping.lognet_candidates import generate_lognet_candidates
+
+        model, _ = load_checkpoint(Path(options.checkpoint))
+        return generate_lognet_candidates(cloud, scene.T_w_init, model, ROBOTIQ_2F85, count,
+                                          options.reference_spacing_m, options.crop_half_size_m, options.friction,
+                                          np.random.default_rng([scene.seed, 3]))
     return generate_edge_candidates(cloud, scene.T_w_init, ROBOTIQ_2F85, count, options.edge_spacing_m,
                                     options.finger_depth_m, options.friction)
 

@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from collections import Counter
 from dataclasses import dataclass
+from pathlib import Path
 
 from prefect import flow, get_run_logger
 
+from collabot.artifacts import file_digest
 from collabot.config import ExperimentConfig, TaskConfig
 from collabot.report import write_episode_report
 from collabot.result import EpisodeResult
@@ -53,8 +55,9 @@ def _episode(call: _StateCounter, task: TaskConfig, config: ExperimentConfig, se
     stages = config.stages
     paths = {"scene": call(build_scene, task, seed)}
     paths["perception"] = call(perceive_object, paths["scene"], task.robot, stages.perception, stages.sim)
+    checkpoint = file_digest(Path(stages.grasping.checkpoint)) if stages.grasping.source == "lognet" else ""
     paths["candidates"] = call(generate_grasp_candidates, paths["scene"], paths["perception"], stages.grasping,
-                               task.num_candidates)
+                               task.num_candidates, checkpoint)
     paths["selection"] = call(select_grasps, paths["scene"], paths["perception"], paths["candidates"],
                               stages.selection)
     paths["refine"] = call(refine_grasps, paths["scene"], paths["perception"], paths["candidates"],

@@ -54,8 +54,13 @@ def perceive_object(scene_path: str, robot: RobotSpecConfig, options: Perception
 
 
 @_stage_task("candidates", "generate-grasp-candidates")
-def generate_grasp_candidates(scene_path: str, cloud_path: str, options: GraspOptions, count: int) -> str:
-    """K numbered grasp candidates."""
+def generate_grasp_candidates(scene_path: str, cloud_path: str, options: GraspOptions, count: int,
+                              checkpoint_digest: str = "") -> str:
+    """K numbered grasp candidates.
+
+    ``checkpoint_digest`` (of the LoGNet checkpoint, when one is used) is an input so that a
+    retrained model at the same path misses the cache.
+    """
     scene, perception = load(scene_path, Scene), load(cloud_path, episode.Perception)
     return pass_failure("candidates", scene, perception) or run_stage(
         "candidates", lambda: episode.propose_candidates(scene.value, perception.value.cloud, options, count))

@@ -104,3 +104,39 @@ def test_analytic_baseline_grasps_a_seen_slab_from_its_rim():
     assert np.isfinite(pose).all()
     np.testing.assert_allclose(abs(pose[2, 1]), 1.0, atol=0.05)  # closes vertically across the slab
     assert pose[0, 0] < -0.5  # approaches from outside the rim, along −x
+
+
+def _constant_lognet(approach: np.ndarray, angle: float):
+    """A real LoGNet whose last head layers are zero but for their biases: every crop gets the same grasp."""
+    from collabot.grasping.lognet_model import LoGNet, LoGNetConfig
+
+    model = LoGNet(LoGNetConfig(point_dims=(16, 32), head_dims=(16,), num_points=128)).eval()
+    with torch.no_grad():
+        for head, bias in ((model.translation_head, [0.0, 0.0, 0.0]), (model.approach_head, approach),
+                           (model.angle_head, [np.cos(2 * angle), np.sin(2 * angle)])):
+            head[-1].weight.zero_()
+            head[-1].bias.copy_(torch.as_tensor(bias, dtype=torch.float32))
+    return model
+
+
+def test_lognet_candidates_keep_only_grasps_that_close_on_the_cloud(scene, cloud):
+    """Approach +x, closing vertical at every reference point: only rim points facing −x survive."""
+    from collabot.grasping.gripper import ROBOTIQ_2F85
+    from collabot.grasping.lognet_candidates import generate_lognet_candidates
+
+    model = _constant_lognet(np.array([1.0, 0.0, 0.0]), np.pi / 2)
+    candidates = generate_lognet_candidates(cloud, scene.T_w_init, model, ROBOTIQ_2F85, 6, 0.05, 0.1, 0.5,
+                                            np.random.default_rng(0))
+    assert 1 <= len(candidates) <= 6
+    assert [c.label for c in candidates] == list(range(1, len(candidates) + 1))
+    T_w_o = scene.T_w_init
+    top = max(p.center[2] + p.half_size[2] for p in scene.object.parts)
+    for candidate in candidates:
+        T_w_g = T_w_o @ candidate.grasp.T_o_g
+        cone = np.cos(np.arctan(0.5))  # re-centring on the cloud's contacts may tilt within the friction cone
+        assert T_w_g[0, 0] > cone - 1e-6 and abs(T_w_g[2, 1]) > cone - 1e-6  # the approach; vertical closing
+        assert abs(T_w_g[2, 3] - (T_w_o[2, 3] + top - candidate.grasp.width / 2)) < 0.01  # across the top slab
+        assert candidate.grasp.width < ROBOTIQ_2F85.stroke
+    wrong = _constant_lognet(np.array([0.0, 0.0, 1.0]), 0.0)  # approach from below, closing along y: never valid
+    assert generate_lognet_candidates(cloud, scene.T_w_init, wrong, ROBOTIQ_2F85, 6, 0.05, 0.1, 0.5,
+                                      np.random.default_rng(0)) == []

@@ -1,0 +1,137 @@
+"""Collaborative grasp candidates from LoGNet (paper, "Local Grasp Pose Generation" used in the pipeline).
+
+P_obj is thinned to reference points; LoGNet predicts one grasp per reference point in a single
+batch; each prediction is closed on the cloud (each finger stops at the first cloud point in its
+pad's path), kept if the closing line lies within the friction cone of both contacts' normals and
+the open gripper, re-centred on its contacts, stays above the floor and holds no other cloud point
+(P_CF); the survivors seen
+by the view that sees most of them are spread into K candidates by k-medoids and numbered
+counter-clockwise, as the analytic candidates are.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from collabot.data.annotate import GripperClearance
+from collabot.geometry import invert_transform
+from collabot.grasping.grasp import Candidate, GraspPose
+from collabot.grasping.gripper import GripperModel
+from collabot.grasping.kmedoids import k_medoids
+from collabot.grasping.lognet import predict_world_grasps
+from collabot.grasping.lognet_model import LoGNet
+from collabot.perception import PointCloud
+
+PAD_HALF_DEPTH = 0.012  # [m] half the finger pad along the gripper z axis
+PAD_LENGTH = 0.02  # [m] pad extent along the approach on either side of the grasp centre
+VIEW_RADIUS = 0.03  # [m] a view sees a grasp when it saw a point this close to a contact
+FLOOR_CLEARANCE = 0.01  # [m] the gripper keeps this far above the floor
+
+
+def thin_reference_points(points: np.ndarray, spacing: float) -> np.ndarray:
+    """One reference point per ``spacing`` voxel (the point nearest the voxel's centroid), sorted for determinism."""
+    cells = np.floor(points / spacing).astype(np.int64)
+    _, inverse = np.unique(cells, axis=0, return_inverse=True)
+    chosen = []
+    for cell in range(inverse.max() + 1):
+        members = np.flatnonzero(inverse == cell)
+        centroid = points[members].mean(axis=0)
+        chosen.append(members[np.argmin(np.linalg.norm(points[members] - centroid, axis=1))])
+    return points[np.sort(chosen)]
+
+
+def close_on_cloud(T_w_g: np.ndarray, points: np.ndarray, tree: cKDTree,
+                   gripper: GripperModel) -> tuple[np.ndarray, np.ndarray] | None:
+    """Contacts (2, 3) and their indices where the two fingers of pose ``T_w_g`` meet the cloud, or None."""
+    near = np.asarray(tree.query_ball_point(T_w_g[:3, 3], gripper.stroke / 2 + 0.01), dtype=np.int64)
+    if len(near) == 0:
+        return None
+    local = (points[near] - T_w_g[:3, 3]) @ T_w_g[:3, :3]
+    pad = (np.abs(local[:, 0]) < PAD_LENGTH) & (np.abs(local[:, 2]) < PAD_HALF_DEPTH) \
+        & (np.abs(local[:, 1]) < gripper.stroke / 2)
+    if not pad.any():
+        return None
+    ys = local[pad, 1]
+    upper, lower = int(np.argmax(ys)), int(np.argmin(ys))
+    if ys[upper] - ys[lower] < 0.004:
+        return None
+    index = near[pad][[upper, lower]]
+    return points[index], index
+
+
+def below_floor(T_w_g: np.ndarray, gripper: GripperModel, clearance: float = FLOOR_CLEARANCE) -> bool:
+    """Whether any corner of the open gripper's boxes lies below the floor (z = 0) plus ``clearance``.
+
+    The object cloud has no floor in it, so the clearance check alone would accept a leg grasped
+    from underneath.
+    """
+    corners = np.array([[x, y, z] for lower, upper in gripper.boxes()
+                        for x in (lower[0], upper[0]) for y in (lower[1], upper[1]) for z in (lower[2], upper[2])])
+    return bool(np.min(corners @ T_w_g[:3, :3].T[:, 2] + T_w_g[2, 3]) < clearance)
+
+
+def edge_support(T_w_g: np.ndarray, width: float, points: np.ndarray, tree: cKDTree, reach: float = 0.1) -> float:
+    """How far the grasped material extends on either side of the fingers along the gripper's z [m].
+
+    The smaller of the two extents (capped at ``reach``): the candidates' ``edge_margin``, small
+    near a corner or the end of a rail, where a grasp is less stable locally.
+    """
+    near = np.asarray(tree.query_ball_point(T_w_g[:3, 3], reach + width), dtype=np.int64)
+    local = (points[near] - T_w_g[:3, 3]) @ T_w_g[:3, :3]
+    band = (np.abs(local[:, 0]) < PAD_LENGTH) & (np.abs(local[:, 1]) <= width / 2 + 0.005)
+    if not band.any():
+        return 0.0
+    z = local[band, 2]
+    return float(min(max(z.max(), 0.0), max(-z.min(), 0.0), reach))
+
+
+def generate_lognet_candidates(cloud: PointCloud, T_w_o: np.ndarray, model: LoGNet, gripper: GripperModel,
+                               num_candidates: int, reference_spacing: float, crop_half_size: float,
+                               friction: float, rng: np.random.Generator) -> list[Candidate]:
+    """Up to ``num_candidates`` LoGNet grasps that close validly on the cloud, spread by k-medoids, in one view."""
+    references = thin_reference_points(cloud.points, reference_spacing)
+    poses = predict_world_grasps(model, cloud.points, references, crop_half_size, model.config.num_points, rng)
+    tree = cKDTree(cloud.points)
+    clearance = GripperClearance.from_points(cloud.points, 0.005, gripper, rng, face_slope=friction)
+    cos_limit = np.cos(np.arctan(friction))
+    T_o_w = invert_transform(T_w_o)
+    valid: list[tuple[GraspPose, np.ndarray]] = []
+    for T_w_g in poses:
+        if not np.isfinite(T_w_g).all():
+            continue
+        closed = close_on_cloud(T_w_g, cloud.points, tree, gripper)
+        if closed is None:
+            continue
+        contacts, index = closed
+        y = contacts[0] - contacts[1]
+        width = float(np.linalg.norm(y))
+        y /= width
+        inward = -cloud.normals[index]
+        # the +y finger pushes along −y, the other along +y: each within the cone of its contact's inward normal
+        if inward[0] @ -y < cos_limit or inward[1] @ y < cos_limit:
+            continue
+        recentred = T_w_g.copy()
+        recentred[:3, 1] = y
+        recentred[:3, 0] -= (recentred[:3, 0] @ y) * y  # keep the approach, made orthogonal to the closing line
+        recentred[:3, 0] /= np.linalg.norm(recentred[:3, 0])
+        recentred[:3, 2] = np.cross(recentred[:3, 0], y)
+        recentred[:3, 3] = contacts.mean(axis=0)
+        if below_floor(recentred, gripper) or clearance.collides(recentred[None], np.array([width / 2]))[0]:
+            continue
+        pose = GraspPose(T_o_g=T_o_w @ recentred, width=width, contacts=contacts @ T_o_w[:3, :3].T + T_o_w[:3, 3],
+                         normals=inward @ T_o_w[:3, :3].T)
+        valid.append((pose, recentred[:3, 3], edge_support(recentred, width, cloud.points, tree)))
+    if not valid:
+        return []
+    centers = np.array([center for _, center, _ in valid])
+    seen_by = [{int(cloud.view_ids[j]) for j in tree.query_ball_point(c, VIEW_RADIUS)} for c in centers]
+    views = sorted({v for seen in seen_by for v in seen})
+    view = max(views, key=lambda v: (sum(v in s for s in seen_by), -v)) if views else 0
+    members = [i for i, seen in enumerate(seen_by) if view in seen] or list(range(len(valid)))
+    medoids, _ = k_medoids(centers[members], min(num_candidates, len(members)))
+    chosen = [members[m] for m in medoids]
+    middle = centers[chosen].mean(axis=0)
+    chosen.sort(key=lambda i: np.arctan2(centers[i, 1] - middle[1], centers[i, 0] - middle[0]))
+    return [Candidate(label=k + 1, grasp=valid[i][0], edge_margin=valid[i][2], view_id=int(view))
+            for k, i in enumerate(chosen)]
