@@ -3,17 +3,27 @@
 Runs the library functions the dataset tasks call (build object → annotate grasps → 10 views of
 local samples) at the paper config's settings on objects of every family, once in one process and
 once in a pool of ``--workers`` processes, and prints samples/s and the projected time for the
-paper's 752 objects × 10 views. Prefect's per-task overhead is not included (see the note printed).
+paper's 752 objects × 10 views.
 
-    python benchmarks/dataset_throughput.py [--objects-per-family 2] [--workers 2]
+    python benchmarks/dataset_throughput.py [--objects-per-family 2] [--workers 2] [--flow]
+
+With ``--flow`` the same objects also go through ``collabot run`` with the thread and the process
+task runner, which adds Prefect's per-task cost (state changes through its API, result files).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+
+import yaml
 
 from collabot.config import load_run_config
 from collabot.data.annotate import annotate_grasps, raycasting_scene
@@ -45,6 +55,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--objects-per-family", type=int, default=2)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--flow", action="store_true", help="also time the Prefect flow with threads and processes")
     args = parser.parse_args()
     config = load_run_config(PAPER)
     paper_objects = sum(entry.count for entry in config.objects.families.values())
@@ -73,7 +84,38 @@ def main() -> None:
     print(f"paper size: {paper_objects} objects x {config.samples.views_per_object} views = "
           f"{paper_objects * per_object:.0f} samples projected, {projected / 60:.1f} min at {rate:.1f} samples/s "
           f"(target: <= 30 min, >= 50 samples/s)")
-    print("note: excludes Prefect's per-task overhead; the flow runs one task per object and per object x view")
+    if args.flow:
+        flow_figures(args.objects_per_family, args.workers, paper_objects, config.samples.views_per_object)
+
+
+def flow_figures(per_family: int, workers: int, paper_objects: int, views: int) -> None:
+    """The same objects through ``collabot run`` (Prefect, one task per object and per object x view)."""
+    with tempfile.TemporaryDirectory() as folder:
+        root = Path(folder)
+        config = yaml.safe_load(PAPER.read_text())
+        config["objects"]["families"] = {family: {"count": per_family} for family in sorted(FAMILIES)}
+        config.update(name="throughput", output_dir=str(root / "data"), max_workers=workers)
+        for runner in ("threads", "processes"):
+            config["task_runner"] = runner
+            path = root / f"{runner}.yaml"
+            path.write_text(yaml.safe_dump(config))
+            state = root / f"state-{runner}"
+            env = {**os.environ, "COLLABOT_STATE": str(state), "PREFECT_HOME": str(state / "prefect"),
+                   "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(state / "results"),
+                   "COLLABOT_ARTIFACTS": str(state / "artifacts")}
+            env.pop("PREFECT_API_URL", None)
+            times = []
+            for _ in range(2):  # the second run finds every task cached: server start-up plus cache lookups
+                started = time.perf_counter()
+                subprocess.run([sys.executable, "-m", "collabot.cli", "run", str(path)], env=env, check=True,
+                               capture_output=True)
+                times.append(time.perf_counter() - started)
+            samples = json.loads((root / "data" / "manifest.json").read_text())["counts"]["samples"]
+            rate = samples / times[0]
+            tasks = len(FAMILIES) * per_family * (2 + views) + 1
+            print(f"flow ({runner}, {workers} workers): {samples} samples in {times[0]:.0f} s = {rate:.1f} samples/s "
+                  f"({tasks} tasks; all-cached rerun {times[1]:.0f} s); paper size projected "
+                  f"{paper_objects * samples / (len(FAMILIES) * per_family) / rate / 60:.1f} min")
 
 
 if __name__ == "__main__":
