@@ -145,7 +145,8 @@ class GraspOptions(StrictModel):
 class SelectionOptions(StrictModel):
     """Which selector chooses N of the K numbered candidates."""
 
-    selector: Literal["geometric", "random"] = "geometric"
+    selector: Literal["geometric", "random", "optimal"] = "geometric"
+    friction: PositiveFloat = 0.5  # μ of the contact-force problem (the optimal selector)
 
 
 class PlanningOptions(StrictModel):

@@ -123,7 +123,7 @@ def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, c
 def choose_grasps(scene: Scene, com_o: np.ndarray, candidates: list[Candidate], options: SelectionOptions) -> Selection:
     """N labels from the configured selector, with the perceived (not the simulator's) centre of mass."""
     rng = np.random.default_rng([scene.seed, 2])
-    return select_grasps(options.selector, candidates, scene.num_robots, com_o, rng)
+    return select_grasps(options.selector, candidates, scene.num_robots, com_o, rng, options.friction)
 
 
 def refine(scene: Scene, cloud: PointCloud, com_o: np.ndarray, candidates: list[Candidate], selection: Selection,

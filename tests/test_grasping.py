@@ -104,9 +104,9 @@ def test_random_selector_is_seeded_and_distinct():
 def test_selector_registry_rejects_duplicates_and_lists_names():
     with pytest.raises(ValueError, match="already registered"):
         register("geometric")(lambda *args: None)
-    with pytest.raises(KeyError, match="available: geometric, random"):
+    with pytest.raises(KeyError, match="available: geometric, optimal, random"):
         select_grasps("oracle", [], 2, np.zeros(3), np.random.default_rng(0))
-    assert set(SELECTORS) >= {"geometric", "random"}
+    assert set(SELECTORS) >= {"geometric", "optimal", "random"}
 
 
 def test_too_few_candidates_is_a_local_grasp_failure():
@@ -128,3 +128,23 @@ def test_refinement_centres_the_mass_on_the_grasp_line(scene, cloud, candidates)
     assert after < 0.006
     for g, r in zip(grasps, refined, strict=True):
         assert np.linalg.norm(g.T_o_g[:3, 3] - r.T_o_g[:3, 3]) <= 0.06 * np.sqrt(2) + 1e-9
+
+
+def test_optimal_selector_has_the_lowest_f_max(scene, candidates):
+    """Checked, not assumed: no other selector's label set needs smaller contact forces."""
+    from collabot.grasping.metrics import evaluate_grasps
+
+    com = scene.object.center_of_mass
+    by_label = {c.label: c for c in candidates}
+
+    def f_max(selection) -> float:
+        return evaluate_grasps([by_label[label].grasp for label in selection.labels], com, 1.0, 0.5).f_max
+
+    optimal = select_grasps("optimal", candidates, 3, com, np.random.default_rng(0))
+    assert optimal.selector == "optimal" and len(set(optimal.labels)) == 3
+    for name in ("geometric", "random"):
+        other = select_grasps(name, candidates, 3, com, np.random.default_rng(1))
+        assert f_max(optimal) <= f_max(other) + 1e-9
+    every = [evaluate_grasps([c.grasp for c in subset], com, 1.0, 0.5).f_max
+             for subset in itertools.combinations(candidates, 3)]
+    assert f_max(optimal) == pytest.approx(np.nanmin(every))

@@ -3,7 +3,8 @@
 ``geometric`` scores every label set by the three criteria the paper's prompt gives the VLM:
 (1) the centre of mass lies inside the grasp points' hull and the grasps are spread apart,
 (2) the finger line is parallel to gravity, (3) each grasp is locally stable (away from the
-rim's corners). ``random`` is the floor any selector must beat.
+rim's corners). ``random`` is the floor any selector must beat; ``optimal`` enumerates every label
+set for the lowest f_max, the ceiling on that metric.
 """
 
 from __future__ import annotations
@@ -15,8 +16,9 @@ import numpy as np
 
 from collabot.errors import StageFailure
 from collabot.grasping.grasp import Candidate, Selection
+from collabot.grasping.metrics import evaluate_grasps
 
-Selector = Callable[[Sequence[Candidate], int, np.ndarray, np.random.Generator], Selection]
+Selector = Callable[[Sequence[Candidate], int, np.ndarray, np.random.Generator, float], Selection]
 SELECTORS: dict[str, Selector] = {}
 
 STABLE_MARGIN = 0.15  # [m] edge margin beyond which a rim grasp counts as fully stable
@@ -36,7 +38,8 @@ def register(name: str) -> Callable[[Selector], Selector]:
 
 
 def select_grasps(
-    name: str, candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator
+    name: str, candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator,
+    friction: float = 0.5,
 ) -> Selection:
     """Run the selector ``name``.
 
@@ -46,6 +49,7 @@ def select_grasps(
         num_robots: N.
         com_o: (3,) centre of mass in the object frame [m].
         rng: random generator (only stochastic selectors use it).
+        friction: contact μ (only selectors that solve for contact forces use it).
 
     Raises:
         StageFailure: ``local_grasp`` when fewer than N candidates exist.
@@ -54,7 +58,7 @@ def select_grasps(
         raise KeyError(f"selector {name!r} not found; available: {', '.join(sorted(SELECTORS))}")
     if len(candidates) < num_robots:
         raise StageFailure("local_grasp", f"{len(candidates)} collision-free candidates for {num_robots} robots")
-    return SELECTORS[name](candidates, num_robots, com_o, rng)
+    return SELECTORS[name](candidates, num_robots, com_o, rng, friction)
 
 
 def hull_distance(point: np.ndarray, vertices: np.ndarray) -> float:
@@ -110,7 +114,7 @@ def geometric_score(chosen: Sequence[Candidate], com_o: np.ndarray) -> float:
 
 @register("geometric")
 def select_geometric(
-    candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator
+    candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float
 ) -> Selection:
     """Exhaustive search over label sets for the best ``geometric_score`` (ties: lowest labels)."""
     best = max(itertools.combinations(candidates, num_robots), key=lambda s: geometric_score(s, com_o))
@@ -120,10 +124,33 @@ def select_geometric(
 
 @register("random")
 def select_random(
-    candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator
+    candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float
 ) -> Selection:
     """N distinct labels uniformly at random."""
     picks = rng.choice(len(candidates), size=num_robots, replace=False)
     chosen = [candidates[int(i)] for i in sorted(picks)]
     labels = tuple(c.label for c in chosen)
     return Selection(labels, "random", f"labels {list(labels)}", "ok", geometric_score(chosen, com_o))
+
+
+@register("optimal")
+def select_optimal(
+    candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float
+) -> Selection:
+    """Every N-subset of the K candidates, the one with the lowest f_max (paper Eq. 6) under gravity −z.
+
+    An upper-bound reference on f_max that no selector can beat on the same candidates (the score
+    is −f_max per unit weight). K = 15, N = 3 is 455 solves of the parametrised force problem.
+
+    Raises:
+        StageFailure: ``local_grasp`` when no N-subset can hold the object.
+    """
+    best, best_f = None, np.inf
+    for subset in itertools.combinations(candidates, num_robots):
+        f_max = evaluate_grasps([c.grasp for c in subset], com_o, 1.0, friction).f_max
+        if np.isfinite(f_max) and f_max < best_f:
+            best, best_f = subset, f_max
+    if best is None:
+        raise StageFailure("local_grasp", f"no {num_robots} of the {len(candidates)} candidates can hold the object")
+    labels = tuple(c.label for c in best)
+    return Selection(labels, "optimal", f"labels {list(labels)}", "ok", -float(best_f))
