@@ -25,7 +25,7 @@ from collabot.grasping.training import EpochRecord, load_split, train_lognet
 from collabot.report.lognet import write_lognet_report
 from tasks.store import StageCache
 
-STAGE_VERSIONS = {"training": "1", "lognet-eval": "1"}
+STAGE_VERSIONS = {"training": "1", "lognet-eval": "2"}
 
 
 def _artifact_key(text: str) -> str:
