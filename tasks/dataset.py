@@ -26,7 +26,7 @@ from collabot.objects.shapenet import InvalidMeshError, load_mesh, normalize_lik
 from collabot.provenance import code_version, package_versions
 from tasks.store import StageCache, load, pass_failure, run_stage, write_blob
 
-STAGE_VERSIONS = {"dataset-object": "1", "dataset-grasps": "1", "dataset-view": "1", "dataset": "1"}
+STAGE_VERSIONS = {"dataset-object": "1", "dataset-grasps": "2", "dataset-view": "1", "dataset": "1"}
 
 
 @dataclass(frozen=True)

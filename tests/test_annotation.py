@@ -112,3 +112,13 @@ def test_approach_angle_round_trip():
     flipped = R.copy()
     flipped[:, :, 1:] *= -1  # fingers swapped: the same grasp, α + π
     np.testing.assert_allclose(approach_angle_from_rotation(flipped)[1], alpha, atol=1e-9)
+
+
+def test_most_open_angle_is_the_middle_of_the_widest_free_run():
+    from collabot.data.annotate import most_open_angle
+
+    free = np.array([1, 1, 0, 0, 1, 1, 1, 1, 1, 0, 0, 1], dtype=bool)  # runs: {11, 0, 1} and {4..8}
+    assert most_open_angle(free) == 6
+    wrapped = np.array([1, 1, 1, 0, 0, 0, 0, 1, 1, 1, 1, 1], dtype=bool)  # one run 7..11, 0..2 across the end
+    assert most_open_angle(wrapped) == 10  # eight free angles 7..2: the lower of the two middles
+    assert most_open_angle(np.ones(12, dtype=bool)) == 0

@@ -4,9 +4,10 @@ A first contact is drawn on the surface (area-weighted); a ray from it, inside t
 around the inward normal, finds the opposite surface where it leaves the object. The pair is an
 antipodal grasp when the width fits the Robotiq 2F-85 stroke and the exit normal also lies
 within the cone. Each pair is then tried with several approach directions about its closing
-axis; an approach is kept only if no surface point lies inside the open gripper's boxes or in
-the space the fingers sweep while closing. Dual grasps (pairs of grasps far apart) are scored
-with ω, MSV and f_max from first principles.
+axis; an approach is free only if no surface point lies inside the open gripper's boxes or in
+the space the fingers sweep while closing, and the grasp takes the middle of the widest run of
+free approaches (the most clearance; one label per geometry rather than a random pick). Dual
+grasps (pairs of grasps far apart) are scored with ω, MSV and f_max from first principles.
 """
 
 from __future__ import annotations
@@ -265,14 +266,37 @@ class GripperClearance:
         return blocked
 
 
-def grasp_frames(contacts: np.ndarray, y: np.ndarray, free: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    """Gripper poses (m, 4, 4) for contact pairs, each at one of its free approach angles drawn at random.
+def most_open_angle(free: np.ndarray) -> int:
+    """Index of the middle of the longest circular run of free approach angles (ties: the first run).
+
+    The approach with the most clearance on both sides: unique for a given local geometry, so the
+    label a network learns is not a random pick among equally free approaches.
+    """
+    count = len(free)
+    if free.all():
+        return 0
+    start = int(np.flatnonzero(~free)[0]) + 1  # begin the scan just after a blocked angle
+    best, best_length, run_start, length = 0, 0, None, 0
+    for step in range(count):
+        index = (start + step) % count
+        if free[index]:
+            run_start = index if length == 0 else run_start
+            length += 1
+            if length > best_length:
+                best, best_length = run_start, length
+        else:
+            length = 0
+    return (best + (best_length - 1) // 2) % count
+
+
+def grasp_frames(contacts: np.ndarray, y: np.ndarray, free: np.ndarray) -> np.ndarray:
+    """Gripper poses (m, 4, 4) for contact pairs, each at its most open free approach (``most_open_angle``).
 
     ``y`` and ``free`` are ``GripperClearance.free_angles``'s output; every row of ``free`` must
     have a free angle.
     """
     theta = 2.0 * np.pi / free.shape[1]
-    angle_index = np.array([rng.choice(np.flatnonzero(row)) for row in free], dtype=np.int64)
+    angle_index = np.array([most_open_angle(row) for row in free], dtype=np.int64)
     a0, b0 = _plane_basis(y)
     approach = np.cos(theta * angle_index)[:, None] * a0 + np.sin(theta * angle_index)[:, None] * b0
     return _grasp_transforms(contacts, y, approach)
@@ -348,7 +372,7 @@ def annotate_grasps(mesh: trimesh.Trimesh, options: AnnotationOptions, rng: np.r
     usable = np.sort(usable)
     chosen = contacts[usable]
     grasps = GraspSet(
-        transforms=grasp_frames(chosen, y[usable], free[usable], rng),
+        transforms=grasp_frames(chosen, y[usable], free[usable]),
         contacts=chosen,
         normals=normals[usable],
         widths=np.linalg.norm(chosen[:, 0] - chosen[:, 1], axis=1),

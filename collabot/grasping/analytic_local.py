@@ -73,7 +73,7 @@ def analytic_local_grasp(points: np.ndarray, reference: np.ndarray, options: Ann
         y, free = clearance.free_angles(contacts, options.approach_angles)
         if not free.any():
             continue
-        return grasp_frames(contacts, y, free, rng)[0]
+        return grasp_frames(contacts, y, free)[0]
     return pose
 
 
