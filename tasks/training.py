@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import time
 from pathlib import Path
 
 from prefect import get_run_logger, task
@@ -21,7 +22,7 @@ from collabot.grasping.lognet_eval import (
     predict_lognet,
     score,
 )
-from collabot.grasping.training import EpochRecord, load_split, train_lognet
+from collabot.grasping.training import EpochRecord, load_split, train_lognet, training_digest
 from collabot.report.lognet import write_lognet_report
 from tasks.store import StageCache
 
@@ -49,6 +50,12 @@ def train_model(config: TrainingConfig, dataset_folder: str, manifest_digest: st
         logger.info("%s epoch %d: train %.4f test %.4f (%.0f samples/s)", variant, record.epoch,
                     record.train_loss, record.test_loss, record.samples_per_second)
 
+    last = out / "last.pt"
+    if last.is_file() and load_checkpoint(last)[1].get("digest") != training_digest(config, Path(dataset_folder)):
+        # settings or data changed: keep the old run beside the new one instead of resuming it
+        aside = out.with_name(f"{out.name}.superseded-{time.strftime('%Y%m%d-%H%M%S')}")
+        out.rename(aside)
+        logger.warning("%s: checkpoint of other settings or data moved to %s", out, aside)
     result = train_lognet(config, Path(dataset_folder), out, on_epoch=report)
     create_table_artifact([dataclasses.asdict(r) for r in result.records],
                           key=_artifact_key(f"lognet-{config.name}-{variant}-epochs"),
