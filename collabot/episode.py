@@ -35,8 +35,10 @@ from collabot.grasping import (
 )
 from collabot.grasping.candidates import estimate_center_of_mass
 from collabot.grasping.metrics import evaluate_grasps
+from collabot.grasping.numbered_image import NumberedImage, draw_numbered_candidates, read_png
 from collabot.grasping.refine import refine_for_balance
 from collabot.perception import PointCloud, sample_object_cloud
+from collabot.perception.camera import CameraIntrinsics
 from collabot.perception.capture import PerceptionReport, perceive_from_cameras
 from collabot.planning.context import PlanningContext
 from collabot.planning.grasp_ik import GraspConfiguration, solve_grasp_configurations
@@ -72,26 +74,44 @@ def make_env(scene: Scene, robot: RobotSpecConfig, sim: SimOptions) -> Collabora
 
 
 @dataclass(frozen=True)
+class CameraRecord:
+    """One robot camera's capture as later stages need it: pose, intrinsics and the stored RGB image."""
+
+    view_id: int
+    T_w_c: np.ndarray
+    intrinsics: CameraIntrinsics
+    image_file: str
+
+
+@dataclass(frozen=True)
 class Perception:
     """The object cloud, the centre of mass estimated from it (object frame [m]; what every later
-    stage uses) and, for camera perception, its timings and quality figures."""
+    stage uses) and, for camera perception, its timings, quality figures and cameras."""
 
     cloud: PointCloud
     center_of_mass_o: np.ndarray
     report: PerceptionReport | None
+    cameras: tuple[CameraRecord, ...] = ()
 
 
-def perceive(scene: Scene, robot: RobotSpecConfig, options: PerceptionOptions, sim: SimOptions) -> Perception:
-    """The object cloud P_obj; ``perception`` failure if it is empty or off the object."""
+def perceive(scene: Scene, robot: RobotSpecConfig, options: PerceptionOptions, sim: SimOptions,
+             store_image: Callable[[np.ndarray], str] | None = None) -> Perception:
+    """The object cloud P_obj; ``perception`` failure if it is empty or off the object.
+
+    ``store_image`` keeps each camera's RGB image (returning where it went), for the numbered
+    candidate image drawn later; without it the cameras are recorded with no image.
+    """
     rng = np.random.default_rng([scene.seed, 1])
-    report = None
+    report, cameras = None, ()
     if options.source == "mesh":
         cloud = sample_object_cloud(scene.object, scene.T_w_init, options.num_points, options.noise_std_m, rng)
     else:
         surface = sample_object_cloud(scene.object, scene.T_w_init, 20000, 0.0, rng).points
-        cloud, report = perceive_from_cameras(make_env(scene, robot, sim), scene.T_w_init,
-                                              scene.object.category, options.segmenter, options.seem_checkpoint,
-                                              options.image_width, options.image_height, options.fovy_deg, surface)
+        cloud, report, views = perceive_from_cameras(
+            make_env(scene, robot, sim), scene.T_w_init, scene.object.category, options.segmenter,
+            options.seem_checkpoint, options.image_width, options.image_height, options.fovy_deg, surface)
+        cameras = tuple(CameraRecord(view.view_id, view.T_w_c, view.intrinsics,
+                                     store_image(view.rgb) if store_image else "") for view in views)
     if len(cloud.points) == 0:
         raise StageFailure("perception", "the object cloud is empty")
     # the check compares the object centre the later stages will use (the top outline's centroid)
@@ -102,7 +122,7 @@ def perceive(scene: Scene, robot: RobotSpecConfig, options: PerceptionOptions, s
         raise StageFailure("perception", "no object top found in the cloud") from None
     if np.linalg.norm(estimate[:2] - scene.object.center_of_mass[:2]) > PERCEPTION_TOLERANCE_M:
         raise StageFailure("perception", "the perceived object centre is more than 10 cm off the object's")
-    return Perception(cloud, estimate, report)
+    return Perception(cloud, estimate, report, cameras)
 
 
 def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, count: int) -> list[Candidate]:
@@ -118,6 +138,17 @@ def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, c
                                           np.random.default_rng([scene.seed, 3]))
     return generate_edge_candidates(cloud, scene.T_w_init, ROBOTIQ_2F85, count, options.edge_spacing_m,
                                     options.finger_depth_m, options.friction)
+
+
+def number_candidates(scene: Scene, perception: Perception, candidates: list[Candidate]) -> NumberedImage | None:
+    """The K labels drawn on the image of the view the candidates belong to (s_i), if it was kept."""
+    if not candidates:
+        return None
+    camera = next((c for c in perception.cameras if c.view_id == candidates[0].view_id and c.image_file), None)
+    if camera is None:
+        return None
+    return draw_numbered_candidates(read_png(Path(camera.image_file)), candidates, scene.T_w_init, camera.T_w_c,
+                                    camera.intrinsics)
 
 
 def choose_grasps(scene: Scene, com_o: np.ndarray, candidates: list[Candidate], options: SelectionOptions) -> Selection:
@@ -203,7 +234,7 @@ def summarize(
     scene: Scene, task: TaskConfig, stages: StageOptions, episode: int, timings: dict[str, float],
     motion: PlannedMotion | None = None, record: RolloutRecord | None = None, failure: StageFailure | None = None,
     num_candidates: int = 0, selected_labels: str = "", perception: Perception | None = None,
-    grasps: list[GraspPose] | None = None,
+    grasps: list[GraspPose] | None = None, numbered_image: str = "",
 ) -> EpisodeResult:
     """Assemble the EpisodeResult from whatever stages ran."""
     source = stages.perception.source
@@ -212,6 +243,7 @@ def summarize(
         object_mass_kg=scene.object.mass, num_robots=scene.num_robots,
         perception_source=source if source == "mesh" else f"{source}:{stages.perception.segmenter}",
         selector=stages.selection.selector, num_candidates=num_candidates, selected_labels=selected_labels,
+        numbered_image=numbered_image,
     )
     if perception is not None and perception.report is not None:
         report = perception.report

@@ -38,6 +38,7 @@ class EpisodeResult:
     selector: str
     num_candidates: int = 0
     selected_labels: str = ""
+    numbered_image: str = ""  # PNG of the K labels on view s_i (a JSON of their pixels beside it)
     segmentation_iou: float = float("nan")  # mean over views, against the simulator's masks
     cloud_accuracy_m: float = float("nan")  # mean distance fused cloud → true surface
     cloud_chamfer_m: float = float("nan")  # mean of accuracy and completeness

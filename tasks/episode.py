@@ -18,14 +18,15 @@ from collabot.config import (
     TaskConfig,
 )
 from collabot.grasping import Candidate, GraspPose, Selection
+from collabot.grasping.numbered_image import png_bytes, write_numbered_image
 from collabot.result import EpisodeResult
 from collabot.scene import Scene, sample_scene
 from collabot.sim.rollout import RolloutRecord
-from tasks.store import StageCache, load, pass_failure, run_stage
+from tasks.store import StageCache, load, pass_failure, run_stage, store_root, write_blob
 
 STAGE_VERSIONS = {
-    "scene": "1", "perception": "3", "candidates": "2", "selection": "3", "refine": "3", "motion": "2",
-    "rollout": "1", "result": "3",
+    "scene": "1", "perception": "4", "candidates": "3", "selection": "3", "refine": "3", "motion": "2",
+    "rollout": "1", "result": "4",
 }
 
 
@@ -50,7 +51,8 @@ def perceive_object(scene_path: str, robot: RobotSpecConfig, options: Perception
     """The object point cloud P_obj (with capture timings and quality figures)."""
     scene = load(scene_path, Scene)
     return pass_failure("perception", scene) or run_stage(
-        "perception", lambda: episode.perceive(scene.value, robot, options, sim))
+        "perception", lambda: episode.perceive(scene.value, robot, options, sim,
+                                               store_image=lambda rgb: write_blob("views", png_bytes(rgb), ".png")))
 
 
 @_stage_task("candidates", "generate-grasp-candidates")
@@ -62,8 +64,19 @@ def generate_grasp_candidates(scene_path: str, cloud_path: str, options: GraspOp
     retrained model at the same path misses the cache.
     """
     scene, perception = load(scene_path, Scene), load(cloud_path, episode.Perception)
-    return pass_failure("candidates", scene, perception) or run_stage(
+    path = pass_failure("candidates", scene, perception) or run_stage(
         "candidates", lambda: episode.propose_candidates(scene.value, perception.value.cloud, options, count))
+    candidates = load(path, list[Candidate])
+    if candidates.failure is None:
+        numbered = episode.number_candidates(scene.value, perception.value, candidates.value)
+        if numbered is not None:
+            write_numbered_image(numbered, numbered_image_path(path))
+    return path
+
+
+def numbered_image_path(candidates_path: str) -> Path:
+    """Where the numbered image of a candidates artifact lives (named after it, so it shares its cache)."""
+    return store_root() / "numbered" / f"{Path(candidates_path).stem}.png"
 
 
 @_stage_task("selection", "select-grasps")
@@ -132,6 +145,7 @@ def summarize_episode(task_config: TaskConfig, stages: StageOptions, episode_ind
         num_candidates=len(candidates) if candidates else 0,
         selected_labels=" ".join(map(str, selection.labels)) if selection else "",
         perception=loaded["perception"].value, grasps=loaded["refine"].value,
+        numbered_image=str(numbered) if (numbered := numbered_image_path(paths["candidates"])).is_file() else "",
     )
     return run_stage("result", lambda: result)
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import os
 import subprocess
 import sys
@@ -39,6 +40,10 @@ def test_smoke_flow_reports_and_caches(tmp_path):
     assert len(rows) == 1 and rows[0]["task"] == "table2"
     assert {"success", "failure_category", "time_rollout_s", "max_slip_m"} <= set(rows[0])
     assert "table2" in (tmp_path / "report" / "success.md").read_text()
+    numbered = Path(rows[0]["numbered_image"])  # the K labels drawn on view s_i, their pixels beside it
+    assert numbered.is_file() and numbered.suffix == ".png"
+    labels = json.loads(numbered.with_suffix(".json").read_text())
+    assert len(labels) == int(rows[0]["num_candidates"])
 
     second = collabot_run(tmp_path)
     assert "task runs: 8 cached" in second

@@ -78,11 +78,22 @@ def draw_numbered_candidates(
     return NumberedImage(np.asarray(image), pixels, boxes)
 
 
+def png_bytes(rgb: np.ndarray) -> bytes:
+    """An (H, W, 3) uint8 image as PNG bytes."""
+    buffer = BytesIO()
+    Image.fromarray(np.ascontiguousarray(rgb)).save(buffer, format="PNG")
+    return buffer.getvalue()
+
+
+def read_png(path: Path) -> np.ndarray:
+    """An (H, W, 3) uint8 image from a PNG file."""
+    with Image.open(path) as image:
+        return np.asarray(image.convert("RGB"))
+
+
 def write_numbered_image(numbered: NumberedImage, png: Path) -> tuple[Path, Path]:
     """Write the PNG and, beside it, a JSON of each label's grasp pixel and label box (both atomically)."""
-    buffer = BytesIO()
-    Image.fromarray(numbered.image).save(buffer, format="PNG")
-    png_path = atomic_write_bytes(Path(png), buffer.getvalue())
+    png_path = atomic_write_bytes(Path(png), png_bytes(numbered.image))
     record = {str(k): {"pixel": numbered.pixels[k], "label_box": numbered.boxes[k]} for k in numbered.pixels}
     json_path = atomic_write_text(Path(png).with_suffix(".json"), json.dumps(record, indent=1, sort_keys=True))
     return png_path, json_path

@@ -47,8 +47,8 @@ def capture_robot_views(env: CollaborativeCarryEnv, target: np.ndarray, width: i
 def perceive_from_cameras(
     env: CollaborativeCarryEnv, T_w_init: np.ndarray, category: str, segmenter: str, seem_checkpoint: str,
     width: int, height: int, fovy_deg: float, surface: np.ndarray,
-) -> tuple[PointCloud, PerceptionReport]:
-    """Capture, segment and fuse; quality against the true surface samples (S, 3)."""
+) -> tuple[PointCloud, PerceptionReport, list[CameraView]]:
+    """Capture, segment and fuse; quality against the true surface samples (S, 3); the views too."""
     started = time.perf_counter()
     views = capture_robot_views(env, T_w_init[:3, 3], width, height, fovy_deg)
     captured = time.perf_counter()
@@ -67,4 +67,4 @@ def perceive_from_cameras(
     iou = tuple(mask_iou(mask, truth(view, category)) for view, mask in zip(views, masks, strict=True))
     report = PerceptionReport(captured - started, segmented - captured, fused - segmented, iou,
                               cloud_quality(cloud, surface))
-    return cloud, report
+    return cloud, report, views
