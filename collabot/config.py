@@ -129,7 +129,7 @@ class GraspOptions(StrictModel):
 
     source: Literal["analytic", "lognet"] = "analytic"
     checkpoint: str = ""  # a LoGNet best.pt, e.g. .state/models/small/local/best.pt
-    reference_spacing_m: PositiveFloat = 0.05  # P_obj thinned to one LoGNet reference point per voxel
+    reference_spacing_m: PositiveFloat = 0.1  # P_obj thinned to one LoGNet reference point per voxel
     crop_half_size_m: PositiveFloat = 0.1  # r of the crops (the training dataset's)
     edge_spacing_m: PositiveFloat = 0.05
     finger_depth_m: PositiveFloat = 0.015  # how far the fingertips reach in from the edge

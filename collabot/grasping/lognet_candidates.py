@@ -30,15 +30,16 @@ FLOOR_CLEARANCE = 0.01  # [m] the gripper keeps this far above the floor
 
 
 def thin_reference_points(points: np.ndarray, spacing: float) -> np.ndarray:
-    """One reference point per ``spacing`` voxel (the point nearest the voxel's centroid), sorted for determinism."""
+    """One reference point per ``spacing`` voxel: the point nearest its voxel's centroid, in voxel order."""
     cells = np.floor(points / spacing).astype(np.int64)
     _, inverse = np.unique(cells, axis=0, return_inverse=True)
-    chosen = []
-    for cell in range(inverse.max() + 1):
-        members = np.flatnonzero(inverse == cell)
-        centroid = points[members].mean(axis=0)
-        chosen.append(members[np.argmin(np.linalg.norm(points[members] - centroid, axis=1))])
-    return points[np.sort(chosen)]
+    inverse = inverse.reshape(-1)
+    counts = np.bincount(inverse)
+    centroids = np.stack([np.bincount(inverse, weights=points[:, k]) for k in range(3)], axis=1) / counts[:, None]
+    distance = np.linalg.norm(points - centroids[inverse], axis=1)
+    order = np.lexsort((distance, inverse))  # by voxel, nearest first within a voxel
+    first = order[np.r_[True, inverse[order][1:] != inverse[order][:-1]]]
+    return points[first]
 
 
 def close_on_cloud(T_w_g: np.ndarray, points: np.ndarray, tree: cKDTree,
