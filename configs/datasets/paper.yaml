@@ -24,3 +24,4 @@ samples:
   samples_per_view: 12
 train_fraction: 0.7
 shard_size: 4096
+task_runner: processes  # steady state ~52 samples/s through Prefect here, threads ~46 (benchmarks/dataset_throughput.py --flow)
