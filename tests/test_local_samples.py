@@ -133,3 +133,16 @@ def test_whole_view_mode_keeps_every_view_point(annotated):
     local = sample_view(raycasting_scene(mesh), mesh.vertices, grasps, random_rotations(1, rng)[0], SAMPLES, rng)
     shared = {tuple(np.round(p, 9)) for p in view.reference}
     assert len(local) > 0 and all(tuple(np.round(p, 9)) in shared for p in local.reference)
+
+
+def test_dataset_reads_shards_lazily_in_dataloader_workers(tmp_path, views):
+    import torch
+
+    folder = tmp_path / "data"
+    write_dataset(folder, _entries(views, 4), {}, [], 0.5, 0, shard_size=8, generator={})
+    dataset = LocalGraspDataset(folder, "train")
+    assert dataset._handles == {}  # nothing opened until an item is read
+    loader = torch.utils.data.DataLoader(dataset, batch_size=4, num_workers=2, shuffle=False)
+    points = torch.cat([batch["points"] for batch in loader])
+    assert points.shape == (len(dataset), SAMPLES.num_points, 3)
+    torch.testing.assert_close(points[-1], dataset[len(dataset) - 1]["points"])
