@@ -26,15 +26,14 @@ DA²'s readers ignore; ``read_da2`` prefers it and falls back to the DA² keys f
 
 from __future__ import annotations
 
-import os
 import re
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
 import h5py
 import numpy as np
 
+from collabot.artifacts import atomic_path
 from collabot.data.grasp_set import QUALITY_KEYS, GraspSet
 from collabot.errors import ArtifactError, ConfigError
 
@@ -208,29 +207,19 @@ def write_da2(path: Path, grasps: GraspSet, object_file: str, scale: float) -> P
         values = grasps.pair_quality.get(key, np.full(m, np.nan))
         da2[f"grasps/qualities/{field_name}"] = np.asarray(values, dtype=float).reshape(m, 1)
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        with h5py.File(tmp, "w") as h5:
-            for key, value in da2.items():
-                h5[key] = value
-            h5["object/file"] = object_file
-            h5["object/scale"] = float(scale)
-            ours = h5.create_group("collabot")
-            ours.attrs["format"] = FORMAT_NAME
-            ours.attrs["version"] = FORMAT_VERSION
-            for name in ("transforms", "contacts", "normals", "widths", "pairs"):
-                ours[name] = np.asarray(getattr(grasps, name))
-            qualities = ours.create_group("qualities")
-            for key, values in grasps.pair_quality.items():
-                qualities[key] = np.asarray(values)
-        with open(tmp, "rb") as handle:
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as h5:
+        for key, value in da2.items():
+            h5[key] = value
+        h5["object/file"] = object_file
+        h5["object/scale"] = float(scale)
+        ours = h5.create_group("collabot")
+        ours.attrs["format"] = FORMAT_NAME
+        ours.attrs["version"] = FORMAT_VERSION
+        for name in ("transforms", "contacts", "normals", "widths", "pairs"):
+            ours[name] = np.asarray(getattr(grasps, name))
+        qualities = ours.create_group("qualities")
+        for key, values in grasps.pair_quality.items():
+            qualities[key] = np.asarray(values)
     return path
 
 

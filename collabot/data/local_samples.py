@@ -25,6 +25,7 @@ from scipy.spatial.transform import Rotation
 
 from collabot.config import SampleOptions
 from collabot.data.grasp_set import GraspSet
+from collabot.data.resampling import resample_indices
 from collabot.geometry.grasp_frame import approach_angle_from_rotation
 
 
@@ -102,13 +103,6 @@ def random_rotations(count: int, rng: np.random.Generator) -> np.ndarray:
     return Rotation.random(count, random_state=rng).as_matrix()
 
 
-def _resample(count: int, size: int, rng: np.random.Generator) -> np.ndarray:
-    """Indices of ``size`` points out of ``count``: without repetition when possible, else all plus repeats."""
-    if count >= size:
-        return rng.choice(count, size=size, replace=False)
-    return np.concatenate([rng.permutation(count), rng.choice(count, size=size - count, replace=True)])
-
-
 def sample_view(scene: o3d.t.geometry.RaycastingScene, vertices: np.ndarray, grasps: GraspSet,
                 rotation: np.ndarray, options: SampleOptions, rng: np.random.Generator) -> ViewSamples:
     """The local samples of one view (Eq. 3) of an object with annotated ``grasps``."""
@@ -141,7 +135,7 @@ def sample_view(scene: o3d.t.geometry.RaycastingScene, vertices: np.ndarray, gra
         crop = cloud[inside] - reference
         if len(crop) < options.min_crop_points:
             continue
-        picked = crop[_resample(len(crop), n, rng)]
+        picked = crop[resample_indices(len(crop), n, rng)]
         rows.append((index, reference, picked @ R.T, len(crop)))
     if not rows:
         return empty

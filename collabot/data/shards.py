@@ -24,7 +24,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from collabot.artifacts import atomic_write_text, file_digest
+from collabot.artifacts import atomic_path, atomic_write_text, file_digest
 from collabot.data.local_samples import ViewSamples
 from collabot.errors import ArtifactError
 
@@ -66,13 +66,11 @@ def _write_shard(path: Path, rows: list[tuple[int, int, ViewSamples]]) -> int:
     arrays["object_index"] = np.repeat([obj for obj, _, _ in rows], counts).astype(np.int64)
     arrays["view"] = np.repeat([view_index for _, view_index, _ in rows], counts).astype(np.int64)
     arrays["T_cam_obj"] = np.repeat(np.stack([view.T_cam_obj for _, _, view in rows]), counts, axis=0)
-    tmp = path.with_name(f".{path.name}.tmp")
-    with h5py.File(tmp, "w") as handle:
+    with atomic_path(path) as tmp, h5py.File(tmp, "w") as handle:
         handle.attrs["format_version"] = FORMAT_VERSION
         for name, value in arrays.items():
             dtype = np.float32 if value.dtype.kind == "f" else value.dtype
             handle.create_dataset(name, data=value.astype(dtype))
-    os.replace(tmp, path)
     return int(sum(counts))
 
 

@@ -6,8 +6,6 @@ so callers import everything LoGNet from one module.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Mapping
 from pathlib import Path
 
@@ -15,6 +13,8 @@ import numpy as np
 import torch
 from scipy.spatial import cKDTree
 
+from collabot.artifacts import atomic_path
+from collabot.data.resampling import resample_indices
 from collabot.errors import ArtifactError, ConfigError
 from collabot.geometry.grasp_frame import rotation_from_approach_angle
 from collabot.grasping.lognet_model import (
@@ -130,17 +130,8 @@ def save_checkpoint(path: Path | str, model: LoGNet, config: LoGNetConfig, extra
         "state_dict": {name: tensor.detach().cpu() for name, tensor in model.state_dict().items()},
         "extra": extra,
     }
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            torch.save(payload, stream)
-            stream.flush()
-            os.fsync(stream.fileno())
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
+    with atomic_path(path) as temporary:
+        torch.save(payload, temporary)
     return path
 
 
@@ -171,17 +162,6 @@ def load_checkpoint(path: Path | str, device: str | torch.device = "cpu") -> tup
 
 
 # --------------------------------------------------------------------------------------------- inference
-
-def _resample(count: int, size: int, rng: np.random.Generator) -> np.ndarray:
-    """Indices of ``size`` of ``count`` points: without repetition when possible, else all plus repeats.
-
-    The same rule as the training samples (``collabot.data.local_samples``), so inference crops have
-    the statistics the network was trained on.
-    """
-    if count >= size:
-        return rng.choice(count, size=size, replace=False)
-    return np.concatenate([rng.permutation(count), rng.choice(count, size=size - count, replace=True)])
-
 
 def _rotation_world_cam(T_world_cam: np.ndarray | None) -> np.ndarray:
     if T_world_cam is None:
@@ -243,7 +223,7 @@ def predict_world_grasps(model: LoGNet, cloud_world: np.ndarray, reference_point
             local = local[np.all(np.abs(local) < crop_half_size, axis=1)]
             if len(local) < min_crop_points:
                 continue
-            crops.append(local[_resample(len(local), num_points, rng)])
+            crops.append(local[resample_indices(len(local), num_points, rng)])
             valid.append(k)
     if not valid:
         return poses
