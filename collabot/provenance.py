@@ -2,9 +2,18 @@
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
+import platform
 import subprocess
+from datetime import UTC, datetime
 from importlib import metadata
 from pathlib import Path
+
+from pydantic import BaseModel
+
+from collabot.artifacts import atomic_write_text
 
 _ROOT = Path(__file__).resolve().parents[1]
 TRACKED_PACKAGES = ("collabot", "numpy", "torch", "open3d", "trimesh", "mujoco", "robosuite", "prefect", "cvxpy",
@@ -32,3 +41,21 @@ def package_versions() -> dict[str, str]:
         except metadata.PackageNotFoundError:
             continue
     return versions
+
+
+def write_provenance(folder: Path, configs: dict[str, BaseModel]) -> Path:
+    """``provenance.json`` beside a report: commit, config digests, package versions, machine, date.
+
+    A config enters as the SHA-256 of its canonical JSON dump, so two reports made from the same
+    settings show the same digest whatever file they were loaded from.
+    """
+    record = {
+        "code_version": code_version(),
+        "configs": {name: hashlib.sha256(json.dumps(config.model_dump(mode="json"), sort_keys=True).encode())
+                    .hexdigest() for name, config in configs.items()},
+        "packages": package_versions(),
+        "machine": {"platform": platform.platform(), "python": platform.python_version(),
+                    "processor": platform.machine(), "cpus": os.cpu_count()},
+        "date": datetime.now(UTC).isoformat(timespec="seconds"),
+    }
+    return atomic_write_text(Path(folder) / "provenance.json", json.dumps(record, indent=1, sort_keys=True))

@@ -10,6 +10,7 @@ from prefect import flow, get_run_logger
 
 from collabot.artifacts import file_digest
 from collabot.config import ExperimentConfig, TaskConfig
+from collabot.provenance import write_provenance
 from collabot.report import write_episode_report
 from collabot.result import EpisodeResult
 from collabot.scene import episode_seed
@@ -82,5 +83,6 @@ def run_experiment(config: ExperimentConfig) -> ExperimentOutcome:
             verdict = "success" if result.success else f"failed: {result.failure_category} ({result.failure_reason})"
             logger.info("%s episode %d (seed %d): %s", entry.task.name, episode_index, seed, verdict)
     files = write_episode_report(results, config.report_path, config.name)
+    files.append(write_provenance(config.report_path, {"experiment": config}))
     logger.info("task runs: %s", dict(call.states))
     return ExperimentOutcome(results, [str(f) for f in files], dict(call.states))

@@ -23,10 +23,11 @@ from collabot.grasping.lognet_eval import (
     score,
 )
 from collabot.grasping.training import EpochRecord, load_split, train_lognet, training_digest
+from collabot.provenance import write_provenance
 from collabot.report.lognet import write_lognet_report
 from tasks.store import StageCache
 
-STAGE_VERSIONS = {"training": "1", "lognet-eval": "2"}
+STAGE_VERSIONS = {"training": "1", "lognet-eval": "3"}
 
 
 def _artifact_key(text: str) -> str:
@@ -92,6 +93,7 @@ def evaluate_models(config: TrainingConfig, local: dict[str, str], whole: dict[s
     rows["(b) analytic antipodal"] = score(split, analytic, outcome)
     budget = _budget(config, local, curves)
     files = write_lognet_report(config.report_path, rows, curves, budget)
+    write_provenance(config.report_path, {"training": config})
     create_table_artifact([{"method": method, **row} for method, row in rows.items()],
                           key=_artifact_key(f"lognet-{config.name}-eval"),
                           description="LoGNet evaluation on the object-level test split")

@@ -40,6 +40,7 @@ def test_smoke_flow_reports_and_caches(tmp_path):
     assert len(rows) == 1 and rows[0]["task"] == "table2"
     assert {"success", "failure_category", "time_rollout_s", "max_slip_m"} <= set(rows[0])
     assert "table2" in (tmp_path / "report" / "success.md").read_text()
+    assert json.loads((tmp_path / "report" / "provenance.json").read_text())["configs"]["experiment"]
     numbered = Path(rows[0]["numbered_image"])  # the K labels drawn on view s_i, their pixels beside it
     assert numbered.is_file() and numbered.suffix == ".png"
     labels = json.loads(numbered.with_suffix(".json").read_text())
