@@ -1,0 +1,1 @@
+"""Vision-language selection: prompts as files with the paper's ablation modules, and strict answer parsing."""
