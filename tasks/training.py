@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
 import time
@@ -13,7 +12,7 @@ from prefect.artifacts import create_progress_artifact, create_table_artifact, u
 
 from collabot.artifacts import atomic_write_text
 from collabot.config import AnnotationOptions, TrainingConfig
-from collabot.data.shards import read_manifest
+from collabot.data.shards import read_manifest, read_split
 from collabot.grasping.lognet import load_checkpoint
 from collabot.grasping.lognet_eval import (
     check_validity,
@@ -22,7 +21,7 @@ from collabot.grasping.lognet_eval import (
     predict_lognet,
     score,
 )
-from collabot.grasping.training import EpochRecord, load_split, train_lognet, training_digest
+from collabot.grasping.training import EpochRecord, read_metrics, train_lognet, training_digest
 from collabot.provenance import write_provenance
 from collabot.report.lognet import write_lognet_report
 from tasks.store import StageCache
@@ -77,17 +76,17 @@ def evaluate_models(config: TrainingConfig, local: dict[str, str], whole: dict[s
     """
     generator = read_manifest(Path(local["dataset"]))["generator"]["config"]
     options = AnnotationOptions(**generator["annotation"])
-    rows, curves = {}, {}
+    rows, curves, splits = {}, {}, {}
     runs = [("LoGNet (local crop)", local)] + ([("(a) whole view", whole)] if whole else [])
     for method, run in runs:
-        split = load_split(Path(run["dataset"]), "test")
+        splits[method] = split = read_split(Path(run["dataset"]), "test")
         model, _ = load_checkpoint(Path(run["model"]) / "best.pt")
         predictions = predict_lognet(model, split["points"])
         outcome = check_validity(Path(run["dataset"]), split, object_frame_poses(split, predictions), options,
                                  config.seed)
         rows[method] = score(split, predictions, outcome)
-        curves[method] = _records(Path(run["model"]))
-    split = load_split(Path(local["dataset"]), "test")
+        curves[method] = read_metrics(Path(run["model"]) / "metrics.csv")
+    split = splits["LoGNet (local crop)"]  # the analytic sampler sees the same local crops
     analytic = predict_analytic(split["points"], split["reference"], options, config.seed)
     outcome = check_validity(Path(local["dataset"]), split, object_frame_poses(split, analytic), options, config.seed)
     rows["(b) analytic antipodal"] = score(split, analytic, outcome)
@@ -98,12 +97,6 @@ def evaluate_models(config: TrainingConfig, local: dict[str, str], whole: dict[s
                           key=_artifact_key(f"lognet-{config.name}-eval"),
                           description="LoGNet evaluation on the object-level test split")
     return str(files[-1])
-
-
-def _records(model_folder: Path) -> list[EpochRecord]:
-    with open(model_folder / "metrics.csv") as handle:
-        return [EpochRecord(**{k: (int(v) if k == "epoch" else float(v)) for k, v in row.items()})
-                for row in csv.DictReader(handle)]
 
 
 def _budget(config: TrainingConfig, local: dict[str, str], curves: dict[str, list[EpochRecord]]) -> str:

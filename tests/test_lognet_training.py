@@ -9,12 +9,12 @@ import torch
 from collabot.config import AnnotationOptions, SampleOptions, TableFamily, TrainingConfig
 from collabot.data.annotate import annotate_grasps, raycasting_scene
 from collabot.data.local_samples import random_rotations, sample_view
-from collabot.data.shards import ObjectEntry, write_dataset
+from collabot.data.shards import ObjectEntry, read_split, write_dataset
 from collabot.errors import ConfigError
 from collabot.grasping.analytic_local import analytic_local_grasp
 from collabot.grasping.lognet import load_checkpoint
 from collabot.grasping.lognet_eval import Predictions, check_validity, object_frame_poses, score
-from collabot.grasping.training import load_split, train_lognet
+from collabot.grasping.training import train_lognet
 from collabot.objects import sample_table
 
 ANNOTATION = AnnotationOptions(surface_samples=1000, max_grasps=80, pairs=0)
@@ -81,7 +81,7 @@ def test_training_is_deterministic_and_resumes_to_the_same_weights(dataset, tmp_
 
 def test_ground_truth_poses_are_valid_on_the_true_meshes(dataset):
     """The frame chain camera → object of the evaluation, checked with the annotated grasps themselves."""
-    split = load_split(dataset, "test")
+    split = read_split(dataset, "test")
     truth = Predictions(split["translation"].astype(float), split["approach"].astype(float),
                         split["angle"].astype(float))
     outcome = check_validity(dataset, split, object_frame_poses(split, truth), ANNOTATION, seed=0)

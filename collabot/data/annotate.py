@@ -22,8 +22,9 @@ from scipy.spatial import cKDTree
 from collabot.config import AnnotationOptions
 from collabot.data.grasp_set import GraspSet
 from collabot.errors import StageFailure
+from collabot.grasping.grasp import GraspPose
 from collabot.grasping.gripper import ROBOTIQ_2F85, GripperModel
-from collabot.grasping.metrics import GRAVITY, contact_forces, grasp_matrix, min_singular_value, omega
+from collabot.grasping.metrics import evaluate_grasps
 
 _RAY_EPSILON = 1e-5
 _CHUNK = 256  # contact pairs per clearance check
@@ -314,18 +315,14 @@ def _grasp_transforms(contacts: np.ndarray, y: np.ndarray, approach: np.ndarray)
 def score_pairs(grasps: GraspSet, pairs: np.ndarray, center_of_mass: np.ndarray, mass: float,
                 friction: float) -> dict[str, np.ndarray]:
     """ω, MSV and f_max (per unit weight; NaN when infeasible) of each dual grasp under gravity −z."""
-    weight = mass * GRAVITY
-    wrench = np.array([0.0, 0.0, -weight, 0.0, 0.0, 0.0])
     scores = {"force_closure": [], "dexterity": [], "torque_optimization": []}
-    for i, j in pairs:
-        points = np.concatenate([grasps.contacts[i], grasps.contacts[j]])
-        normals = np.concatenate([grasps.normals[i], grasps.normals[j]])
-        G = grasp_matrix(points, normals, center_of_mass)
-        forces, _ = contact_forces(G, wrench, friction)
-        f_max = np.nan if forces is None else float(np.max(np.linalg.norm(forces.reshape(-1, 3), axis=1)) / weight)
-        scores["force_closure"].append(omega(G))
-        scores["dexterity"].append(min_singular_value(G))
-        scores["torque_optimization"].append(f_max)
+    for pair in pairs:
+        poses = [GraspPose(grasps.transforms[i], float(grasps.widths[i]), grasps.contacts[i], grasps.normals[i])
+                 for i in pair]
+        metrics = evaluate_grasps(poses, center_of_mass, mass, friction)
+        scores["force_closure"].append(metrics.omega)
+        scores["dexterity"].append(metrics.msv)
+        scores["torque_optimization"].append(metrics.f_max)
     return {key: np.asarray(values, dtype=float) for key, values in scores.items()}
 
 

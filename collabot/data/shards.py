@@ -26,10 +26,11 @@ import numpy as np
 
 from collabot.artifacts import atomic_path, atomic_write_text, file_digest
 from collabot.data.local_samples import ViewSamples
-from collabot.errors import ArtifactError
+from collabot.errors import ArtifactError, ConfigError
 
 FORMAT_VERSION = 1
 SHARD_FIELDS = ("points", "translation", "approach", "angle", "width", "reference", "grasp_index", "crop_size")
+INDEX_FIELDS = ("object_index", "view", "T_cam_obj")  # per-row provenance written beside the samples
 
 
 @dataclass(frozen=True)
@@ -173,3 +174,19 @@ def verify_shards(folder: Path, manifest: dict, split: str | None = None) -> Non
             raise ArtifactError(f"{path}: shard listed in the manifest is missing")
         if file_digest(path) != shard["sha256"]:
             raise ArtifactError(f"{path}: checksum mismatch (corrupted or modified shard)")
+
+
+def read_split(folder: Path, split: str) -> dict[str, np.ndarray]:
+    """Every sample of a split as arrays, each shard dataset concatenated (checksums verified first)."""
+    manifest = read_manifest(folder)
+    verify_shards(folder, manifest, split)
+    parts: dict[str, list[np.ndarray]] = {name: [] for name in SHARD_FIELDS + INDEX_FIELDS}
+    for shard in manifest["shards"]:
+        if shard["split"] != split:
+            continue
+        with h5py.File(Path(folder) / shard["file"], "r") as handle:
+            for name in parts:
+                parts[name].append(handle[name][...])
+    if not parts["points"]:
+        raise ConfigError(f"{folder}: the dataset has no {split} samples")
+    return {name: np.concatenate(values) for name, values in parts.items()}

@@ -20,18 +20,15 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-import h5py
 import numpy as np
 import torch
 
 from collabot.artifacts import atomic_write_text, file_digest
 from collabot.config import TrainingConfig
-from collabot.data.shards import read_manifest, verify_shards
+from collabot.data.shards import read_split
 from collabot.errors import ConfigError
 from collabot.grasping.lognet import load_checkpoint, lognet_loss, save_checkpoint
 from collabot.grasping.lognet_model import LoGNet, LoGNetConfig
-
-SPLIT_FIELDS = ("points", "translation", "approach", "angle", "reference", "T_cam_obj", "object_index", "grasp_index")
 
 
 @dataclass(frozen=True)
@@ -62,22 +59,6 @@ class TrainingResult:
     records: tuple[EpochRecord, ...]
     resumed_at_epoch: int
     device: str
-
-
-def load_split(folder: Path, split: str) -> dict[str, np.ndarray]:
-    """Every sample of a split as arrays (checksums verified first)."""
-    manifest = read_manifest(folder)
-    verify_shards(folder, manifest, split)
-    parts: dict[str, list[np.ndarray]] = {name: [] for name in SPLIT_FIELDS}
-    for shard in manifest["shards"]:
-        if shard["split"] != split:
-            continue
-        with h5py.File(Path(folder) / shard["file"], "r") as handle:
-            for name in SPLIT_FIELDS:
-                parts[name].append(handle[name][...])
-    if not parts["points"]:
-        raise ConfigError(f"{folder}: the dataset has no {split} samples")
-    return {name: np.concatenate(values) for name, values in parts.items()}
 
 
 def select_device(choice: str) -> torch.device:
@@ -121,6 +102,13 @@ def _evaluate_loss(model: LoGNet, data: tuple[torch.Tensor, ...], weights: tuple
     return {name: value / count for name, value in sums.items()}
 
 
+def read_metrics(path: Path) -> list[EpochRecord]:
+    """The per-epoch records a training run wrote to ``metrics.csv``."""
+    with open(path) as handle:
+        return [EpochRecord(**{k: (int(v) if k == "epoch" else float(v)) for k, v in row.items()})
+                for row in csv.DictReader(handle)]
+
+
 def _write_metrics(path: Path, records: list[EpochRecord]) -> None:
     buffer = io.StringIO()
     writer = csv.DictWriter(buffer, fieldnames=[field.name for field in dataclasses.fields(EpochRecord)])
@@ -143,7 +131,7 @@ def train_lognet(config: TrainingConfig, dataset_folder: Path, out_dir: Path,
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     digest = training_digest(config, dataset_folder)
-    train, test = load_split(dataset_folder, "train"), load_split(dataset_folder, "test")
+    train, test = read_split(dataset_folder, "train"), read_split(dataset_folder, "test")
     train_data, test_data = _tensors(train, device), _tensors(test, device)
     net_config = LoGNetConfig(**config.model.model_dump(), num_points=int(train["points"].shape[1]))
     torch.manual_seed(config.seed)
