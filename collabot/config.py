@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
 
 from collabot.errors import ConfigError
 
@@ -53,6 +53,44 @@ class TableFamily(StrictModel):
     friction: PositiveFloat = 0.8
 
 
+class LibraryObject(StrictModel):
+    """An object of any procedural family of the library (``collabot.objects.FAMILIES``: chair,
+    bench, desk, ...), each parameter uniform in its range; ``ranges`` overrides some of them
+    (a fixed value is ``[v, v]``; mass follows from ``density_kg_m3``)."""
+
+    family: str
+    ranges: dict[str, tuple[float, float]] = Field(default_factory=dict)
+
+
+def _object_kind(value: object) -> str:
+    """``table`` (the episode table with an explicit mass range) or any other library family."""
+    family = value.get("family", "table") if isinstance(value, dict) else getattr(value, "family", "table")
+    return "table" if family == "table" else "library"
+
+
+ObjectSpec = Annotated[
+    Annotated[TableFamily, Tag("table")] | Annotated[LibraryObject, Tag("library")], Discriminator(_object_kind)
+]
+
+
+class StartPose(StrictModel):
+    """How the object rests at p_init.
+
+    ``tilt_deg`` > 0 tips it over the foot line on its −y side (object frame) until the top's edge
+    rests on a support block, as the Tilted TABLE scene (PROTOCOL.md: two legs on the floor, the
+    top's edge on a block, 20–35°); the block is placed under the lowest point beyond that line.
+    """
+
+    tilt_deg: Range = Range(low=0.0, high=0.0)
+    support_block_m: tuple[PositiveFloat, PositiveFloat] = (0.3, 0.2)  # block footprint (x, y)
+
+    @model_validator(mode="after")
+    def _tilt_range(self) -> StartPose:
+        if self.tilt_deg.low < 0 or self.tilt_deg.high >= 80:
+            raise ValueError("tilt_deg must lie in [0, 80)")
+        return self
+
+
 class RobotSpecConfig(StrictModel):
     """The mobile manipulator model used for every robot of a task."""
 
@@ -91,7 +129,8 @@ class TaskConfig(StrictModel):
     instruction: str
     num_robots: Annotated[int, Field(ge=1, le=6)] = 2
     num_candidates: Annotated[int, Field(ge=1)] = 10
-    object: TableFamily = TableFamily()
+    object: ObjectSpec = TableFamily()
+    start: StartPose = StartPose()
     robot: RobotSpecConfig = RobotSpecConfig()
     motion: Motion = Motion()
     placement: Placement = Placement()
@@ -201,6 +240,36 @@ class ExperimentConfig(StrictModel):
     name: str
     seed: Annotated[int, Field(ge=0)] = 0
     tasks: list[TaskEntry]
+    stages: StageOptions = StageOptions()
+    report_dir: str = Field(default="", description="defaults to reports/<name>")
+
+    @property
+    def report_path(self) -> Path:
+        return Path(self.report_dir or f"reports/{self.name}")
+
+
+class SceneEntry(StrictModel):
+    """One fixed scene of a grasp-selection table: a task at one seed (a fixed instance and placement)."""
+
+    label: str  # the row name in the table, e.g. "TABLE-2"
+    task: TaskConfig
+    seed: Annotated[int, Field(ge=0)] = 0
+
+
+class GraspSelectionConfig(StrictModel):
+    """Root config of a grasp-selection table (``kind: grasp_selection``; the paper's Table I).
+
+    Every scene goes through perception and candidate generation once; every selector (model-free
+    names, and VLM provider config files under ``providers``) chooses N of its K candidates, and the
+    chosen set's ω, MSV and f_max are computed with the object's true mass and centre of mass.
+    """
+
+    kind: Literal["grasp_selection"] = "grasp_selection"
+    name: str
+    scenes: list[SceneEntry]
+    selectors: list[Literal["geometric", "random", "optimal"]] = ["geometric", "optimal", "random"]
+    providers: list[str] = Field(default_factory=list)  # configs/vlm/*.yaml
+    prompt_variant: str = "full"
     stages: StageOptions = StageOptions()
     report_dir: str = Field(default="", description="defaults to reports/<name>")
 
@@ -403,25 +472,32 @@ def load_experiment(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> 
     or to the working directory) or an inline mapping.
     """
     data = read_yaml(path)
-    tasks = data.get("tasks")
-    if isinstance(tasks, list):
-        for entry in tasks:
-            if isinstance(entry, dict) and isinstance(entry.get("task"), str):
-                task_file = _resolve(entry["task"], path.parent)
-                entry["task"] = read_yaml(task_file)
-                validate(TaskConfig, entry["task"], str(task_file))  # errors name the task file
+    _inline_tasks(data, "tasks", path)
     for text in overrides:
         keys, value = parse_override(text)
         apply_override(data, keys, value)
     return validate(ExperimentConfig, data, str(path))  # type: ignore[return-value]
 
 
+def _inline_tasks(data: dict, key: str, path: Path) -> None:
+    """Replace every ``task: file.yaml`` of the list ``data[key]`` with the file's validated content."""
+    entries = data.get(key)
+    if isinstance(entries, list):
+        for entry in entries:
+            if isinstance(entry, dict) and isinstance(entry.get("task"), str):
+                task_file = _resolve(entry["task"], path.parent)
+                entry["task"] = read_yaml(task_file)
+                validate(TaskConfig, entry["task"], str(task_file))  # errors name the task file
+
+
 def load_run_config(path: Path, overrides: list[str] | tuple[str, ...] = ()
-                    ) -> ExperimentConfig | DatasetConfig | TrainingConfig:
-    """Load what ``collabot run`` was given: by its ``kind`` a dataset, a training or an experiment config."""
+                    ) -> ExperimentConfig | DatasetConfig | TrainingConfig | GraspSelectionConfig:
+    """Load what ``collabot run`` was given: by its ``kind`` a dataset, a training, a grasp-selection
+    or an experiment config."""
     data = read_yaml(path)
-    kinds = {"dataset": DatasetConfig, "training": TrainingConfig}
+    kinds = {"dataset": DatasetConfig, "training": TrainingConfig, "grasp_selection": GraspSelectionConfig}
     if data.get("kind") in kinds:
+        _inline_tasks(data, "scenes", path)
         for text in overrides:
             keys, value = parse_override(text)
             apply_override(data, keys, value)

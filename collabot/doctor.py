@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+import importlib
 import importlib.metadata
 import os
 import platform
 
+from collabot.vlm.providers.config import DEFAULT_KEY_ENV
+
 PACKAGES = ("torch", "mujoco", "robosuite", "prefect", "open3d", "trimesh", "pycolmap", "ompl", "toppra",
             "ruckig", "cvxpy", "pandas", "numpy", "pydantic")
-# Providers are configured through environment variables only; values are never printed.
-PROVIDER_KEYS = {"openai": "OPENAI_API_KEY", "gemini": "GEMINI_API_KEY", "anthropic": "ANTHROPIC_API_KEY"}
+# Each provider kind's SDK: (module imported, distribution whose version is shown).
+PROVIDER_SDKS = {"openai": ("openai", "openai"), "gemini": ("google.genai", "google-genai"),
+                 "anthropic": ("anthropic", "anthropic")}
 
 
 def rendering_backend() -> str:
@@ -40,8 +44,27 @@ def report() -> str:
         except importlib.metadata.PackageNotFoundError:
             lines.append(f"  {name} missing")
     lines.append("providers:")
-    lines.append("  geometric, random: available (no model needed)")
-    for provider, variable in PROVIDER_KEYS.items():
-        state = "configured" if os.environ.get(variable) else f"not configured (set {variable})"
-        lines.append(f"  {provider}: {state}")
+    lines.append("  geometric, random, optimal: available (no model needed)")
+    lines += [f"  {kind}: {provider_status(kind)}" for kind in PROVIDER_SDKS]
+    lines.append("  replay: usable (no key needed; answers from a recorded cache_dir)")
     return "\n".join(lines)
+
+
+def sdk_status(kind: str) -> tuple[bool, str]:
+    """Whether the SDK of provider ``kind`` imports, and a phrase saying which version or why not."""
+    module, distribution = PROVIDER_SDKS[kind]
+    try:
+        importlib.import_module(module)
+    except Exception as error:  # a broken install is reported, not raised: doctor only diagnoses
+        return False, f"sdk {distribution} does not import ({error.__class__.__name__}: {error})"
+    return True, f"sdk {distribution} {importlib.metadata.version(distribution)}"
+
+
+def provider_status(kind: str) -> str:
+    """One line: is the default key variable set (its value is never shown), does the SDK import, so usable?"""
+    variable = DEFAULT_KEY_ENV[kind]
+    has_key = bool(os.environ.get(variable))
+    imports, sdk = sdk_status(kind)
+    key = f"configured ({variable} set)" if has_key else f"not configured (set {variable})"
+    verdict = "usable" if has_key and imports else "not usable"
+    return f"{key}, {sdk}: {verdict}"

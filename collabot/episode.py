@@ -25,6 +25,7 @@ from collabot.config import (
     TaskConfig,
 )
 from collabot.errors import StageFailure
+from collabot.geometry import invert_transform
 from collabot.grasping import (
     ROBOTIQ_2F85,
     Candidate,
@@ -50,6 +51,7 @@ from collabot.sim.outcome import judge_rollout
 from collabot.sim.rollout import RolloutRecord, rollout
 
 PERCEPTION_TOLERANCE_M = 0.10
+FLAT_TOP_CATEGORIES = frozenset({"table", "desk", "bench"})  # objects whose top outline locates the centre
 
 
 @dataclass(frozen=True)
@@ -68,7 +70,7 @@ def make_env(scene: Scene, robot: RobotSpecConfig, sim: SimOptions) -> Collabora
     ``mujoco.Renderer``, so robosuite's offscreen renderer is never built)."""
     env = CollaborativeCarryEnv(scene.object, scene.T_w_init, scene.base_poses, arm=robot.arm, base=robot.base,
                                 gripper=robot.gripper, torso_height=robot.torso_height_m, timestep=sim.timestep_s,
-                                noslip_iterations=sim.noslip_iterations)
+                                noslip_iterations=sim.noslip_iterations, obstacles=scene.obstacles)
     env.reset()
     return env
 
@@ -117,7 +119,8 @@ def perceive(scene: Scene, robot: RobotSpecConfig, options: PerceptionOptions, s
     # the check compares the object centre the later stages will use (the top outline's centroid)
     # with the true one: a raw point centroid is biased wherever cameras saw one side only
     try:
-        estimate = estimate_center_of_mass(cloud, scene.T_w_init)
+        estimate = estimate_center_of_mass(cloud, scene.T_w_init,
+                                           flat_top=scene.object.category in FLAT_TOP_CATEGORIES)
     except StageFailure:
         raise StageFailure("perception", "no object top found in the cloud") from None
     if np.linalg.norm(estimate[:2] - scene.object.center_of_mass[:2]) > PERCEPTION_TOLERANCE_M:
@@ -136,8 +139,9 @@ def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, c
         return generate_lognet_candidates(cloud, scene.T_w_init, model, ROBOTIQ_2F85, count,
                                           options.reference_spacing_m, options.crop_half_size_m, options.friction,
                                           np.random.default_rng([scene.seed, 3]))
-    return generate_edge_candidates(cloud, scene.T_w_init, ROBOTIQ_2F85, count, options.edge_spacing_m,
-                                    options.finger_depth_m, options.friction)
+    # the rim sampler works with the top horizontal: run it in the object frame (a tilted table's too)
+    return generate_edge_candidates(cloud.transformed(invert_transform(scene.T_w_init)), np.eye(4), ROBOTIQ_2F85,
+                                    count, options.edge_spacing_m, options.finger_depth_m, options.friction)
 
 
 def number_candidates(scene: Scene, perception: Perception, candidates: list[Candidate]) -> NumberedImage | None:

@@ -6,10 +6,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from collabot.config import TaskConfig
+from collabot.config import LibraryObject, StartPose, TaskConfig
 from collabot.errors import StageFailure
 from collabot.geometry import make_transform, rotation_about_z
-from collabot.objects import ObjectModel, sample_table
+from collabot.objects import ObjectModel, sample_family, sample_table
+
+
+@dataclass(frozen=True)
+class StaticBox:
+    """A fixed box in the room (a support block, an obstacle): centre and half sizes [m], world frame."""
+
+    name: str
+    center: np.ndarray
+    half_size: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -25,6 +34,7 @@ class Scene:
         base_poses: (N, 3) initial base poses as (x [m], y [m], yaw [rad]) in the world.
         instruction: the task's language instruction.
         lift_m: how high the object is carried [m].
+        obstacles: fixed boxes of the scene (the Tilted TABLE's support block).
     """
 
     task: str
@@ -35,6 +45,7 @@ class Scene:
     base_poses: np.ndarray
     instruction: str
     lift_m: float
+    obstacles: tuple[StaticBox, ...] = ()
 
     @property
     def num_robots(self) -> int:
@@ -50,13 +61,44 @@ def episode_seed(experiment_seed: int, task_index: int, episode_index: int) -> i
 def sample_scene(task: TaskConfig, seed: int) -> Scene:
     """Draw the object, the goal pose and the robots' initial base poses from ``seed``."""
     rng = np.random.default_rng(seed)
-    obj = sample_table(task.object, rng)
+    if isinstance(task.object, LibraryObject):
+        obj = sample_family(task.object.family, rng, task.object.ranges)
+    else:
+        obj = sample_table(task.object, rng)
     direction = np.deg2rad(rng.uniform(task.motion.direction_deg.low, task.motion.direction_deg.high))
-    T_w_init = np.eye(4)
     offset = task.motion.translate_m * np.array([np.cos(direction), np.sin(direction), 0.0])
     T_w_end = make_transform(rotation_about_z(np.deg2rad(task.motion.yaw_deg)), offset)
     bases = _sample_base_poses(task, rng)
-    return Scene(task.name, seed, obj, T_w_init, T_w_end, bases, task.instruction, task.motion.lift_m)
+    # drawn last, so tasks without a tilt keep the object, goal and bases they always had
+    T_w_init, obstacles = np.eye(4), ()
+    if task.start.tilt_deg.high > 0:
+        tilt = np.deg2rad(rng.uniform(task.start.tilt_deg.low, task.start.tilt_deg.high))
+        T_w_init, obstacles = tilted_start(obj, tilt, task.start)
+    return Scene(task.name, seed, obj, T_w_init, T_w_end, bases, task.instruction, task.motion.lift_m, obstacles)
+
+
+def tilted_start(obj: ObjectModel, tilt: float, start: StartPose) -> tuple[np.ndarray, tuple[StaticBox, ...]]:
+    """The pose of ``obj`` tipped by ``tilt`` [rad] over the foot line on its −y side, and the block under it.
+
+    The object turns about the x-parallel line through its lowest −y points on the floor (two
+    legs stay down); the block's top meets the lowest point of the object beyond that line, so
+    the top's edge rests on it.
+    """
+    vertices = obj.mesh().vertices
+    foot_y = float(vertices[vertices[:, 2] < 0.01, 1].min())
+    c, s = np.cos(tilt), np.sin(tilt)
+    rotation = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])  # about +x: the top leans towards −y
+    pivot = np.array([0.0, foot_y, 0.0])
+    T_w_init = make_transform(rotation, pivot - rotation @ pivot)
+    moved = vertices @ rotation.T + T_w_init[:3, 3]
+    beyond = moved[moved[:, 1] < foot_y - 0.02]
+    if len(beyond) == 0:
+        raise StageFailure("planning_stage1", "the tilted object has no part beyond its foot line to rest on")
+    rest = beyond[np.argmin(beyond[:, 2])]
+    half = np.array([start.support_block_m[0] / 2, start.support_block_m[1] / 2, rest[2] / 2])
+    # the block is centred under the resting point in y, shifted outwards so it bears the edge
+    center = np.array([float(np.mean(moved[:, 0])), rest[1] - half[1] + 0.03, rest[2] / 2])
+    return T_w_init, (StaticBox("support_block", center, half),)
 
 
 def _sample_base_poses(task: TaskConfig, rng: np.random.Generator) -> np.ndarray:

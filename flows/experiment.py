@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -14,6 +13,7 @@ from collabot.provenance import write_provenance
 from collabot.report import write_episode_report
 from collabot.result import EpisodeResult
 from collabot.scene import episode_seed
+from flows.states import StateCounter
 from tasks.episode import (
     build_scene,
     generate_grasp_candidates,
@@ -40,19 +40,7 @@ class ExperimentOutcome:
         return self.task_states.get("Completed", 0)
 
 
-class _StateCounter:
-    """Calls tasks for their state, counts Completed vs Cached, and returns the result."""
-
-    def __init__(self) -> None:
-        self.states: Counter[str] = Counter()
-
-    def __call__(self, task, *args):
-        state = task(*args, return_state=True)
-        self.states[state.name] += 1
-        return state.result()
-
-
-def _episode(call: _StateCounter, task: TaskConfig, config: ExperimentConfig, seed: int, index: int) -> str:
+def _episode(call: StateCounter, task: TaskConfig, config: ExperimentConfig, seed: int, index: int) -> str:
     stages = config.stages
     paths = {"scene": call(build_scene, task, seed)}
     paths["perception"] = call(perceive_object, paths["scene"], task.robot, stages.perception, stages.sim)
@@ -73,7 +61,7 @@ def _episode(call: _StateCounter, task: TaskConfig, config: ExperimentConfig, se
 def run_experiment(config: ExperimentConfig) -> ExperimentOutcome:
     """Run every episode of ``config`` (sequentially: physics and planning share 2 cores) and report."""
     logger = get_run_logger()
-    call = _StateCounter()
+    call = StateCounter()
     results = []
     for task_index, entry in enumerate(config.tasks):
         for episode_index in range(entry.episodes):

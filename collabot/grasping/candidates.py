@@ -109,7 +109,7 @@ def top_slab(points: np.ndarray, normals: np.ndarray) -> tuple[float, float, boo
     up = normals[:, 2] > 0.9
     if not np.any(up):
         raise StageFailure("local_grasp", "no upward-facing surface in the object cloud")
-    z_top = float(np.median(points[up & (points[:, 2] > points[up, 2].max() - 0.02), 2]))
+    z_top = _dominant_top_height(points[up, 2])
     down = (normals[:, 2] < -0.9) & (points[:, 2] < z_top) & (points[:, 2] > z_top - 0.1)
     if np.count_nonzero(down) >= 10:
         return z_top, float(np.median(points[down, 2])), True
@@ -117,7 +117,31 @@ def top_slab(points: np.ndarray, normals: np.ndarray) -> tuple[float, float, boo
     rim_z = points[rim_mask(points, top_xy[ConvexHull(top_xy).vertices], z_top, z_top - 0.1), 2]
     if len(rim_z) < 10:
         raise StageFailure("local_grasp", "neither the underside nor the rim of the top is visible")
-    return z_top, float(np.percentile(rim_z, 3)), False
+    return z_top, rim_bottom(rim_z, z_top), False
+
+
+def rim_bottom(rim_z: np.ndarray, z_top: float, bin_size: float = 0.005, drop: float = 0.3) -> float:
+    """Height [m] where the rim's side face ends: going down from the top in 5 mm bands, the first
+    band holding under ``drop`` of the fullest band's points. Legs flush with a chair seat's edge
+    continue below it as thin columns of few points, so they do not stretch the slab as a low
+    percentile of all rim heights would."""
+    depth = np.floor((z_top - rim_z) / bin_size).astype(np.int64)
+    counts = np.bincount(depth[depth >= 0])
+    peak = int(counts.argmax())
+    sparse = np.flatnonzero(counts[peak:] < drop * counts.max())
+    end = peak + (int(sparse[0]) if len(sparse) else len(counts) - peak)
+    return float(z_top - end * bin_size)
+
+
+def _dominant_top_height(heights: np.ndarray, bin_size: float = 0.01, share: float = 0.25) -> float:
+    """Height [m] of the top: the highest 1 cm band of up-facing points holding at least ``share`` of
+    the fullest band's count (a few stray up-facing points above it, from a block the segmenter
+    left attached or from noise, do not move it), refined as the median of the points within it."""
+    bins = np.floor(heights / bin_size).astype(np.int64)
+    values, counts = np.unique(bins, return_counts=True)
+    band = values[counts >= share * counts.max()].max()
+    near = np.abs(bins - band) <= 1
+    return float(np.median(heights[near]))
 
 
 def _top_points(points: np.ndarray, normals: np.ndarray, z_top: float) -> np.ndarray:
@@ -141,15 +165,22 @@ def _outline_distance(xy: np.ndarray, ring: np.ndarray) -> np.ndarray:
     return best
 
 
-def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray) -> np.ndarray:
+def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray, flat_top: bool = True) -> np.ndarray:
     """(3,) centre of mass in the object frame, estimated from the cloud alone.
 
-    Horizontal position: the centre of the top outline's minimum-area bounding rectangle
-    (furniture is near-symmetric under its top; unlike a point or area centroid the rectangle
-    is not pulled towards the side the cameras saw best); height: the cloud's mean height. The
-    selectors use this, not the simulator's true value.
+    The cloud is taken into the object frame first (p_init is part of the task), so a tilted
+    object is judged as an upright one. Horizontal position: for objects with a flat top (tables,
+    desks, benches) the centre of the top outline's minimum-area bounding rectangle (furniture is
+    near-symmetric under its top; unlike a point or area centroid the rectangle is not pulled
+    towards the side the cameras saw best); for others (chairs, whose highest surface is the
+    back) the centre of the cloud's bounding box. Height: the cloud's mean height. The selectors
+    use this, not the simulator's true value.
     """
-    points, normals = cloud.points, cloud.normals
+    R, t = T_w_o[:3, :3], T_w_o[:3, 3]
+    points, normals = (cloud.points - t) @ R, cloud.normals @ R
+    if not flat_top:
+        center = 0.5 * (points[:, :2].min(axis=0) + points[:, :2].max(axis=0))
+        return np.array([center[0], center[1], points[:, 2].mean()])
     z_top, _, _ = top_slab(points, normals)
     ring = (top_xy := _top_points(points, normals, z_top))[ConvexHull(top_xy).vertices]
     best_area, center = np.inf, ring.mean(axis=0)
@@ -161,9 +192,7 @@ def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray) -> np.ndarray:
         if area < best_area:
             best_area = area
             center = u * (pu.max() + pu.min()) / 2 + v * (pv.max() + pv.min()) / 2
-    com_w = np.array([center[0], center[1], points[:, 2].mean()])
-    T_o_w = invert_transform(T_w_o)
-    return T_o_w[:3, :3] @ com_w + T_o_w[:3, 3]
+    return np.array([center[0], center[1], points[:, 2].mean()])
 
 
 def _corners(xy: np.ndarray, min_turn_deg: float = 30.0) -> np.ndarray:

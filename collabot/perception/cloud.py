@@ -33,6 +33,11 @@ class PointCloud:
     def centroid(self) -> np.ndarray:
         return self.points.mean(axis=0)
 
+    def transformed(self, T: np.ndarray) -> PointCloud:
+        """The same cloud in another frame: points and normals mapped by the (4, 4) rigid transform ``T``."""
+        R, t = T[:3, :3], T[:3, 3]
+        return PointCloud(self.points @ R.T + t, self.normals @ R.T, self.view_ids, self.source)
+
 
 def sample_object_cloud(
     obj: ObjectModel, T_w_o: np.ndarray, num_points: int, noise_std: float, rng: np.random.Generator

@@ -18,6 +18,7 @@ from scipy.spatial import cKDTree
 
 from collabot.errors import ConfigError
 from collabot.perception.camera import CameraView, back_project
+from collabot.perception.planes import fit_plane
 
 Segmenter = Callable[[CameraView, str], np.ndarray]
 
@@ -28,9 +29,14 @@ class CategoryPrior:
 
     top_height: tuple[float, float]
     extent: tuple[float, float]
+    on_legs: bool = True  # stands on thin legs: no broad vertical face of it reaches the floor
 
 
-PRIORS = {"table": CategoryPrior(top_height=(0.55, 0.9), extent=(0.6, 2.4))}
+# a table tipped onto a block (Tilted TABLE) reaches about 1.1 m; a chair's back 0.75–1.05 m
+PRIORS = {
+    "table": CategoryPrior(top_height=(0.55, 1.3), extent=(0.6, 2.4)),
+    "chair": CategoryPrior(top_height=(0.65, 1.15), extent=(0.35, 0.9)),
+}
 
 
 def oracle_segmenter(object_geoms: set[int]) -> Segmenter:
@@ -81,6 +87,8 @@ def geometric_segment(view: CameraView, category: str, stride: int = 1) -> np.nd
         if label != best and np.all(part[:, :2] >= low) and np.all(part[:, :2] <= high) \
                 and part[:, 2].max() < main[:, 2].max() + 0.02:
             members |= labels == label
+    if prior.on_legs:
+        members &= ~_floor_standing_solid(rest, members)
     chosen = cKDTree(rest[members])
     all_points = back_project(view.depth, valid, view.T_w_c, view.intrinsics)
     distance, _ = chosen.query(all_points, distance_upper_bound=0.03)
@@ -97,17 +105,68 @@ def _remove_structural_planes(points: np.ndarray, max_planes: int = 5) -> np.nda
         idx = np.flatnonzero(keep)
         if len(idx) < 100:
             break
-        cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points[idx]))
-        (a, b, c, d), inliers = cloud.segment_plane(distance_threshold=0.01, ransac_n=3, num_iterations=200)
-        normal = np.array([a, b, c]) / np.linalg.norm([a, b, c])
+        normal, d, inliers = fit_plane(points[idx], threshold=0.01)
         inlier_points = points[idx[inliers]]
         spread = np.ptp(inlier_points, axis=0)
-        floor = abs(normal[2]) > 0.95 and abs(d / c) < 0.03
+        floor = abs(normal[2]) > 0.95 and abs(d / normal[2]) < 0.03
         wall = abs(normal[2]) < 0.1 and spread[2] > 1.0
         if not (floor or wall) or len(inliers) < 0.1 * len(idx):
             break
         keep[idx[inliers]] = False
     return keep
+
+
+def _floor_standing_faces(points: np.ndarray, members: np.ndarray, max_planes: int = 8,
+                          min_width: float = 0.12) -> np.ndarray:
+    """Points of ``members`` on broad, solid vertical planes that reach the floor: a block or box the
+    object rests on or touches, not a leg (narrower than ``min_width`` [m]) nor a chair's side frame
+    (legs and a stretcher in one plane, mostly empty between them).
+
+    The cluster's planes are peeled off largest first (the object's own top and faces among them);
+    only those that stand on the floor, are vertical, broad and tall are reported.
+    """
+    found = np.zeros(len(points), dtype=bool)
+    peeled = ~members
+    for _ in range(max_planes):
+        idx = np.flatnonzero(~peeled)
+        if len(idx) < 30:
+            break
+        normal, _, inliers = fit_plane(points[idx], threshold=0.015)
+        if len(inliers) < 15:
+            break
+        peeled[idx[inliers]] = True
+        # the plane may cut through other parts (legs in line with a block's face): keep its largest patch
+        patch_cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(points[idx[inliers]]))
+        patches = np.asarray(patch_cloud.cluster_dbscan(eps=0.05, min_points=3))
+        if patches.max() < 0:
+            continue
+        inliers = inliers[patches == np.bincount(patches[patches >= 0]).argmax()]
+        face = points[idx[inliers]]
+        along = np.cross(normal, [0.0, 0.0, 1.0])
+        width = float(np.ptp(face @ along)) if np.linalg.norm(along) > 1e-6 else 0.0
+        if abs(normal[2]) < 0.15 and face[:, 2].min() < 0.05 and width > min_width and np.ptp(face[:, 2]) > 0.15 \
+                and _filled_fraction(np.stack([face @ along, face[:, 2]], axis=1)) > 0.75:
+            found[idx[inliers]] = True
+    return found
+
+
+def _filled_fraction(uv: np.ndarray, cell: float = 0.03) -> float:
+    """Share of the (N, 2) in-plane points' bounding box covered by ``cell``-sized squares holding a
+    point: near 1 for a solid face, low for a frame of legs and rails that happen to be coplanar."""
+    cells = np.floor((uv - uv.min(axis=0)) / cell).astype(np.int64)
+    shape = cells.max(axis=0) + 1
+    return len(np.unique(cells, axis=0)) / float(shape[0] * shape[1])
+
+
+def _floor_standing_solid(points: np.ndarray, members: np.ndarray) -> np.ndarray:
+    """Points of ``members`` inside the box spanned by the floor-standing faces (the block's top and
+    hidden corners with them), up to 1 cm above the faces' top: what the object rests on."""
+    faces = _floor_standing_faces(points, members)
+    if not faces.any():
+        return faces
+    low = points[faces].min(axis=0) - 0.015
+    high = points[faces].max(axis=0) + np.array([0.015, 0.015, 0.01])
+    return members & np.all((points >= low) & (points <= high), axis=1)
 
 
 def seem_segmenter(checkpoint: str) -> Segmenter:

@@ -8,6 +8,8 @@ model: kinematics are computed on the very model that is simulated (DESIGN.md se
 from __future__ import annotations
 
 import logging
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,6 +21,7 @@ from robosuite.models.tasks import ManipulationTask
 
 from collabot.geometry import quat_wxyz_from_matrix
 from collabot.objects import ObjectModel
+from collabot.scene import StaticBox
 from collabot.sim.object_xml import make_robosuite_object
 
 ROOM_XML = Path(__file__).parent / "assets" / "room.xml"
@@ -72,10 +75,19 @@ class RobotIndex:
 
 
 class RoomArena(Arena):
-    """8 × 8 m room with walls (PROTOCOL.md)."""
+    """8 × 8 m room with walls (PROTOCOL.md) and the scene's fixed boxes (support blocks, obstacles)."""
 
-    def __init__(self) -> None:
+    def __init__(self, obstacles: Sequence[StaticBox] = ()) -> None:
         super().__init__(str(ROOM_XML))
+        for box in obstacles:
+            geom = ET.SubElement(self.worldbody, "geom")
+            geom.set("name", box.name)
+            geom.set("type", "box")
+            geom.set("pos", " ".join(f"{v:.6f}" for v in box.center))
+            geom.set("size", " ".join(f"{v:.6f}" for v in box.half_size))
+            geom.set("rgba", "0.45 0.40 0.36 1")
+            geom.set("friction", "0.8 0.005 0.0001")
+            geom.set("group", "1")
 
 
 class CollaborativeCarryEnv(ManipulationEnv):
@@ -88,6 +100,7 @@ class CollaborativeCarryEnv(ManipulationEnv):
         timestep: physics step [s].
         noslip_iterations: MuJoCo no-slip solver passes (cuts grasp creep, NOTES.md).
         torso_height: height [m] the base's lift column is set to and held at.
+        obstacles: fixed boxes in the room.
     """
 
     def __init__(
@@ -101,6 +114,7 @@ class CollaborativeCarryEnv(ManipulationEnv):
         timestep: float = 0.002,
         noslip_iterations: int = 10,
         torso_height: float = 0.0,
+        obstacles: Sequence[StaticBox] = (),
     ) -> None:
         import robosuite.macros as macros
 
@@ -110,6 +124,7 @@ class CollaborativeCarryEnv(ManipulationEnv):
         self.base_poses = np.asarray(base_poses, dtype=float)
         self.noslip_iterations = noslip_iterations
         self.torso_height = torso_height
+        self.obstacles = tuple(obstacles)
         num = len(self.base_poses)
         super().__init__(
             robots=[arm] * num,
@@ -141,7 +156,7 @@ class CollaborativeCarryEnv(ManipulationEnv):
             robot.robot_model.set_base_ori([0.0, 0.0, yaw])
         self.target = make_robosuite_object(self.object_model)
         self.model = ManipulationTask(
-            mujoco_arena=RoomArena(),
+            mujoco_arena=RoomArena(self.obstacles),
             mujoco_robots=[robot.robot_model for robot in self.robots],
             mujoco_objects=[self.target],
         )

@@ -15,7 +15,7 @@ from collabot.errors import CollabotError
 MAX_ANSWER_CHARS = 20_000
 _ANSWER = re.compile(r"^\s*\**\s*answer\s*\**\s*:\s*\**\s*\[([^\]\n]*)\]\s*\**\s*$", re.IGNORECASE | re.MULTILINE)
 _LOOSE = re.compile(r"answer\s*:", re.IGNORECASE)
-_INTEGER = re.compile(r"^[+]?\d+$")
+_INTEGER = re.compile(r"^[+]?[0-9]+$")  # ASCII digits only: the prompt asks for them
 
 
 class AnswerError(CollabotError):

@@ -1,0 +1,91 @@
+"""Grasp selection by a vision-language model: ask, parse strictly, and on a bad answer ask again.
+
+A reply the parser rejects is sent back to the model with the parser's reason in a follow-up turn,
+at most ``max_answer_retries`` times. Bad output never raises: when retries run out, or the provider
+fails after its own retries, the result carries ``error`` and the episode records it as
+``vlm_error`` and carries on. Because follow-ups are ordinary requests, the cache and replay cover
+them too, so a rerun repeats the whole exchange at no cost.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+from collabot.vlm.parsing import AnswerError, parse_labels
+from collabot.vlm.providers.client import ProviderClient
+from collabot.vlm.providers.interface import ProviderError, Turn
+
+ECHO_CHARS = 4000  # how much of a rejected reply is repeated back to the model (a 1 MB reply is not)
+FOLLOW_UP = ("Your answer could not be used: {error}. Answer again. End your reply with one line in exactly "
+             "this form, with {num_robots} different numbers between 1 and {num_candidates}, and nothing "
+             "after it:\nANSWER: [{example}]")
+
+
+@dataclass(frozen=True)
+class VLMSelection:
+    """What one selection produced: ``labels`` (1-based) or ``error``, and the exchange that led there.
+
+    Args:
+        labels: the N chosen labels, or None when no valid answer was obtained.
+        error: why there are no labels (the last parser reason, or the provider failure).
+        attempts: how many replies were asked for.
+        responses: each raw reply, in order.
+        answer_errors: the parser's reason for each rejected reply.
+        durations_s: the wall time of each request, retries and backoff included.
+    """
+
+    labels: tuple[int, ...] | None
+    error: str | None
+    attempts: int
+    responses: tuple[str, ...]
+    answer_errors: tuple[str, ...]
+    durations_s: tuple[float, ...]
+
+
+def follow_up_text(error: str, num_robots: int, num_candidates: int) -> str:
+    """The follow-up turn after a rejected reply: the reason and the required answer line again."""
+    example = ", ".join(str(label + 1) for label in range(num_robots))
+    return FOLLOW_UP.format(error=error, num_robots=num_robots, num_candidates=num_candidates, example=example)
+
+
+def _echo(text: str) -> str:
+    return text if len(text) <= ECHO_CHARS else text[:ECHO_CHARS] + f"\n[... {len(text) - ECHO_CHARS} characters cut]"
+
+
+def select_with_provider(provider: ProviderClient, prompt_text: str, image_png: bytes, num_robots: int,
+                         num_candidates: int, max_answer_retries: int = 2) -> VLMSelection:
+    """Ask ``provider`` for N of the K numbered candidates drawn on ``image_png``.
+
+    Args:
+        provider: a client from ``provider_from_config``.
+        prompt_text: the grasp-selection prompt (``collabot.vlm.prompt.grasp_selection_prompt``).
+        image_png: the numbered candidate image, PNG-encoded.
+        num_robots: N, the labels to choose.
+        num_candidates: K, the labels drawn (1..K).
+        max_answer_retries: follow-ups after a reply the parser rejects.
+    """
+    turns = [Turn("user", prompt_text)]
+    responses: list[str] = []
+    answer_errors: list[str] = []
+    durations: list[float] = []
+
+    def result(labels: tuple[int, ...] | None, error: str | None) -> VLMSelection:
+        return VLMSelection(labels, error, len(durations), tuple(responses), tuple(answer_errors), tuple(durations))
+
+    for _ in range(1 + max_answer_retries):
+        clock = time.perf_counter()
+        try:
+            text = provider.complete(provider.new_request(turns, images=(image_png,)))
+        except ProviderError as error:
+            durations.append(time.perf_counter() - clock)
+            return result(None, f"provider failed: {error}")
+        durations.append(time.perf_counter() - clock)
+        responses.append(text)
+        try:
+            return result(parse_labels(text, num_robots, num_candidates), None)
+        except AnswerError as error:
+            answer_errors.append(str(error))
+            turns += [Turn("assistant", _echo(text)), Turn("user", follow_up_text(str(error), num_robots,
+                                                                                   num_candidates))]
+    return result(None, f"no valid answer in {len(responses)} replies; last: {answer_errors[-1]}")
