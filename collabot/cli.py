@@ -32,7 +32,7 @@ def _prepare_prefect() -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from collabot.config import DatasetConfig, TrainingConfig, load_run_config
+    from collabot.config import DatasetConfig, GraspSelectionConfig, TrainingConfig, load_run_config
 
     config = load_run_config(Path(args.experiment), args.set)
     _prepare_prefect()
@@ -40,6 +40,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _run_dataset(config)
     if isinstance(config, TrainingConfig):
         return _run_training(config)
+    if isinstance(config, GraspSelectionConfig):
+        return _run_grasp_selection(config)
     from collabot.report import success_table
     from flows.experiment import run_experiment
 
@@ -66,6 +68,18 @@ def _run_dataset(config) -> int:
         print("nothing recomputed: every task result came from the cache")
     print(f"manifest: {outcome.manifest}")
     return 0
+
+
+def _run_grasp_selection(config) -> int:
+    from flows.grasp_selection import grasp_selection_flow
+
+    outcome = grasp_selection_flow(config)
+    print(Path(outcome.report_files[0]).read_text())
+    states = ", ".join(f"{count} {name.lower()}" for name, count in sorted(outcome.task_states.items()))
+    print(f"task runs: {states}")
+    if outcome.computed == 0:
+        print("nothing recomputed: every task result came from the cache")
+    return 1 if outcome.violations else 0
 
 
 def _run_training(config) -> int:

@@ -498,6 +498,9 @@ def load_run_config(path: Path, overrides: list[str] | tuple[str, ...] = ()
     kinds = {"dataset": DatasetConfig, "training": TrainingConfig, "grasp_selection": GraspSelectionConfig}
     if data.get("kind") in kinds:
         _inline_tasks(data, "scenes", path)
+        if isinstance(data.get("providers"), list):  # provider files, like task files, relative to this one
+            data["providers"] = [str(_resolve(p, path.parent)) if isinstance(p, str) else p
+                                 for p in data["providers"]]
         for text in overrides:
             keys, value = parse_override(text)
             apply_override(data, keys, value)

@@ -1,0 +1,104 @@
+"""``collabot run configs/experiments/table1.yaml``: Table I, grasp selection across selectors and VLMs.
+
+Each scene (a task at a fixed seed) goes through the episode pipeline's cached scene,
+perception and candidate tasks once; every model-free selector and every configured VLM then
+chooses N of the same K numbered candidates, and the chosen set is scored with the true mass and
+centre of mass. Nothing is planned or simulated: Table I judges the choice alone.
+"""
+
+from __future__ import annotations
+
+import shutil
+from dataclasses import dataclass
+from pathlib import Path
+
+from prefect import flow, get_run_logger
+
+from collabot.artifacts import atomic_path, file_digest
+from collabot.config import GraspSelectionConfig, SceneEntry
+from collabot.errors import ConfigError
+from collabot.grasping.scoring import ScoredSelection
+from collabot.provenance import write_provenance
+from collabot.report.grasp_selection import SceneSelections, optimal_violations, write_table1
+from collabot.scene import Scene
+from collabot.vlm.providers import ProviderConfig, load_provider_config, provider_from_config
+from flows.states import StateCounter
+from tasks.episode import build_scene, generate_grasp_candidates, numbered_image_path, perceive_object
+from tasks.grasp_selection import ask_vlm, score_selector
+from tasks.store import load
+
+
+@dataclass(frozen=True)
+class GraspSelectionOutcome:
+    """Per-scene selections, the files written, how many task runs were computed, and check failures."""
+
+    scenes: list[SceneSelections]
+    report_files: list[str]
+    task_states: dict[str, int]
+    violations: list[str]
+
+    @property
+    def computed(self) -> int:
+        return self.task_states.get("Completed", 0)
+
+
+def load_providers(config: GraspSelectionConfig) -> list[ProviderConfig]:
+    """The provider configs named by ``providers``; each must be usable now (SDK present, key set),
+    so a missing key stops the run before anything is computed."""
+    providers = []
+    for name in config.providers:
+        provider = load_provider_config(Path(name))
+        provider_from_config(provider)  # raises ConfigError naming the missing key variable
+        providers.append(provider)
+    return providers
+
+
+def _scene_selections(call: StateCounter, entry: SceneEntry, config: GraspSelectionConfig,
+                      providers: list[ProviderConfig], images: Path) -> SceneSelections:
+    stages = config.stages
+    scene_path = call(build_scene, entry.task, entry.seed)
+    perception = call(perceive_object, scene_path, entry.task.robot, stages.perception, stages.sim)
+    checkpoint = file_digest(Path(stages.grasping.checkpoint)) if stages.grasping.source == "lognet" else ""
+    candidates = call(generate_grasp_candidates, scene_path, perception, stages.grasping, entry.task.num_candidates,
+                      checkpoint)
+    scored = [call(score_selector, scene_path, perception, candidates, name, stages.selection.friction)
+              for name in config.selectors]
+    scored += [call(ask_vlm, scene_path, candidates, provider, config.prompt_variant, stages.selection.friction)
+               for provider in providers]
+    scene = load(scene_path, Scene).value
+    results = [load(path, ScoredSelection) for path in scored]
+    failure = next((r.failure for r in results if r.failure is not None), None)
+    numbered = numbered_image_path(candidates)
+    if numbered.is_file():
+        with atomic_path(images / f"{_slug(entry.label)}.png") as target:
+            shutil.copyfile(numbered, target)
+    return SceneSelections(
+        entry.label, scene.num_robots, entry.task.num_candidates, scene.object.id, scene.object.mass,
+        tuple(r.value for r in results if r.failure is None),
+        failure=f"{failure.category}: {failure.reason}" if failure else "")
+
+
+def _slug(label: str) -> str:
+    return "".join(ch.lower() if ch.isalnum() else "_" for ch in label).strip("_")
+
+
+@flow(name="grasp-selection", flow_run_name="grasp-selection-{config.name}", log_prints=True)
+def grasp_selection_flow(config: GraspSelectionConfig) -> GraspSelectionOutcome:
+    """Every scene × selector (and VLM), scored; writes ``table1.md``, ``selections.csv`` and the images."""
+    logger = get_run_logger()
+    if not config.scenes:
+        raise ConfigError("at least one scene is needed", field="scenes")
+    providers = load_providers(config)
+    call = StateCounter()
+    scenes = [_scene_selections(call, entry, config, providers, config.report_path / "images")
+              for entry in config.scenes]
+    for scene in scenes:
+        for s in scene.selections:
+            logger.info("%s %s: labels %s, f_max %.4g (%s)", scene.label, s.selector, s.labels, s.f_max, s.status)
+    files = write_table1(scenes, config.report_path, config.name, vlm_used=bool(providers))
+    files.append(write_provenance(config.report_path, {"grasp_selection": config}))
+    violations = optimal_violations(scenes)
+    for problem in violations:
+        logger.error("check failed: %s", problem)
+    logger.info("task runs: %s", dict(call.states))
+    return GraspSelectionOutcome(scenes, [str(f) for f in files], dict(call.states), violations)

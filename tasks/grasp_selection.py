@@ -1,0 +1,62 @@
+"""Tasks of the grasp-selection tables: one selector's (or one VLM's) choice on one scene, scored."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from prefect import task
+
+from collabot import episode
+from collabot.grasping import Candidate
+from collabot.grasping.scoring import ScoredSelection, score_labels, select_and_score
+from collabot.scene import Scene
+from collabot.vlm.prompt import grasp_selection_prompt
+from collabot.vlm.providers import ProviderConfig, provider_from_config
+from collabot.vlm.select import select_with_provider
+from tasks.episode import numbered_image_path
+from tasks.store import StageCache, load, pass_failure, run_stage
+
+VERSIONS = {"score": "1", "vlm": "1"}
+
+
+@task(name="score-selector", cache_policy=StageCache(stage="score", version=VERSIONS["score"]), persist_result=True,
+      task_run_name="score-{selector}")
+def score_selector(scene_path: str, perception_path: str, candidates_path: str, selector: str,
+                   friction: float) -> str:
+    """A model-free selector's labels and their ω, MSV, f_max (true mass and centre of mass)."""
+    scene, perception = load(scene_path, Scene), load(perception_path, episode.Perception)
+    candidates = load(candidates_path, list[Candidate])
+    return pass_failure("score", scene, perception, candidates) or run_stage(
+        "score", lambda: select_and_score(scene.value, perception.value.center_of_mass_o, candidates.value,
+                                          selector, friction))
+
+
+@task(name="ask-vlm", cache_policy=StageCache(stage="vlm", version=VERSIONS["vlm"]), persist_result=True,
+      task_run_name="ask-{provider.model}-{variant}")
+def ask_vlm(scene_path: str, candidates_path: str, provider: ProviderConfig, variant: str, friction: float) -> str:
+    """A VLM's choice among the numbered candidates (prompt ``variant``), scored like the selectors.
+
+    No valid answer after the retries is a ``vlm_error`` result, not a crash; the provider's key
+    never enters this task's inputs (only the name of its environment variable does).
+    """
+    scene, candidates = load(scene_path, Scene), load(candidates_path, list[Candidate])
+    image = numbered_image_path(candidates_path)
+    return pass_failure("vlm", scene, candidates) or run_stage(
+        "vlm", lambda: _ask(scene.value, candidates.value, image, provider, variant, friction))
+
+
+def _ask(scene: Scene, candidates: list[Candidate], image: Path, provider: ProviderConfig, variant: str,
+         friction: float) -> ScoredSelection:
+    if not image.is_file():
+        raise ValueError(f"{image}: no numbered image (the VLM needs camera perception)")
+    prompt = grasp_selection_prompt(variant, scene.instruction, scene.object.category, scene.num_robots,
+                                    len(candidates))
+    answer = select_with_provider(provider_from_config(provider), prompt, image.read_bytes(), scene.num_robots,
+                                  len(candidates))
+    seconds = float(np.sum(answer.durations_s))
+    label = provider.model
+    if answer.labels is None:
+        return ScoredSelection(label, (), float("nan"), float("nan"), float("nan"), f"vlm_error: {answer.error}",
+                               seconds)
+    return score_labels(scene, candidates, answer.labels, label, friction, seconds)

@@ -1,0 +1,86 @@
+"""Table I as a flow: model-free selectors and a VLM served by a local OpenAI-compatible server,
+cached reruns, replay with the server stopped, and no trace of the key in anything written."""
+
+from __future__ import annotations
+
+import csv
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from vlm_server import ScriptedLLMServer
+
+pytestmark = pytest.mark.slow
+ROOT = Path(__file__).resolve().parents[1]
+SECRET = "sk-test-SECRET-table1-7f3a"
+KEY_ENV = "COLLABOT_TEST_VLM_KEY"
+
+
+def _write_yaml(path: Path, data: dict) -> Path:
+    path.write_text(yaml.safe_dump(data))
+    return path
+
+
+def _config(tmp_path: Path, provider: Path, report: Path) -> Path:
+    stages = {"perception": {"source": "cameras", "segmenter": "geometric", "image_width": 240, "image_height": 180},
+              "grasping": {"source": "analytic"}}
+    return _write_yaml(tmp_path / f"table1_{report.name}.yaml", {
+        "kind": "grasp_selection", "name": "table1_test",
+        "scenes": [{"label": "TABLE-2", "task": str(ROOT / "configs/tasks/table2.yaml"), "seed": 3},
+                   {"label": "CHAIR", "task": str(ROOT / "configs/tasks/chair.yaml"), "seed": 3}],
+        "selectors": ["geometric", "optimal", "random"], "providers": [str(provider)],
+        "stages": stages, "report_dir": str(report)})
+
+
+def _run(tmp_path: Path, config: Path, state: str) -> subprocess.CompletedProcess:
+    folder = tmp_path / state
+    env = {**os.environ, KEY_ENV: SECRET, "COLLABOT_STATE": str(folder), "PREFECT_HOME": str(folder / "prefect"),
+           "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(folder / "results"),
+           "COLLABOT_ARTIFACTS": str(folder / "artifacts")}
+    env.pop("PREFECT_API_URL", None)
+    done = subprocess.run([sys.executable, "-m", "collabot.cli", "run", str(config)], cwd=ROOT, env=env,
+                          capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    return done
+
+
+def _rows(report: Path) -> list[dict]:
+    with open(report / "selections.csv") as handle:
+        return list(csv.DictReader(handle))
+
+
+def test_table1_flow_with_a_vlm_caches_replays_and_keeps_the_key_out(tmp_path):
+    cache, log = tmp_path / "vlm_cache", tmp_path / "vlm_log"
+    with ScriptedLLMServer(default="I pick the two far edges.\nANSWER: [1, 2]") as server:
+        provider = _write_yaml(tmp_path / "local.yaml", {
+            "kind": "openai", "model": "local-vlm", "base_url": server.url + "/v1", "api_key_env": KEY_ENV,
+            "max_retries": 2, "backoff_s": 0.01, "timeout_s": 30, "cache_dir": str(cache), "log_dir": str(log)})
+        first = _run(tmp_path, _config(tmp_path, provider, tmp_path / "report"), "state")
+        assert len(server.received) == 2  # one question per scene
+        assert all(len(request.images()) == 1 for request in server.received)  # the numbered image went along
+        second = _run(tmp_path, _config(tmp_path, provider, tmp_path / "report"), "state")
+        assert "nothing recomputed" in second.stdout and len(server.received) == 2
+
+    table = (tmp_path / "report" / "table1.md").read_text()
+    assert "Check: `optimal` has the lowest f_max in every scene." in table
+    rows = _rows(tmp_path / "report")
+    assert {r["selector"] for r in rows} == {"geometric", "optimal", "random", "local-vlm"}
+    assert [r["labels"] for r in rows if r["selector"] == "local-vlm"] == ["1 2", "1 2"]
+    for scene in ("TABLE-2", "CHAIR"):
+        feasible = {r["selector"]: float(r["f_max"]) for r in rows if r["scene"] == scene and r["f_max"]}
+        assert feasible["optimal"] == min(feasible.values())
+    assert (tmp_path / "report" / "images" / "table_2.png").is_file()
+
+    # the server is gone: the replay provider answers from the recording, in a fresh artifact store
+    replay = _write_yaml(tmp_path / "replay.yaml", {
+        "kind": "replay", "replay_of": "openai", "model": "local-vlm", "cache_dir": str(cache)})
+    _run(tmp_path, _config(tmp_path, replay, tmp_path / "replayed"), "replay_state")
+    assert (tmp_path / "replayed" / "table1.md").read_text().split("\n\n")[1] == table.split("\n\n")[1]
+
+    for path in tmp_path.rglob("*"):
+        if path.is_file():
+            assert SECRET.encode() not in path.read_bytes(), path
+    assert SECRET not in first.stdout + first.stderr + second.stdout + second.stderr
