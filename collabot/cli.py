@@ -32,7 +32,13 @@ def _prepare_prefect() -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from collabot.config import DatasetConfig, GraspSelectionConfig, TrainingConfig, load_run_config
+    from collabot.config import (
+        DatasetConfig,
+        GraspSelectionConfig,
+        PromptAblationConfig,
+        TrainingConfig,
+        load_run_config,
+    )
 
     config = load_run_config(Path(args.experiment), args.set)
     _prepare_prefect()
@@ -42,6 +48,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _run_training(config)
     if isinstance(config, GraspSelectionConfig):
         return _run_grasp_selection(config)
+    if isinstance(config, PromptAblationConfig):
+        return _run_prompt_ablation(config)
     from collabot.report import success_table
     from flows.experiment import run_experiment
 
@@ -75,11 +83,23 @@ def _run_grasp_selection(config) -> int:
 
     outcome = grasp_selection_flow(config)
     print(Path(outcome.report_files[0]).read_text())
-    states = ", ".join(f"{count} {name.lower()}" for name, count in sorted(outcome.task_states.items()))
-    print(f"task runs: {states}")
-    if outcome.computed == 0:
-        print("nothing recomputed: every task result came from the cache")
+    _print_states(outcome.task_states, outcome.computed)
     return 1 if outcome.violations else 0
+
+
+def _run_prompt_ablation(config) -> int:
+    from flows.prompt_ablation import prompt_ablation_flow
+
+    outcome = prompt_ablation_flow(config)
+    print(Path(outcome.report_files[0]).read_text())
+    _print_states(outcome.task_states, outcome.computed)
+    return 0
+
+
+def _print_states(states: dict[str, int], computed: int) -> None:
+    print("task runs: " + ", ".join(f"{count} {name.lower()}" for name, count in sorted(states.items())))
+    if computed == 0:
+        print("nothing recomputed: every task result came from the cache")
 
 
 def _run_training(config) -> int:

@@ -278,6 +278,32 @@ class GraspSelectionConfig(StrictModel):
         return Path(self.report_dir or f"reports/{self.name}")
 
 
+PromptVariant = Literal["w/o ABC", "w/o BC", "w/o B", "w/o C", "full"]
+
+
+class PromptAblationConfig(StrictModel):
+    """Root config of the prompt ablation (``kind: prompt_ablation``; the paper's Table II).
+
+    The same table seen from different robot cameras (``views``: one scene entry per placement);
+    each provider answers with every prompt ``variant``. A selection succeeds when its f_max
+    problem is feasible and the grasp set is IK-feasible. With no provider the model-free
+    ``selectors`` run instead (prompt variants do not apply to them), and the table says so.
+    """
+
+    kind: Literal["prompt_ablation"] = "prompt_ablation"
+    name: str
+    views: list[SceneEntry]
+    variants: list[PromptVariant] = ["w/o ABC", "w/o BC", "w/o B", "w/o C", "full"]
+    providers: list[str] = Field(default_factory=list)  # configs/vlm/*.yaml
+    selectors: list[Literal["geometric", "random", "optimal"]] = ["geometric", "optimal", "random"]
+    stages: StageOptions = StageOptions()
+    report_dir: str = Field(default="", description="defaults to reports/<name>")
+
+    @property
+    def report_path(self) -> Path:
+        return Path(self.report_dir or f"reports/{self.name}")
+
+
 class FamilyEntry(StrictModel):
     """How many objects of one procedural family, and any parameter ranges that differ from its defaults."""
 
@@ -490,14 +516,18 @@ def _inline_tasks(data: dict, key: str, path: Path) -> None:
                 validate(TaskConfig, entry["task"], str(task_file))  # errors name the task file
 
 
-def load_run_config(path: Path, overrides: list[str] | tuple[str, ...] = ()
-                    ) -> ExperimentConfig | DatasetConfig | TrainingConfig | GraspSelectionConfig:
+RunConfig = ExperimentConfig | DatasetConfig | TrainingConfig | GraspSelectionConfig | PromptAblationConfig
+
+
+def load_run_config(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> RunConfig:
     """Load what ``collabot run`` was given: by its ``kind`` a dataset, a training, a grasp-selection
     or an experiment config."""
     data = read_yaml(path)
-    kinds = {"dataset": DatasetConfig, "training": TrainingConfig, "grasp_selection": GraspSelectionConfig}
+    kinds = {"dataset": DatasetConfig, "training": TrainingConfig, "grasp_selection": GraspSelectionConfig,
+             "prompt_ablation": PromptAblationConfig}
     if data.get("kind") in kinds:
         _inline_tasks(data, "scenes", path)
+        _inline_tasks(data, "views", path)
         if isinstance(data.get("providers"), list):  # provider files, like task files, relative to this one
             data["providers"] = [str(_resolve(p, path.parent)) if isinstance(p, str) else p
                                  for p in data["providers"]]

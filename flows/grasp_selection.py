@@ -15,7 +15,7 @@ from pathlib import Path
 from prefect import flow, get_run_logger
 
 from collabot.artifacts import atomic_path, file_digest
-from collabot.config import GraspSelectionConfig, SceneEntry
+from collabot.config import GraspSelectionConfig, SceneEntry, StageOptions
 from collabot.errors import ConfigError
 from collabot.grasping.scoring import ScoredSelection
 from collabot.provenance import write_provenance
@@ -42,25 +42,39 @@ class GraspSelectionOutcome:
         return self.task_states.get("Completed", 0)
 
 
-def load_providers(config: GraspSelectionConfig) -> list[ProviderConfig]:
-    """The provider configs named by ``providers``; each must be usable now (SDK present, key set),
+def load_providers(names: list[str]) -> list[ProviderConfig]:
+    """The provider configs of the files ``names``; each must be usable now (SDK present, key set),
     so a missing key stops the run before anything is computed."""
     providers = []
-    for name in config.providers:
+    for name in names:
         provider = load_provider_config(Path(name))
         provider_from_config(provider)  # raises ConfigError naming the missing key variable
         providers.append(provider)
     return providers
 
 
-def _scene_selections(call: StateCounter, entry: SceneEntry, config: GraspSelectionConfig,
-                      providers: list[ProviderConfig], images: Path) -> SceneSelections:
-    stages = config.stages
+def scene_candidates(call: StateCounter, entry: SceneEntry, stages: StageOptions) -> tuple[str, str, str]:
+    """The cached scene, perception and candidate artifacts of one scene entry."""
     scene_path = call(build_scene, entry.task, entry.seed)
     perception = call(perceive_object, scene_path, entry.task.robot, stages.perception, stages.sim)
     checkpoint = file_digest(Path(stages.grasping.checkpoint)) if stages.grasping.source == "lognet" else ""
     candidates = call(generate_grasp_candidates, scene_path, perception, stages.grasping, entry.task.num_candidates,
                       checkpoint)
+    return scene_path, perception, candidates
+
+
+def copy_numbered_image(candidates: str, target: Path) -> None:
+    """Put the numbered candidate image (if the run had cameras) beside the report."""
+    numbered = numbered_image_path(candidates)
+    if numbered.is_file():
+        with atomic_path(target) as path:
+            shutil.copyfile(numbered, path)
+
+
+def _scene_selections(call: StateCounter, entry: SceneEntry, config: GraspSelectionConfig,
+                      providers: list[ProviderConfig], images: Path) -> SceneSelections:
+    stages = config.stages
+    scene_path, perception, candidates = scene_candidates(call, entry, stages)
     scored = [call(score_selector, scene_path, perception, candidates, name, stages.selection.friction)
               for name in config.selectors]
     scored += [call(ask_vlm, scene_path, candidates, provider, config.prompt_variant, stages.selection.friction)
@@ -68,17 +82,15 @@ def _scene_selections(call: StateCounter, entry: SceneEntry, config: GraspSelect
     scene = load(scene_path, Scene).value
     results = [load(path, ScoredSelection) for path in scored]
     failure = next((r.failure for r in results if r.failure is not None), None)
-    numbered = numbered_image_path(candidates)
-    if numbered.is_file():
-        with atomic_path(images / f"{_slug(entry.label)}.png") as target:
-            shutil.copyfile(numbered, target)
+    copy_numbered_image(candidates, images / f"{slug(entry.label)}.png")
     return SceneSelections(
         entry.label, scene.num_robots, entry.task.num_candidates, scene.object.id, scene.object.mass,
         tuple(r.value for r in results if r.failure is None),
         failure=f"{failure.category}: {failure.reason}" if failure else "")
 
 
-def _slug(label: str) -> str:
+def slug(label: str) -> str:
+    """A file name for a table label ("Tilted TABLE" → "tilted_table")."""
     return "".join(ch.lower() if ch.isalnum() else "_" for ch in label).strip("_")
 
 
@@ -88,7 +100,7 @@ def grasp_selection_flow(config: GraspSelectionConfig) -> GraspSelectionOutcome:
     logger = get_run_logger()
     if not config.scenes:
         raise ConfigError("at least one scene is needed", field="scenes")
-    providers = load_providers(config)
+    providers = load_providers(config.providers)
     call = StateCounter()
     scenes = [_scene_selections(call, entry, config, providers, config.report_path / "images")
               for entry in config.scenes]

@@ -8,7 +8,9 @@ import numpy as np
 from prefect import task
 
 from collabot import episode
+from collabot.config import GraspOptions, PlanningOptions, RobotSpecConfig, SimOptions
 from collabot.grasping import Candidate
+from collabot.grasping.ik_check import IKCheck, check_grasp_ik
 from collabot.grasping.scoring import ScoredSelection, score_labels, select_and_score
 from collabot.scene import Scene
 from collabot.vlm.prompt import grasp_selection_prompt
@@ -17,7 +19,7 @@ from collabot.vlm.select import select_with_provider
 from tasks.episode import numbered_image_path
 from tasks.store import StageCache, load, pass_failure, run_stage
 
-VERSIONS = {"score": "1", "vlm": "1"}
+VERSIONS = {"score": "1", "vlm": "1", "ik": "1"}
 
 
 @task(name="score-selector", cache_policy=StageCache(stage="score", version=VERSIONS["score"]), persist_result=True,
@@ -60,3 +62,15 @@ def _ask(scene: Scene, candidates: list[Candidate], image: Path, provider: Provi
         return ScoredSelection(label, (), float("nan"), float("nan"), float("nan"), f"vlm_error: {answer.error}",
                                seconds)
     return score_labels(scene, candidates, answer.labels, label, friction, seconds)
+
+
+@task(name="check-grasp-ik", cache_policy=StageCache(stage="ik", version=VERSIONS["ik"]), persist_result=True)
+def check_ik(scene_path: str, perception_path: str, candidates_path: str, scored_path: str, robot: RobotSpecConfig,
+             grasping: GraspOptions, planning: PlanningOptions, sim: SimOptions) -> str:
+    """Whether the scored selection's grasp set is IK-feasible for the N robots (Table II's success)."""
+    scene, perception = load(scene_path, Scene), load(perception_path, episode.Perception)
+    candidates, scored = load(candidates_path, list[Candidate]), load(scored_path, ScoredSelection)
+    return pass_failure("ik", scene, perception, candidates, scored) or run_stage(
+        "ik", lambda: check_grasp_ik(scene.value, perception.value, candidates.value, scored.value.labels, robot,
+                                     grasping, planning, sim) if scored.value.labels else IKCheck(False, "no selection",
+                                                                                                  0.0))

@@ -84,3 +84,29 @@ def test_table1_flow_with_a_vlm_caches_replays_and_keeps_the_key_out(tmp_path):
         if path.is_file():
             assert SECRET.encode() not in path.read_bytes(), path
     assert SECRET not in first.stdout + first.stderr + second.stdout + second.stderr
+
+
+def test_table2_flow_asks_every_variant_and_counts_successes(tmp_path):
+    views = [{"label": f"view {i}", "task": str(ROOT / "configs/tasks/table2_views.yaml"), "seed": 10 + i}
+             for i in (1, 2)]
+    with ScriptedLLMServer(default="ANSWER: [1, 2]") as server:
+        provider = _write_yaml(tmp_path / "local.yaml", {
+            "kind": "openai", "model": "local-vlm", "base_url": server.url + "/v1", "api_key_env": KEY_ENV,
+            "backoff_s": 0.01, "cache_dir": str(tmp_path / "cache")})
+        config = _write_yaml(tmp_path / "table2.yaml", {
+            "kind": "prompt_ablation", "name": "table2_test", "views": views, "variants": ["w/o ABC", "full"],
+            "providers": [str(provider)], "report_dir": str(tmp_path / "report"),
+            "stages": {"perception": {"image_width": 240, "image_height": 180}}})
+        _run(tmp_path, config, "state")
+        assert len(server.received) == 4  # 2 views × 2 variants
+        module_a = "centre of mass"  # module A (the metrics) is in the full prompt only
+        texts = [" ".join(r.texts()).lower() for r in server.received]
+        assert sum(module_a in t for t in texts) == 2
+    with open(tmp_path / "report" / "ablation.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    assert len(rows) == 4 and {r["variant"] for r in rows} == {"w/o ABC", "full"}
+    table = (tmp_path / "report" / "table2.md").read_text()
+    assert "| w/o ABC" in table and "| full" in table and "local-vlm" in table
+    successes = sum(r["success"] == "True" for r in rows)
+    assert successes % 2 == 0  # both variants got the same labels on each view: the same verdicts
+    assert table.count(f"({successes // 2}/2)") >= 2
