@@ -49,9 +49,11 @@ from collabot.scene import Scene, sample_scene
 from collabot.sim.env import CollaborativeCarryEnv
 from collabot.sim.outcome import judge_rollout
 from collabot.sim.rollout import RolloutRecord, rollout
+from collabot.vlm.constraints import rule_based_constraints
 
 PERCEPTION_TOLERANCE_M = 0.10
-FLAT_TOP_CATEGORIES = frozenset({"table", "desk", "bench"})  # objects whose top outline locates the centre
+# a dominant flat top (a table's top, a chair's seat) locates the centre of mass
+FLAT_TOP_CATEGORIES = frozenset({"table", "desk", "bench", "chair", "stool"})
 
 
 @dataclass(frozen=True)
@@ -253,6 +255,8 @@ def summarize(
         report = perception.report
         common.update(segmentation_iou=float(np.mean(report.iou)), cloud_accuracy_m=report.quality["accuracy_m"],
                       cloud_chamfer_m=report.quality["chamfer_m"], cloud_coverage=report.quality["coverage"],
+                      cloud_chamfer_visible_m=report.quality.get("chamfer_visible_m", float("nan")),
+                      cloud_coverage_visible=report.quality.get("coverage_visible", float("nan")),
                       cloud_points=len(perception.cloud.points))
         timings = {**timings, "capture": report.capture_s, "segment": report.segment_s, "fuse": report.fuse_s}
     if grasps:
@@ -268,7 +272,9 @@ def summarize(
         category = failure.category if failure else "planning_stage1"
         return EpisodeResult(success=False, failure_category=category, failure_reason=reason, timings=timings,
                              **common)
-    verdict = judge_rollout(record, scene.T_w_end, stages.success, keep_level=True)
+    # the path constraint comes from the instruction (offline rules; PROTOCOL.md's keep-level tasks)
+    constraints = rule_based_constraints(task.instruction)
+    verdict = judge_rollout(record, scene.T_w_end, stages.success, keep_level=constraints.keep_level)
     return EpisodeResult(
         success=verdict.success, failure_category=verdict.category, failure_reason=verdict.reason,
         final_position_error_m=verdict.position_error_m, final_angle_error_deg=verdict.angle_error_deg,

@@ -43,6 +43,8 @@ class EpisodeResult:
     cloud_accuracy_m: float = float("nan")  # mean distance fused cloud → true surface
     cloud_chamfer_m: float = float("nan")  # mean of accuracy and completeness
     cloud_coverage: float = float("nan")  # fraction of the true surface within 1 cm of the cloud
+    cloud_chamfer_visible_m: float = float("nan")  # Chamfer against the surface some camera saw
+    cloud_coverage_visible: float = float("nan")  # fraction of the seen surface within 1 cm of the cloud
     cloud_points: int = 0
     grasp_omega: float = float("nan")  # ω of the executed grasps (true mass and CoM, μ of the grasp stage)
     grasp_msv: float = float("nan")

@@ -25,7 +25,7 @@ from collabot.sim.rollout import RolloutRecord
 from tasks.store import StageCache, load, pass_failure, run_stage, store_root, write_blob
 
 STAGE_VERSIONS = {
-    "scene": "1", "perception": "4", "candidates": "3", "selection": "3", "refine": "3", "motion": "2",
+    "scene": "2", "perception": "6", "candidates": "4", "selection": "3", "refine": "3", "motion": "2",
     "rollout": "1", "result": "4",
 }
 

@@ -100,3 +100,42 @@ def test_unknown_category_and_missing_seem_checkpoint_are_clear_errors(rendered,
     with pytest.raises(ConfigError, match="SEEM checkpoint not found") as error:
         seem_segmenter(str(tmp_path / "seem.pt"))
     assert error.value.field == "stages.perception.seem_checkpoint"
+
+
+CHAIR_AND_TABLE_XML = """
+<mujoco><worldbody>
+  <light pos="0 0 3" dir="0 0 -1" directional="true"/>
+  <geom name="floor" type="plane" size="4 4 0.1"/>
+  <body name="table" pos="0 0 0">
+    <geom type="box" pos="0 0 0.735" size="0.6 0.4 0.015"/>
+    <geom type="box" pos="0.5 0.3 0.36" size="0.02 0.02 0.36"/>
+    <geom type="box" pos="-0.5 0.3 0.36" size="0.02 0.02 0.36"/>
+    <geom type="box" pos="0.5 -0.3 0.36" size="0.02 0.02 0.36"/>
+    <geom type="box" pos="-0.5 -0.3 0.36" size="0.02 0.02 0.36"/>
+  </body>
+  <body name="chair" pos="1.3 -0.2 0">
+    <geom type="box" pos="0 0 0.44" size="0.22 0.22 0.015"/>
+    <geom type="box" pos="0.2 0.2 0.215" size="0.018 0.018 0.215"/>
+    <geom type="box" pos="-0.2 0.2 0.215" size="0.018 0.018 0.215"/>
+    <geom type="box" pos="0.2 -0.2 0.45" size="0.018 0.018 0.45"/>
+    <geom type="box" pos="-0.2 -0.2 0.45" size="0.018 0.018 0.45"/>
+    <geom type="box" pos="0 -0.2 0.75" size="0.18 0.01 0.14"/>
+  </body>
+</worldbody></mujoco>
+"""
+
+
+@pytest.mark.parametrize("category", ["table", "chair"])
+def test_geometric_segmenter_picks_the_named_object_among_two(category):
+    model = mujoco.MjModel.from_xml_string(CHAIR_AND_TABLE_XML)
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    renderer = SceneRenderer(model, 320, 240)
+    target = np.array([0.0, 0.0, 0.4]) if category == "table" else np.array([1.3, -0.2, 0.4])
+    view = renderer.capture(data, look_at(np.array([1.2, -3.0, 1.6]), target), 0)
+    renderer.close()
+    geoms = {g for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name == category}
+    other = {g for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name not in (category, "world")}
+    mask = geometric_segment(view, category)
+    assert mask_iou(mask, oracle_segmenter(geoms)(view, category)) > 0.9
+    assert not np.any(mask & np.isin(view.geom_ids, sorted(other)))

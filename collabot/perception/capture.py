@@ -9,7 +9,7 @@ import numpy as np
 
 from collabot.perception.camera import CameraView, SceneRenderer, look_at
 from collabot.perception.cloud import PointCloud
-from collabot.perception.fuse import cloud_quality, fuse_views
+from collabot.perception.fuse import cloud_quality, fuse_views, visible_surface
 from collabot.perception.segment import geometric_segment, mask_iou, oracle_segmenter, seem_segmenter
 from collabot.sim.env import CollaborativeCarryEnv
 
@@ -65,6 +65,6 @@ def perceive_from_cameras(
     cloud = fuse_views(views, masks)
     fused = time.perf_counter()
     iou = tuple(mask_iou(mask, truth(view, category)) for view, mask in zip(views, masks, strict=True))
-    report = PerceptionReport(captured - started, segmented - captured, fused - segmented, iou,
-                              cloud_quality(cloud, surface))
+    quality = cloud_quality(cloud, surface, visible=visible_surface(surface, views))
+    report = PerceptionReport(captured - started, segmented - captured, fused - segmented, iou, quality)
     return cloud, report, views

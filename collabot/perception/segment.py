@@ -2,7 +2,8 @@
 
 - ``oracle``: the simulator's instance ids (an upper bound; every result row says when it ran).
 - ``geometric``: no learned weights. Back-project the view, peel off the floor and walls by plane
-  fitting, cluster the rest, and keep the cluster whose size and shape fit the category's prior.
+  fitting, cluster the rest, and keep the cluster whose size fits the category's prior, nearest
+  the optical axis (the cameras are aimed at p_init).
 - ``seem``: adapter slot for an open-vocabulary model whose checkpoint the user has locally.
 """
 
@@ -67,14 +68,20 @@ def geometric_segment(view: CameraView, category: str, stride: int = 1) -> np.nd
     rest = np.asarray(cloud.points)
     # grazing views spread a surface's pixels far apart in depth: eps spans a few of them
     labels = np.asarray(cloud.cluster_dbscan(eps=0.08, min_points=8))
-    best, best_size = -1, 0
+    # of the clusters the prior admits, the one nearest the optical axis: the cameras are aimed at
+    # the task's p_init, and a robot of the same size (a chair-sized arm on its base) stands aside
+    best, best_offset = -1, np.inf
+    axis_origin, axis = view.T_w_c[:3, 3], view.T_w_c[:3, 2]
     for label in range(labels.max() + 1):
         member = rest[labels == label]
         top = float(member[:, 2].max())
         extent = float(np.max(member[:, :2].max(axis=0) - member[:, :2].min(axis=0)))
-        if prior.top_height[0] <= top <= prior.top_height[1] and prior.extent[0] <= extent <= prior.extent[1] \
-                and len(member) > best_size:
-            best, best_size = label, len(member)
+        if not (prior.top_height[0] <= top <= prior.top_height[1] and prior.extent[0] <= extent <= prior.extent[1]):
+            continue
+        relative = member.mean(axis=0) - axis_origin
+        offset = float(np.linalg.norm(relative - (relative @ axis) * axis))
+        if offset < best_offset:
+            best, best_offset = label, offset
     if best < 0:
         return np.zeros_like(valid)
     # pieces of the same surface and parts hanging below it (a table's legs, seen apart from its

@@ -41,7 +41,8 @@ def perception_table(results: Sequence[EpisodeResult]) -> pd.DataFrame:
     """Per task and perception source: mean segmentation IoU and fused-cloud quality (camera runs)."""
     frame = episodes_frame(results)
     columns = {"segmentation_iou": "IoU", "cloud_accuracy_m": "accuracy [m]", "cloud_chamfer_m": "Chamfer [m]",
-               "cloud_coverage": "coverage (1 cm)", "cloud_points": "points"}
+               "cloud_coverage": "coverage (1 cm)", "cloud_chamfer_visible_m": "Chamfer, seen [m]",
+               "cloud_coverage_visible": "coverage, seen", "cloud_points": "points"}
     grouped = frame.groupby(["task", "perception_source"], sort=False)[list(columns)].mean()
     return grouped.rename(columns=columns).reset_index()
 
@@ -50,8 +51,9 @@ SUCCESS_FOOTER = ("Success = final pose within tolerance, never dropped or slipp
                   "contact, level while carried (checks and order: PROTOCOL.md). One row per episode: `episodes.csv`.")
 PERCEPTION_FOOTER = ("IoU against the simulator's instance masks; accuracy = mean distance of the fused cloud to the "
                      "true surface, Chamfer = mean of accuracy and completeness, coverage = share of the true surface "
-                     "within 1 cm of the cloud (the unseen underside counts as uncovered). "
-                     "Empty for `mesh` perception.")
+                     "within 1 cm of the cloud (the unseen underside counts as uncovered); the `seen` columns "
+                     "measure completeness against the part of the true surface some camera saw (in its image and "
+                     "not occluded), what fusion can recover. Empty for `mesh` perception.")
 
 
 def write_episode_report(results: Sequence[EpisodeResult], folder: Path, title: str) -> list[Path]:
