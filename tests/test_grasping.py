@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from collabot.errors import StageFailure
-from collabot.geometry import invert_transform
+from collabot.geometry import invert_transform, make_transform, rotation_from_approach_closing
 from collabot.grasping import ROBOTIQ_2F85, SELECTORS, Candidate, generate_edge_candidates, select_grasps
 from collabot.grasping.grasp import GraspPose
 from collabot.grasping.refine import refine_for_balance
@@ -148,3 +148,12 @@ def test_optimal_selector_has_the_lowest_f_max(scene, candidates):
     every = [evaluate_grasps([c.grasp for c in subset], com, 1.0, 0.5).f_max
              for subset in itertools.combinations(candidates, 3)]
     assert f_max(optimal) == pytest.approx(np.nanmin(every))
+
+
+def test_a_gripper_inside_the_object_collides_with_its_cloud(scene, cloud):
+    """The middle of the table top: the palm and fingers would sit inside the slab's points."""
+    top = scene.object.params["height_m"] - scene.object.params["top_thickness_m"] / 2
+    T_w_g = make_transform(rotation_from_approach_closing(np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0])),
+                           np.array([0.0, 0.0, top]))
+    local = (cloud.points - T_w_g[:3, 3]) @ T_w_g[:3, :3]
+    assert ROBOTIQ_2F85.collides(local)
