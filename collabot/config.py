@@ -181,10 +181,20 @@ class GraspOptions(StrictModel):
         return self
 
 
+PromptVariant = Literal["w/o ABC", "w/o BC", "w/o B", "w/o C", "full"]
+
+
 class SelectionOptions(StrictModel):
-    """Which selector chooses N of the K numbered candidates."""
+    """Which selector chooses N of the K numbered candidates.
+
+    With ``provider`` (a ``configs/vlm/*.yaml`` file) a VLM chooses from the numbered image with the
+    ``prompt_variant`` prompt, and ``selector`` is not used; no valid answer after the retries ends
+    the episode as ``vlm_error``.
+    """
 
     selector: Literal["geometric", "random", "optimal"] = "geometric"
+    provider: str = ""
+    prompt_variant: PromptVariant = "full"
     friction: PositiveFloat = 0.5  # μ of the contact-force problem (the optimal selector)
 
 
@@ -276,9 +286,6 @@ class GraspSelectionConfig(StrictModel):
     @property
     def report_path(self) -> Path:
         return Path(self.report_dir or f"reports/{self.name}")
-
-
-PromptVariant = Literal["w/o ABC", "w/o BC", "w/o B", "w/o C", "full"]
 
 
 class PromptAblationConfig(StrictModel):

@@ -36,7 +36,7 @@ from collabot.grasping import (
 )
 from collabot.grasping.candidates import estimate_center_of_mass
 from collabot.grasping.metrics import evaluate_grasps
-from collabot.grasping.numbered_image import NumberedImage, draw_numbered_candidates, read_png
+from collabot.grasping.numbered_image import NumberedImage, draw_numbered_candidates, png_bytes, read_png
 from collabot.grasping.refine import refine_for_balance
 from collabot.perception import PointCloud, sample_object_cloud
 from collabot.perception.camera import CameraIntrinsics
@@ -50,6 +50,9 @@ from collabot.sim.env import CollaborativeCarryEnv
 from collabot.sim.outcome import judge_rollout
 from collabot.sim.rollout import RolloutRecord, rollout
 from collabot.vlm.constraints import rule_based_constraints
+from collabot.vlm.prompt import grasp_selection_prompt
+from collabot.vlm.providers import ProviderConfig, load_provider_config, provider_from_config
+from collabot.vlm.select import select_with_provider
 
 PERCEPTION_TOLERANCE_M = 0.10
 # a dominant flat top (a table's top, a chair's seat) locates the centre of mass
@@ -157,10 +160,30 @@ def number_candidates(scene: Scene, perception: Perception, candidates: list[Can
                                     camera.intrinsics)
 
 
-def choose_grasps(scene: Scene, com_o: np.ndarray, candidates: list[Candidate], options: SelectionOptions) -> Selection:
-    """N labels from the configured selector, with the perceived (not the simulator's) centre of mass."""
-    rng = np.random.default_rng([scene.seed, 2])
-    return select_grasps(options.selector, candidates, scene.num_robots, com_o, rng, options.friction)
+def choose_grasps(scene: Scene, com_o: np.ndarray, candidates: list[Candidate], options: SelectionOptions,
+                  numbered_png: bytes | None = None, provider: ProviderConfig | None = None) -> Selection:
+    """N labels from the configured selector (with the perceived, not the simulator's, centre of mass),
+    or from the VLM ``provider`` looking at ``numbered_png``.
+
+    Raises:
+        StageFailure: ``local_grasp`` with fewer than N candidates; ``vlm_error`` when the VLM gave no
+            valid answer after its retries, or has no image to look at.
+    """
+    if provider is None:
+        rng = np.random.default_rng([scene.seed, 2])
+        return select_grasps(options.selector, candidates, scene.num_robots, com_o, rng, options.friction)
+    if len(candidates) < scene.num_robots:
+        raise StageFailure("local_grasp", f"{len(candidates)} collision-free candidates for {scene.num_robots} robots")
+    if numbered_png is None:
+        raise StageFailure("vlm_error", "no numbered image to show the VLM (it needs camera perception)")
+    prompt = grasp_selection_prompt(options.prompt_variant, scene.instruction, scene.object.category,
+                                    scene.num_robots, len(candidates))
+    answer = select_with_provider(provider_from_config(provider), prompt, numbered_png, scene.num_robots,
+                                  len(candidates))
+    if answer.labels is None:
+        raise StageFailure("vlm_error", f"{provider.model}: {answer.error}")
+    return Selection(labels=answer.labels, selector=f"vlm:{provider.model}", raw_response=answer.responses[-1],
+                     parse_status=f"ok after {answer.attempts} attempt(s)", score=float("nan"))
 
 
 def refine(scene: Scene, cloud: PointCloud, com_o: np.ndarray, candidates: list[Candidate], selection: Selection,
@@ -223,7 +246,10 @@ def run_episode(
         candidates = timed("candidates", propose_candidates, scene, cloud, stages.grasping, task.num_candidates)
         partial["num_candidates"] = len(candidates)
         com_o = perception.center_of_mass_o
-        selection = timed("selection", choose_grasps, scene, com_o, candidates, stages.selection)
+        numbered = number_candidates(scene, perception, candidates)
+        provider = load_provider_config(Path(stages.selection.provider)) if stages.selection.provider else None
+        selection = timed("selection", choose_grasps, scene, com_o, candidates, stages.selection,
+                          png_bytes(numbered.image) if numbered else None, provider)
         partial["selected_labels"] = " ".join(map(str, selection.labels))
         grasps = timed("refine", refine, scene, cloud, com_o, candidates, selection, stages.grasping)
         partial["grasps"] = grasps
@@ -248,7 +274,8 @@ def summarize(
         task=task.name, episode=episode, seed=scene.seed, object_id=scene.object.id,
         object_mass_kg=scene.object.mass, num_robots=scene.num_robots,
         perception_source=source if source == "mesh" else f"{source}:{stages.perception.segmenter}",
-        selector=stages.selection.selector, num_candidates=num_candidates, selected_labels=selected_labels,
+        selector=f"vlm:{stages.selection.provider}" if stages.selection.provider else stages.selection.selector,
+        num_candidates=num_candidates, selected_labels=selected_labels,
         numbered_image=numbered_image,
     )
     if perception is not None and perception.report is not None:

@@ -13,6 +13,7 @@ from collabot.provenance import write_provenance
 from collabot.report import write_episode_report
 from collabot.result import EpisodeResult
 from collabot.scene import episode_seed
+from collabot.vlm.providers import load_provider_config, provider_from_config
 from flows.states import StateCounter
 from tasks.episode import (
     build_scene,
@@ -47,8 +48,9 @@ def _episode(call: StateCounter, task: TaskConfig, config: ExperimentConfig, see
     checkpoint = file_digest(Path(stages.grasping.checkpoint)) if stages.grasping.source == "lognet" else ""
     paths["candidates"] = call(generate_grasp_candidates, paths["scene"], paths["perception"], stages.grasping,
                                task.num_candidates, checkpoint)
+    provider = load_provider_config(Path(stages.selection.provider)) if stages.selection.provider else None
     paths["selection"] = call(select_grasps, paths["scene"], paths["perception"], paths["candidates"],
-                              stages.selection)
+                              stages.selection, provider)
     paths["refine"] = call(refine_grasps, paths["scene"], paths["perception"], paths["candidates"],
                            paths["selection"], stages.grasping)
     paths["motion"] = call(plan_motion, paths["scene"], paths["refine"], paths["selection"], task.robot,
@@ -61,6 +63,8 @@ def _episode(call: StateCounter, task: TaskConfig, config: ExperimentConfig, see
 def run_experiment(config: ExperimentConfig) -> ExperimentOutcome:
     """Run every episode of ``config`` (sequentially: physics and planning share 2 cores) and report."""
     logger = get_run_logger()
+    if config.stages.selection.provider:  # a missing key or SDK stops the run before anything is computed
+        provider_from_config(load_provider_config(Path(config.stages.selection.provider)))
     call = StateCounter()
     results = []
     for task_index, entry in enumerate(config.tasks):

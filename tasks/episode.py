@@ -22,6 +22,7 @@ from collabot.grasping.numbered_image import png_bytes, write_numbered_image
 from collabot.result import EpisodeResult
 from collabot.scene import Scene, sample_scene
 from collabot.sim.rollout import RolloutRecord
+from collabot.vlm.providers import ProviderConfig
 from tasks.store import StageCache, load, pass_failure, run_stage, store_root, write_blob
 
 STAGE_VERSIONS = {
@@ -80,13 +81,17 @@ def numbered_image_path(candidates_path: str) -> Path:
 
 
 @_stage_task("selection", "select-grasps")
-def select_grasps(scene_path: str, cloud_path: str, candidates_path: str, options: SelectionOptions) -> str:
-    """N of the K candidates, chosen by the configured selector."""
+def select_grasps(scene_path: str, cloud_path: str, candidates_path: str, options: SelectionOptions,
+                  provider: ProviderConfig | None = None) -> str:
+    """N of the K candidates, chosen by the configured selector or by the VLM ``provider`` (whose
+    config, not only its file name, is part of the cache key; its key never is)."""
     scene, perception = load(scene_path, Scene), load(cloud_path, episode.Perception)
     candidates = load(candidates_path, list[Candidate])
+    image = numbered_image_path(candidates_path)
     return pass_failure("selection", scene, perception, candidates) or run_stage(
         "selection", lambda: episode.choose_grasps(scene.value, perception.value.center_of_mass_o, candidates.value,
-                                                   options))
+                                                   options, image.read_bytes() if image.is_file() else None,
+                                                   provider))
 
 
 @_stage_task("refine", "refine-grasps")
