@@ -150,11 +150,14 @@ class PerceptionOptions(StrictModel):
     """
 
     source: Literal["cameras", "mesh"] = "cameras"
-    segmenter: Literal["geometric", "oracle", "seem"] = "geometric"
-    seem_checkpoint: str = ""
+    segmenter: Literal["geometric", "oracle", "clipseg"] = "geometric"
+    # clipseg: a local CLIPSeg save_pretrained folder (collabot/perception/open_vocab.py)
+    open_vocab_checkpoint: str = ""
+    open_vocab_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.5
     image_width: Annotated[int, Field(ge=32)] = 320
     image_height: Annotated[int, Field(ge=32)] = 240
     fovy_deg: Annotated[float, Field(gt=10, lt=150)] = 60.0  # vertical field of view of the mast cameras
+    camera_height_m: Annotated[float, Field(gt=0.2, lt=2.5)] = 1.6  # mast camera mount above the floor
     num_points: Annotated[int, Field(ge=100)] = 6000  # mesh source only
     noise_std_m: NonNegativeFloat = 0.002  # mesh source only
 

@@ -115,8 +115,7 @@ def perceive(scene: Scene, robot: RobotSpecConfig, options: PerceptionOptions, s
     else:
         surface = sample_object_cloud(scene.object, scene.T_w_init, 20000, 0.0, rng).points
         cloud, report, views = perceive_from_cameras(
-            make_env(scene, robot, sim), scene.T_w_init, scene.object.category, options.segmenter,
-            options.seem_checkpoint, options.image_width, options.image_height, options.fovy_deg, surface)
+            make_env(scene, robot, sim), scene.T_w_init, scene.object.category, options, surface)
         cameras = tuple(CameraRecord(view.view_id, view.T_w_c, view.intrinsics,
                                      store_image(view.rgb) if store_image else "") for view in views)
     if len(cloud.points) == 0:

@@ -9,7 +9,8 @@ import pytest
 from collabot.errors import ConfigError
 from collabot.perception.camera import CameraIntrinsics, CameraView, SceneRenderer, back_project, look_at, project
 from collabot.perception.fuse import cloud_quality, fuse_views
-from collabot.perception.segment import geometric_segment, mask_iou, oracle_segmenter, seem_segmenter
+from collabot.perception.open_vocab import clipseg_segmenter
+from collabot.perception.segment import geometric_segment, mask_iou, oracle_segmenter
 
 K = CameraIntrinsics.from_fovy(160, 120, 45.0)
 
@@ -93,13 +94,14 @@ def test_geometric_segmenter_picks_the_table_not_the_crate(rendered):
     assert not np.any(mask & crate)
 
 
-def test_unknown_category_and_missing_seem_checkpoint_are_clear_errors(rendered, tmp_path):
+def test_unknown_category_and_missing_open_vocabulary_checkpoint_are_clear_errors(rendered, tmp_path):
     view, _ = rendered
     with pytest.raises(ConfigError, match="no size prior for category 'sofa'"):
         geometric_segment(view, "sofa")
-    with pytest.raises(ConfigError, match="SEEM checkpoint not found") as error:
-        seem_segmenter(str(tmp_path / "seem.pt"))
-    assert error.value.field == "stages.perception.seem_checkpoint"
+    missing = tmp_path / "clipseg"
+    with pytest.raises(ConfigError, match="CLIPSeg checkpoint folder not found") as error:
+        clipseg_segmenter(str(missing))
+    assert error.value.field == "stages.perception.open_vocab_checkpoint" and str(missing) in str(error.value)
 
 
 CHAIR_AND_TABLE_XML = """

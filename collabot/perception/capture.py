@@ -7,10 +7,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from collabot.config import PerceptionOptions
 from collabot.perception.camera import CameraView, SceneRenderer, look_at
 from collabot.perception.cloud import PointCloud
 from collabot.perception.fuse import cloud_quality, fuse_views, visible_surface
-from collabot.perception.segment import geometric_segment, mask_iou, oracle_segmenter, seem_segmenter
+from collabot.perception.open_vocab import clipseg_segmenter
+from collabot.perception.segment import geometric_segment, mask_iou, oracle_segmenter
 from collabot.sim.env import CollaborativeCarryEnv
 
 MAST_HEIGHT = 1.6  # [m] camera height on the base's mast
@@ -29,14 +31,15 @@ class PerceptionReport:
 
 
 def capture_robot_views(env: CollaborativeCarryEnv, target: np.ndarray, width: int, height: int,
-                        fovy_deg: float = 60.0) -> list[CameraView]:
-    """One view per robot from its mast camera, turned to look at ``target`` (p_init)."""
+                        fovy_deg: float = 60.0, camera_height: float = MAST_HEIGHT) -> list[CameraView]:
+    """One view per robot from its mast camera (``camera_height`` [m] above the base), turned to
+    look at ``target`` (p_init)."""
     renderer = SceneRenderer(env.mj_model, width, height, fovy_deg)
     views = []
     try:
         for robot in range(len(env.robot_indices)):
             x, y, _ = env.base_poses[robot]
-            position = np.array([x, y, MAST_HEIGHT])
+            position = np.array([x, y, camera_height])
             aim = target + np.array([0.0, 0.0, LOOK_AT_HEIGHT])
             views.append(renderer.capture(env.mj_data, look_at(position, aim), robot))
     finally:
@@ -45,21 +48,22 @@ def capture_robot_views(env: CollaborativeCarryEnv, target: np.ndarray, width: i
 
 
 def perceive_from_cameras(
-    env: CollaborativeCarryEnv, T_w_init: np.ndarray, category: str, segmenter: str, seem_checkpoint: str,
-    width: int, height: int, fovy_deg: float, surface: np.ndarray,
+    env: CollaborativeCarryEnv, T_w_init: np.ndarray, category: str, options: PerceptionOptions,
+    surface: np.ndarray,
 ) -> tuple[PointCloud, PerceptionReport, list[CameraView]]:
     """Capture, segment and fuse; quality against the true surface samples (S, 3); the views too."""
     started = time.perf_counter()
-    views = capture_robot_views(env, T_w_init[:3, 3], width, height, fovy_deg)
+    views = capture_robot_views(env, T_w_init[:3, 3], options.image_width, options.image_height, options.fovy_deg,
+                                options.camera_height_m)
     captured = time.perf_counter()
     object_geoms = {g for g in range(env.mj_model.ngeom) if env.mj_model.geom_bodyid[g] == env.object_body_id}
     truth = oracle_segmenter(object_geoms)
-    if segmenter == "oracle":
+    if options.segmenter == "oracle":
         segment = truth
-    elif segmenter == "geometric":
+    elif options.segmenter == "geometric":
         segment = geometric_segment
     else:
-        segment = seem_segmenter(seem_checkpoint)
+        segment = clipseg_segmenter(options.open_vocab_checkpoint, options.open_vocab_threshold)
     masks = [segment(view, category) for view in views]
     segmented = time.perf_counter()
     cloud = fuse_views(views, masks)

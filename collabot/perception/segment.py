@@ -4,14 +4,13 @@
 - ``geometric``: no learned weights. Back-project the view, peel off the floor and walls by plane
   fitting, cluster the rest, and keep the cluster whose size fits the category's prior, nearest
   the optical axis (the cameras are aimed at p_init).
-- ``seem``: adapter slot for an open-vocabulary model whose checkpoint the user has locally.
+- ``clipseg`` (``collabot.perception.open_vocab``): an open-vocabulary model from a local checkpoint.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import open3d as o3d
@@ -174,24 +173,6 @@ def _floor_standing_solid(points: np.ndarray, members: np.ndarray) -> np.ndarray
     low = points[faces].min(axis=0) - 0.015
     high = points[faces].max(axis=0) + np.array([0.015, 0.015, 0.01])
     return members & np.all((points >= low) & (points <= high), axis=1)
-
-
-def seem_segmenter(checkpoint: str) -> Segmenter:
-    """Adapter for SEEM (open-vocabulary segmentation) from a local checkpoint.
-
-    Raises:
-        ConfigError: the checkpoint file is missing, or the SEEM package is not installed.
-    """
-    path = Path(checkpoint) if checkpoint else None
-    if path is None or not path.is_file():
-        raise ConfigError(f"SEEM checkpoint not found at {checkpoint!r}; download it and set its path",
-                          field="stages.perception.seem_checkpoint")
-    try:
-        import seem  # type: ignore[import-not-found]  # noqa: F401
-    except ImportError:
-        raise ConfigError("the SEEM package is not installed in this environment; use segmenter: geometric",
-                          field="stages.perception.segmenter") from None
-    raise ConfigError("SEEM inference is not wired yet; use segmenter: geometric", field="stages.perception.segmenter")
 
 
 def mask_iou(a: np.ndarray, b: np.ndarray) -> float:
