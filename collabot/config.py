@@ -91,6 +91,15 @@ class StartPose(StrictModel):
         return self
 
 
+class PathObstacle(StrictModel):
+    """A fixed box placed relative to the straight path p_init → p_end (its direction is drawn per
+    episode): ``along`` 0 at p_init, 1 at p_end; ``lateral_m`` to the left of the path; on the floor."""
+
+    along: float = 0.5
+    lateral_m: float = 0.0
+    half_size_m: tuple[PositiveFloat, PositiveFloat, PositiveFloat] = (0.2, 0.2, 0.4)
+
+
 class RobotSpecConfig(StrictModel):
     """The mobile manipulator model used for every robot of a task."""
 
@@ -131,6 +140,7 @@ class TaskConfig(StrictModel):
     num_candidates: Annotated[int, Field(ge=1)] = 10
     object: ObjectSpec = TableFamily()
     start: StartPose = StartPose()
+    obstacles: list[PathObstacle] = Field(default_factory=list)
     robot: RobotSpecConfig = RobotSpecConfig()
     motion: Motion = Motion()
     placement: Placement = Placement()

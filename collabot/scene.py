@@ -6,10 +6,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from collabot.config import LibraryObject, StartPose, TaskConfig
+from collabot.config import LibraryObject, PathObstacle, StartPose, TaskConfig
 from collabot.errors import StageFailure
 from collabot.geometry import make_transform, rotation_about_z
 from collabot.objects import ObjectModel, sample_family, sample_table
+
+TIPPING_MARGIN_DEG = 2.0
+OBSTACLE_CLEARANCE_M = 0.3  # PROTOCOL.md: no base closer than this to an obstacle
+BASE_RADIUS_M = 0.45  # a mobile base's footprint radius, so the clearance is from its edge
 
 
 @dataclass(frozen=True)
@@ -68,13 +72,24 @@ def sample_scene(task: TaskConfig, seed: int) -> Scene:
     direction = np.deg2rad(rng.uniform(task.motion.direction_deg.low, task.motion.direction_deg.high))
     offset = task.motion.translate_m * np.array([np.cos(direction), np.sin(direction), 0.0])
     T_w_end = make_transform(rotation_about_z(np.deg2rad(task.motion.yaw_deg)), offset)
-    bases = _sample_base_poses(task, rng)
+    path_boxes = tuple(_path_obstacle(k, entry, offset) for k, entry in enumerate(task.obstacles))
+    bases = _sample_base_poses(task, rng, path_boxes)
     # drawn last, so tasks without a tilt keep the object, goal and bases they always had
-    T_w_init, obstacles = np.eye(4), ()
+    T_w_init, support = np.eye(4), ()
     if task.start.tilt_deg.high > 0:
         tilt = np.deg2rad(rng.uniform(task.start.tilt_deg.low, task.start.tilt_deg.high))
-        T_w_init, obstacles = tilted_start(obj, tilt, task.start)
-    return Scene(task.name, seed, obj, T_w_init, T_w_end, bases, task.instruction, task.motion.lift_m, obstacles)
+        T_w_init, support = tilted_start(obj, tilt, task.start)
+    return Scene(task.name, seed, obj, T_w_init, T_w_end, bases, task.instruction, task.motion.lift_m,
+                 support + path_boxes)
+
+
+def _path_obstacle(index: int, entry: PathObstacle, offset: np.ndarray) -> StaticBox:
+    """The box ``entry`` placed along the straight path from the origin (p_init) to ``offset``."""
+    direction = offset / np.linalg.norm(offset) if np.linalg.norm(offset) > 0 else np.array([1.0, 0.0, 0.0])
+    left = np.array([-direction[1], direction[0], 0.0])
+    half = np.array(entry.half_size_m)
+    center = entry.along * offset + entry.lateral_m * left + np.array([0.0, 0.0, half[2]])
+    return StaticBox(f"obstacle{index}", center, half)
 
 
 def tilted_start(obj: ObjectModel, tilt: float, start: StartPose) -> tuple[np.ndarray, tuple[StaticBox, ...]]:
@@ -82,10 +97,15 @@ def tilted_start(obj: ObjectModel, tilt: float, start: StartPose) -> tuple[np.nd
 
     The object turns about the x-parallel line through its lowest −y points on the floor (two
     legs stay down); the block's top meets the lowest point of the object beyond that line, so
-    the top's edge rests on it.
+    the top's edge rests on it. A tilt too small for the centre of mass to pass over the foot line
+    (a wide table at 20°) is raised to the tipping angle plus 2°, the least at which it rests there.
     """
     vertices = obj.mesh().vertices
     foot_y = float(vertices[vertices[:, 2] < 0.01, 1].min())
+    # below this angle the centre of mass is still over the foot line's inner side and the object
+    # would fall back onto all its legs: it only rests on the block once tipped past it
+    tipping = float(np.arctan2(obj.center_of_mass[1] - foot_y, obj.center_of_mass[2]))
+    tilt = max(tilt, tipping + np.deg2rad(TIPPING_MARGIN_DEG))
     c, s = np.cos(tilt), np.sin(tilt)
     rotation = np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])  # about +x: the top leans towards −y
     pivot = np.array([0.0, foot_y, 0.0])
@@ -101,8 +121,10 @@ def tilted_start(obj: ObjectModel, tilt: float, start: StartPose) -> tuple[np.nd
     return T_w_init, (StaticBox("support_block", center, half),)
 
 
-def _sample_base_poses(task: TaskConfig, rng: np.random.Generator) -> np.ndarray:
-    """Uniform in the annulus around the object, rejecting bases too close to one another."""
+def _sample_base_poses(task: TaskConfig, rng: np.random.Generator, obstacles: tuple[StaticBox, ...] = ()
+                       ) -> np.ndarray:
+    """Uniform in the annulus around the object, rejecting bases too close to one another or
+    within ``OBSTACLE_CLEARANCE_M`` of an obstacle box (PROTOCOL.md, 'Robots')."""
     placement = task.placement
     poses: list[np.ndarray] = []
     for _ in range(1000):
@@ -113,6 +135,13 @@ def _sample_base_poses(task: TaskConfig, rng: np.random.Generator) -> np.ndarray
         angle = rng.uniform(-np.pi, np.pi)
         xy = np.sqrt(r2) * np.array([np.cos(angle), np.sin(angle)])
         yaw = rng.uniform(-np.pi, np.pi)
-        if all(np.linalg.norm(xy - p[:2]) >= placement.min_base_separation_m for p in poses):
+        clear = all(_box_distance(xy, box) >= OBSTACLE_CLEARANCE_M + BASE_RADIUS_M for box in obstacles)
+        if clear and all(np.linalg.norm(xy - p[:2]) >= placement.min_base_separation_m for p in poses):
             poses.append(np.array([xy[0], xy[1], yaw]))
     raise StageFailure("planning_stage1", f"could not place {task.num_robots} robots in the annulus")
+
+
+def _box_distance(xy: np.ndarray, box: StaticBox) -> float:
+    """Horizontal distance [m] from the point ``xy`` to the footprint of ``box`` (0 inside)."""
+    outside = np.maximum(np.abs(xy - box.center[:2]) - box.half_size[:2], 0.0)
+    return float(np.linalg.norm(outside))
