@@ -84,6 +84,11 @@ class TrajectoryBuilder:
             samples = np.repeat(flat[-1:], count, axis=0)
         self._append(name, samples.reshape(count, *self.q_start.shape), self.grip_last, duration)
 
+    def add_timed(self, name: str, q: np.ndarray, duration: float) -> None:
+        """Append (T, N, n) samples already timed evenly over ``duration`` [s] (TOPP-RA, Ruckig),
+        the first following the current end state."""
+        self._append(name, q, self.grip_last, duration)
+
     def add_hold(self, name: str, duration: float, grip: np.ndarray | None = None) -> None:
         """Hold the current joints for ``duration`` [s], ramping the gripper to ``grip``."""
         count = max(int(np.ceil(duration * SAMPLE_RATE_HZ)), 2)
