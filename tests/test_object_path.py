@@ -1,0 +1,95 @@
+"""Stage 2's OMPL object path: straight when free, around a box when not, clear failures, seeded."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from collabot.config import load_task
+from collabot.errors import StageFailure
+from collabot.geometry import make_transform, rotation_about_z, yaw_of
+from collabot.planning.base_route import ROOM_HALF
+from collabot.planning.footprint import convex_hull, inflate, outline, overlap, place, rectangle
+from collabot.planning.object_path import ObjectPathOptions, move_length, plan_object_path_ompl
+from collabot.scene import StaticBox, sample_scene
+
+ROOT = Path(__file__).resolve().parents[1]
+CLEARANCE = ObjectPathOptions().clearance_m
+CRATE = StaticBox("crate", np.array([0.0, 0.0, 0.3]), np.array([0.2, 0.3, 0.3]))
+
+
+@pytest.fixture(scope="module")
+def table():
+    return sample_scene(load_task(ROOT / "configs/tasks/table2.yaml"), seed=3)
+
+
+def _pose(x: float, yaw: float) -> np.ndarray:
+    return make_transform(rotation_about_z(yaw), np.array([x, 0.0, 0.0]))
+
+
+def _straight_length(T_a: np.ndarray, T_b: np.ndarray) -> float:
+    d_yaw = (yaw_of(T_b[:3, :3]) - yaw_of(T_a[:3, :3]) + np.pi) % (2 * np.pi) - np.pi
+    return float(np.linalg.norm(T_b[:2, 3] - T_a[:2, 3]) + 0.5 * abs(d_yaw))
+
+
+def test_overlap_of_rectangles():
+    a = rectangle(0.0, 0.0, 1.0, 0.5)
+    assert overlap(a, rectangle(1.5, 0.0, 0.6, 0.2))
+    assert not overlap(a, rectangle(1.7, 0.0, 0.6, 0.2))
+    # apart only along a diagonal axis: the turned rectangle's own normals separate them
+    assert not overlap(a, rectangle(1.9, 1.2, 0.6, 0.1, np.pi / 4))
+    assert len(convex_hull(np.vstack([a, [[0.0, 0.0]]]))) == 4
+    assert np.all(np.abs(inflate(a, 0.2)).max(axis=0) >= [1.2, 0.7])
+
+
+def test_straight_when_nothing_is_in_the_way(table):
+    path = plan_object_path_ompl(table, table.lift_m)
+    straight = _straight_length(table.T_w_init, table.T_w_end)
+    carried = np.concatenate([path.lift[-1:], path.move])  # from the top of the lift
+    assert move_length(carried) == pytest.approx(straight, rel=0.01)
+    np.testing.assert_allclose(path.move[-1][:3, 3], table.T_w_end[:3, 3] + [0, 0, table.lift_m], atol=1e-9)
+    np.testing.assert_allclose(path.lower[-1], table.T_w_end, atol=1e-9)
+    assert np.allclose(path.lift[:, :2, 3], table.T_w_init[:2, 3])  # vertical
+
+
+@pytest.mark.parametrize("space", ["reduced", "constrained"])
+def test_path_goes_around_a_box(table, space):
+    T_a, T_b = _pose(-1.8, 0.0), _pose(1.8, np.pi / 6)
+    path = plan_object_path_ompl((table.object, T_a, T_b, (CRATE,)), 0.1, ObjectPathOptions(space=space))
+    # independent check of every waypoint: the exact footprint with the robots' band against the box
+    shape = inflate(outline(table.object.parts), CLEARANCE)
+    crate = rectangle(0.0, 0.0, 0.2, 0.3)
+    for T in path.move:
+        placed = place(shape, T[0, 3], T[1, 3], yaw_of(T[:3, :3]))
+        assert not overlap(placed, crate)
+        assert np.abs(placed).max() <= ROOM_HALF
+        np.testing.assert_allclose(T[2, 3], 0.1, atol=1e-9)
+        np.testing.assert_allclose(T[2, :3], [0, 0, 1], atol=1e-9)  # level
+    steps = np.linalg.norm(np.diff(path.move[:, :2, 3], axis=0), axis=1)
+    assert steps.max() <= ObjectPathOptions().step_m + 1e-9
+    assert move_length(path.move) > _straight_length(T_a, T_b) + 0.5
+
+
+def test_goal_inside_an_obstacle_fails_at_once(table):
+    started = time.perf_counter()
+    with pytest.raises(StageFailure, match="goal pose collides with obstacle crate") as failure:
+        plan_object_path_ompl((table.object, _pose(-1.8, 0.0), _pose(0.0, 0.0), (CRATE,)), 0.1)
+    assert failure.value.category == "planning_stage2"
+    assert time.perf_counter() - started < 1.0
+
+
+def test_no_path_names_the_budget(table):
+    barrier = StaticBox("barrier", np.array([0.0, 0.0, 0.5]), np.array([0.1, ROOM_HALF, 0.5]))
+    options = ObjectPathOptions(time_budget_s=0.3)
+    with pytest.raises(StageFailure, match=r"within the planning budget \(0.30 s"):
+        plan_object_path_ompl((table.object, _pose(-2.0, 0.0), _pose(2.0, 0.0), (barrier,)), 0.1, options)
+
+
+def test_seeded_paths_repeat(table):
+    problem = (table.object, _pose(-1.8, 0.0), _pose(1.8, np.pi / 6), (CRATE,))
+    first = plan_object_path_ompl(problem, 0.1, ObjectPathOptions(seed=7))
+    second = plan_object_path_ompl(problem, 0.1, ObjectPathOptions(seed=7))
+    np.testing.assert_array_equal(first.move, second.move)
