@@ -212,8 +212,19 @@ class SelectionOptions(StrictModel):
 
 
 class PlanningOptions(StrictModel):
-    """IK restarts, approach and carry speeds, closed-chain tolerance."""
+    """IK restarts, approach and carry speeds, the stage-2 object path and the carry's timing.
 
+    ``object_path: ompl`` plans the level carry around the scene's boxes (RRT* in x, y, yaw; the
+    object's footprint grown by ``object_clearance_m`` for the robots beside it); ``straight`` is the
+    direct line. ``timing: toppra`` times the carry on one shared path parameter under every robot's
+    joint velocity and acceleration limits; ``min_jerk`` is the fixed min-jerk profile.
+    """
+
+    object_path: Literal["ompl", "straight"] = "ompl"
+    object_clearance_m: NonNegativeFloat = 0.6
+    stage2_budget_s: PositiveFloat = 1.0  # OMPL's time cap per object-path query
+    stage2_replans: Annotated[int, Field(ge=0)] = 3  # replans around poses a robot cannot follow
+    timing: Literal["toppra", "min_jerk"] = "toppra"
     ik_restarts: Annotated[int, Field(ge=1)] = 12
     pregrasp_offset_m: PositiveFloat = 0.10
     object_speed_mps: PositiveFloat = 0.12

@@ -6,6 +6,8 @@ offending field or file; the CLI prints ``str(error)`` and exits with code 2.
 
 from __future__ import annotations
 
+import numpy as np
+
 
 class CollabotError(Exception):
     """Base class of every error raised on purpose by collabot."""
@@ -38,7 +40,8 @@ class StageFailure(CollabotError):
     (the taxonomy of PROTOCOL.md) with ``reason`` as detail.
     """
 
-    def __init__(self, category: str, reason: str) -> None:
+    def __init__(self, category: str, reason: str, pose: np.ndarray | None = None) -> None:
         self.category = category
         self.reason = reason
+        self.pose = pose  # where it happened, when a planner can route around it (an object pose)
         super().__init__(f"{category}: {reason}")

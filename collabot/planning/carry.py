@@ -75,11 +75,12 @@ def follow_object_path(
             result = solve_ik(ctx.robots[c.robot], ctx.data, T_w_o @ c.T_o_site, q[c.robot], q_posture=c.q_grasp,
                               max_iterations=100)
             if not result.converged:
-                raise StageFailure("planning_stage2", f"robot {c.robot} cannot follow the object at waypoint {k}")
+                raise StageFailure("planning_stage2", f"robot {c.robot} cannot follow the object at waypoint {k}",
+                                   pose=T_w_o)
             q[c.robot] = result.q
         hits = ctx.collisions(q, T_w_o, grasping=True)
         if hits:
-            raise StageFailure("planning_stage2", f"collision at object waypoint {k}: {hits[0]}")
+            raise StageFailure("planning_stage2", f"collision at object waypoint {k}: {hits[0]}", pose=T_w_o)
         path[k] = q
     return path
 

@@ -11,12 +11,14 @@ import numpy as np
 from collabot.config import PlanningOptions
 from collabot.errors import StageFailure
 from collabot.planning.approach import cartesian_approach, object_footprint, plan_base_route
-from collabot.planning.carry import closed_chain_error, follow_object_path, plan_object_path
+from collabot.planning.carry import ObjectPath, closed_chain_error, follow_object_path, plan_object_path
 from collabot.planning.context import PlanningContext
 from collabot.planning.grasp_ik import GraspConfiguration
 from collabot.planning.ik import solve_ik
+from collabot.planning.object_path import CarryProblem, ObjectPathOptions, plan_object_path_ompl
+from collabot.planning.timing import JointLimits, builder_phase, time_shared_path
 from collabot.planning.trajectory import MIN_JERK_PEAK, JointTrajectory, TrajectoryBuilder
-from collabot.scene import Scene
+from collabot.scene import Scene, StaticBox
 
 ARM_CHECK_SAMPLES = 12
 
@@ -70,13 +72,17 @@ def plan_motion(
     builder.add_hold("align", 1.0)
     builder.add_hold("close", grip_close_s, grip=np.ones(len(configs)))
     builder.add_hold("settle", 0.5)
-    path = plan_object_path(scene.T_w_init, scene.T_w_end, scene.lift_m, options.waypoint_step_m)
     q = builder.q_last.copy()
-    carried = []
-    for name, poses in (("lift", path.lift), ("move", path.move), ("lower", path.lower)):
-        segment = follow_object_path(ctx, aligned, q, poses)
-        carried.append(segment)
-        builder.add_path(name, segment, min_duration=_object_duration(poses, options))
+    path, carried = _plan_carry(ctx, scene, aligned, q, options)
+    limits = [JointLimits.for_robot(kin) for kin in ctx.robots]
+    for name, poses, segment in zip(("lift", "move", "lower"), (path.lift, path.move, path.lower), carried,
+                                    strict=True):
+        minimum = _object_duration(poses, options)
+        if options.timing == "toppra":
+            timed = time_shared_path(np.concatenate([q[None], segment]), limits, min_duration=minimum)
+            builder.add_timed(name, *builder_phase(timed))
+        else:
+            builder.add_path(name, segment, min_duration=minimum)
         q = segment[-1].copy()
     position_error, rotation_error = closed_chain_error(ctx, np.concatenate(carried, axis=0))
     builder.add_hold("release", grip_close_s, grip=np.zeros(len(configs)))
@@ -84,6 +90,45 @@ def plan_motion(
     builder.add_hold("final", settle_s)
     stage2 = time.perf_counter() - started
     return Plan(builder.build(), position_error, rotation_error, stage1, stage2)
+
+
+def _plan_carry(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration], q: np.ndarray,
+                options: PlanningOptions) -> tuple[ObjectPath, list[np.ndarray]]:
+    """The object path and the (K, N, n) joint paths that follow it, segment by segment.
+
+    Where a robot cannot follow the object (IK fails or it collides), that pose is marked
+    collision-prone: a box is placed there and the object path replanned, at most
+    ``stage2_replans`` times, before the stage fails.
+    """
+    blocked: list[StaticBox] = []
+    for attempt in range(options.stage2_replans + 1):
+        path = _object_path(scene, options, tuple(blocked))
+        q_segment, carried = q.copy(), []
+        try:
+            for poses in (path.lift, path.move, path.lower):
+                carried.append(follow_object_path(ctx, configs, q_segment, poses))
+                q_segment = carried[-1][-1].copy()
+        except StageFailure as failure:
+            if failure.pose is None or options.object_path != "ompl" or attempt == options.stage2_replans:
+                raise
+            blocked.append(StaticBox(f"collision_prone{attempt}", np.r_[failure.pose[:2, 3], 0.5],
+                                     np.array([0.1, 0.1, 0.5])))
+            continue
+        return path, carried
+    raise AssertionError("unreachable: the last attempt returns or raises")
+
+
+def _object_path(scene: Scene, options: PlanningOptions, blocked: tuple[StaticBox, ...]) -> ObjectPath:
+    """OMPL's level carry around the scene's boxes (and the poses marked collision-prone), or the
+    straight line. A tilted start is not level: it always takes the direct path (bringing it
+    upright in place needs no detour)."""
+    level = abs(scene.T_w_init[2, 2] - 1.0) < 1e-6
+    if options.object_path == "straight" or not level:
+        return plan_object_path(scene.T_w_init, scene.T_w_end, scene.lift_m, options.waypoint_step_m)
+    problem = CarryProblem(scene.object, scene.T_w_init, scene.T_w_end, scene.obstacles + blocked)
+    return plan_object_path_ompl(problem, scene.lift_m, ObjectPathOptions(
+        clearance_m=options.object_clearance_m, step_m=options.waypoint_step_m, time_budget_s=options.stage2_budget_s,
+        seed=scene.seed % (2**31)))
 
 
 def _plan_stage1(
