@@ -74,13 +74,14 @@ ObjectSpec = Annotated[
 
 
 class StartPose(StrictModel):
-    """How the object rests at p_init.
+    """Where and how the object rests at p_init.
 
     ``tilt_deg`` > 0 tips it over the foot line on its −y side (object frame) until the top's edge
     rests on a support block, as the Tilted TABLE scene (PROTOCOL.md: two legs on the floor, the
     top's edge on a block, 20–35°); the block is placed under the lowest point beyond that line.
     """
 
+    position_m: tuple[float, float] = (0.0, 0.0)  # p_init on the floor; the room spans ±4 m
     tilt_deg: Range = Range(low=0.0, high=0.0)
     support_block_m: tuple[PositiveFloat, PositiveFloat] = (0.3, 0.2)  # block footprint (x, y)
 
@@ -215,16 +216,26 @@ class PlanningOptions(StrictModel):
     """IK restarts, approach and carry speeds, the stage-2 object path and the carry's timing.
 
     ``object_path: ompl`` plans the level carry around the scene's boxes (RRT* in x, y, yaw; the
-    object's footprint grown by ``object_clearance_m`` for the robots beside it); ``straight`` is the
-    direct line. ``timing: toppra`` times the carry on one shared path parameter under every robot's
-    joint velocity and acceleration limits; ``min_jerk`` is the fixed min-jerk profile.
+    floor outline of the object and of the robots' bases in their grasp places, grown by
+    ``object_clearance_m``); ``straight`` is the direct line. ``timing: toppra`` times the carry on
+    one shared path parameter under every robot's joint velocity and acceleration limits;
+    ``min_jerk`` is the fixed min-jerk profile.
     """
 
+    # A* on a floor grid is faster than RRT* and never longer on these scenes (benchmarks/stage1.py)
+    stage1_base: Literal["astar", "ompl"] = "astar"
+    stage1_budget_s: PositiveFloat = 1.0  # OMPL's time cap per stage-1 query (base route, arm move)
     object_path: Literal["ompl", "straight"] = "ompl"
-    object_clearance_m: NonNegativeFloat = 0.6
-    stage2_budget_s: PositiveFloat = 1.0  # OMPL's time cap per object-path query
+    object_clearance_m: NonNegativeFloat = 0.15
+    stage2_budget_s: PositiveFloat = 3.0  # OMPL's time cap per object-path query
+    stage2_iterations: Annotated[int, Field(ge=1)] = 2000  # RRT* iterations (the deterministic stop)
     stage2_replans: Annotated[int, Field(ge=0)] = 3  # replans around poses a robot cannot follow
+    # ik: per-waypoint IK of every grip site; neo: the closed-chain reactive QP (joint-limit and
+    # collision dampers, manipulability, cheaper base motion) integrated along the object path
+    follower: Literal["ik", "neo"] = "ik"
     timing: Literal["toppra", "min_jerk"] = "toppra"
+    # carry accelerations as a share of the joints' limits (a grasp slips before a motor saturates)
+    carry_acceleration_scale: Annotated[float, Field(gt=0, le=1)] = 0.25
     ik_restarts: Annotated[int, Field(ge=1)] = 12
     pregrasp_offset_m: PositiveFloat = 0.10
     object_speed_mps: PositiveFloat = 0.12

@@ -14,6 +14,7 @@ from collabot.objects import ObjectModel, sample_family, sample_table
 TIPPING_MARGIN_DEG = 2.0
 OBSTACLE_CLEARANCE_M = 0.3  # PROTOCOL.md: no base closer than this to an obstacle
 BASE_RADIUS_M = 0.45  # a mobile base's footprint radius, so the clearance is from its edge
+ROOM_HALF_M = 4.0  # the 8 × 8 m room (collabot/sim/assets/room.xml)
 
 
 @dataclass(frozen=True)
@@ -70,25 +71,28 @@ def sample_scene(task: TaskConfig, seed: int) -> Scene:
     else:
         obj = sample_table(task.object, rng)
     direction = np.deg2rad(rng.uniform(task.motion.direction_deg.low, task.motion.direction_deg.high))
+    origin = np.array([*task.start.position_m, 0.0])
     offset = task.motion.translate_m * np.array([np.cos(direction), np.sin(direction), 0.0])
-    T_w_end = make_transform(rotation_about_z(np.deg2rad(task.motion.yaw_deg)), offset)
-    path_boxes = tuple(_path_obstacle(k, entry, offset) for k, entry in enumerate(task.obstacles))
-    bases = _sample_base_poses(task, rng, path_boxes)
+    T_w_end = make_transform(rotation_about_z(np.deg2rad(task.motion.yaw_deg)), origin + offset)
+    path_boxes = tuple(_path_obstacle(k, entry, origin, offset) for k, entry in enumerate(task.obstacles))
+    bases = _sample_base_poses(task, rng, origin[:2], path_boxes)
     # drawn last, so tasks without a tilt keep the object, goal and bases they always had
-    T_w_init, support = np.eye(4), ()
+    T_w_init, support = make_transform(np.eye(3), origin), ()
     if task.start.tilt_deg.high > 0:
         tilt = np.deg2rad(rng.uniform(task.start.tilt_deg.low, task.start.tilt_deg.high))
-        T_w_init, support = tilted_start(obj, tilt, task.start)
+        T_tilt, blocks = tilted_start(obj, tilt, task.start)
+        T_w_init = make_transform(T_tilt[:3, :3], T_tilt[:3, 3] + origin)
+        support = tuple(StaticBox(b.name, b.center + origin, b.half_size) for b in blocks)
     return Scene(task.name, seed, obj, T_w_init, T_w_end, bases, task.instruction, task.motion.lift_m,
                  support + path_boxes)
 
 
-def _path_obstacle(index: int, entry: PathObstacle, offset: np.ndarray) -> StaticBox:
-    """The box ``entry`` placed along the straight path from the origin (p_init) to ``offset``."""
+def _path_obstacle(index: int, entry: PathObstacle, origin: np.ndarray, offset: np.ndarray) -> StaticBox:
+    """The box ``entry`` placed along the straight path from ``origin`` (p_init) to ``origin + offset``."""
     direction = offset / np.linalg.norm(offset) if np.linalg.norm(offset) > 0 else np.array([1.0, 0.0, 0.0])
     left = np.array([-direction[1], direction[0], 0.0])
     half = np.array(entry.half_size_m)
-    center = entry.along * offset + entry.lateral_m * left + np.array([0.0, 0.0, half[2]])
+    center = origin + entry.along * offset + entry.lateral_m * left + np.array([0.0, 0.0, half[2]])
     return StaticBox(f"obstacle{index}", center, half)
 
 
@@ -121,10 +125,10 @@ def tilted_start(obj: ObjectModel, tilt: float, start: StartPose) -> tuple[np.nd
     return T_w_init, (StaticBox("support_block", center, half),)
 
 
-def _sample_base_poses(task: TaskConfig, rng: np.random.Generator, obstacles: tuple[StaticBox, ...] = ()
-                       ) -> np.ndarray:
-    """Uniform in the annulus around the object, rejecting bases too close to one another or
-    within ``OBSTACLE_CLEARANCE_M`` of an obstacle box (PROTOCOL.md, 'Robots')."""
+def _sample_base_poses(task: TaskConfig, rng: np.random.Generator, center: np.ndarray,
+                       obstacles: tuple[StaticBox, ...] = ()) -> np.ndarray:
+    """Uniform in the annulus around the object at ``center``, rejecting bases too close to one
+    another or within ``OBSTACLE_CLEARANCE_M`` of an obstacle box or a wall (PROTOCOL.md, 'Robots')."""
     placement = task.placement
     poses: list[np.ndarray] = []
     for _ in range(1000):
@@ -133,9 +137,10 @@ def _sample_base_poses(task: TaskConfig, rng: np.random.Generator, obstacles: tu
         # uniform in area: radius from the square root of a uniform draw
         r2 = rng.uniform(placement.radius_m.low**2, placement.radius_m.high**2)
         angle = rng.uniform(-np.pi, np.pi)
-        xy = np.sqrt(r2) * np.array([np.cos(angle), np.sin(angle)])
+        xy = center + np.sqrt(r2) * np.array([np.cos(angle), np.sin(angle)])
         yaw = rng.uniform(-np.pi, np.pi)
-        clear = all(_box_distance(xy, box) >= OBSTACLE_CLEARANCE_M + BASE_RADIUS_M for box in obstacles)
+        clear = all(_box_distance(xy, box) >= OBSTACLE_CLEARANCE_M + BASE_RADIUS_M for box in obstacles) \
+            and np.max(np.abs(xy)) <= ROOM_HALF_M - OBSTACLE_CLEARANCE_M - BASE_RADIUS_M
         if clear and all(np.linalg.norm(xy - p[:2]) >= placement.min_base_separation_m for p in poses):
             poses.append(np.array([xy[0], xy[1], yaw]))
     raise StageFailure("planning_stage1", f"could not place {task.num_robots} robots in the annulus")

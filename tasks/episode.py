@@ -26,7 +26,7 @@ from collabot.vlm.providers import ProviderConfig
 from tasks.store import StageCache, load, pass_failure, run_stage, store_root, write_blob
 
 STAGE_VERSIONS = {
-    "scene": "2", "perception": "6", "candidates": "4", "selection": "3", "refine": "3", "motion": "3",
+    "scene": "2", "perception": "6", "candidates": "4", "selection": "3", "refine": "3", "motion": "5",
     "rollout": "1", "result": "4",
 }
 

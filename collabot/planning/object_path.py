@@ -56,6 +56,9 @@ class CarryProblem(NamedTuple):
     T_w_init: np.ndarray
     T_w_end: np.ndarray
     obstacles: tuple[StaticBox, ...] = ()
+    # (M, 2) object-frame floor outline of what is carried (the object and the robots holding it);
+    # None: the object's own outline, grown by ``clearance_m`` for robots anywhere around it
+    carried_outline: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -142,7 +145,7 @@ def plan_object_path_ompl(
         problem = CarryProblem(problem.object, problem.T_w_init, problem.T_w_end, problem.obstacles)
     else:
         problem = CarryProblem(*problem)
-    shape = outline(problem.object.parts)
+    shape = outline(problem.object.parts) if problem.carried_outline is None else problem.carried_outline
     # OMPL checks states resolution_m apart (a radian counting YAW_WEIGHT m): a point of the
     # footprint moves at most max(YAW_WEIGHT, r) * resolution_m from the nearest checked state, so
     # growing the checked footprint by that much keeps the clearance along the continuous path
@@ -178,7 +181,7 @@ def _plan_reduced(checker: FootprintChecker, start: np.ndarray, goal: np.ndarray
     bounds.setLow(-ROOM_HALF)
     bounds.setHigh(ROOM_HALF)
     space.setBounds(bounds)
-    _seed(options.seed)
+    seed_ompl(options.seed)
     setup = og.SimpleSetup(space)
     setup.setStateValidityChecker(lambda s: checker.hit(s.getX(), s.getY(), s.getYaw()) is None)
     a, b = space.allocState(), space.allocState()
@@ -213,7 +216,7 @@ class KeepLevel(ob.Constraint):
 def _plan_constrained(checker: FootprintChecker, start: np.ndarray, goal: np.ndarray, height: float,
                       options: ObjectPathOptions) -> np.ndarray:
     """(K, 3) (x, y, yaw) vertices of a path in the projected keep-level space, simplified."""
-    yaw_goal = start[2] + _wrap(goal[2] - start[2])  # a RealVector yaw does not wrap: turn the short way
+    yaw_goal = start[2] + wrap_angle(goal[2] - start[2])  # a RealVector yaw does not wrap: turn the short way
     ambient = ob.RealVectorStateSpace(6)
     bounds = ob.RealVectorBounds(6)
     limits = [(-ROOM_HALF, ROOM_HALF)] * 2 + [(height - 0.5, height + 0.5), (-1.0, 1.0), (-1.0, 1.0),
@@ -225,7 +228,7 @@ def _plan_constrained(checker: FootprintChecker, start: np.ndarray, goal: np.nda
     constraint = KeepLevel(height)
     space = ob.ProjectedStateSpace(ambient, constraint)
     space.setDelta(options.resolution_m)  # geodesic step, and so the spacing of collision checks
-    _seed(options.seed)
+    seed_ompl(options.seed)
     info = ob.ConstrainedSpaceInformation(space)
     setup = og.SimpleSetup(info)
     setup.setStateValidityChecker(lambda s: checker.hit(s[0], s[1], s[5]) is None)
@@ -264,7 +267,7 @@ def _solve(setup: og.SimpleSetup, info: ob.SpaceInformation, start: ob.State, go
 def _waypoints(states: np.ndarray, heights: tuple[float, float], step: float) -> np.ndarray:
     """(K, 4, 4) level poses every ``step`` along the (M, 3) polyline, z blended from start to goal height."""
     states = states.copy()
-    states[:, 2] = states[0, 2] + np.concatenate([[0.0], np.cumsum(_wrap(np.diff(states[:, 2])))])
+    states[:, 2] = states[0, 2] + np.concatenate([[0.0], np.cumsum(wrap_angle(np.diff(states[:, 2])))])
     arc = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(states[:, :2], axis=0), axis=1)
                                            + YAW_WEIGHT * np.abs(np.diff(states[:, 2])))])
     count = max(int(arc[-1] / step), 1)
@@ -278,7 +281,7 @@ def _waypoints(states: np.ndarray, heights: tuple[float, float], step: float) ->
     return np.array(poses)
 
 
-def _seed(seed: int) -> None:
+def seed_ompl(seed: int) -> None:
     """Reset OMPL's seed generator, so the RNGs of the planner and samplers built next repeat.
 
     OMPL logs an error when reseeding after its first RNG exists (it cannot reseed those), but
@@ -290,5 +293,5 @@ def _seed(seed: int) -> None:
     ou.setLogLevel(level)
 
 
-def _wrap(angle: np.ndarray | float) -> np.ndarray | float:
+def wrap_angle(angle: np.ndarray | float) -> np.ndarray | float:
     return (np.asarray(angle) + np.pi) % (2 * np.pi) - np.pi

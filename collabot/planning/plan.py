@@ -10,17 +10,23 @@ import numpy as np
 
 from collabot.config import PlanningOptions
 from collabot.errors import StageFailure
-from collabot.planning.approach import cartesian_approach, object_footprint, plan_base_route
+from collabot.geometry import invert_transform
+from collabot.planning.approach import OTHER_ROBOT_RADIUS, cartesian_approach, object_footprint, plan_base_route
+from collabot.planning.base_route import FloorObstacles
 from collabot.planning.carry import ObjectPath, closed_chain_error, follow_object_path, plan_object_path
 from collabot.planning.context import PlanningContext
+from collabot.planning.footprint import convex_hull, outline
 from collabot.planning.grasp_ik import GraspConfiguration
 from collabot.planning.ik import solve_ik
-from collabot.planning.object_path import CarryProblem, ObjectPathOptions, plan_object_path_ompl
+from collabot.planning.neo import track_object_path
+from collabot.planning.object_path import CarryProblem, ObjectPathOptions, move_length, plan_object_path_ompl
+from collabot.planning.stage1 import Stage1Options, plan_arm_path_ompl, plan_base_path_ompl
 from collabot.planning.timing import JointLimits, builder_phase, time_shared_path
 from collabot.planning.trajectory import MIN_JERK_PEAK, JointTrajectory, TrajectoryBuilder
 from collabot.scene import Scene, StaticBox
 
-ARM_CHECK_SAMPLES = 12
+BASE_FOOTPRINT_RADIUS_M = 0.45  # the mobile base's footprint, round its yaw pivot
+NEO_STEP_S = 0.05  # [s] QP step per object waypoint (2 cm apart: 0.4 m/s, inside the joint limits)
 
 
 @dataclass(frozen=True)
@@ -32,6 +38,7 @@ class Plan:
         closed_chain_position_error: largest planned gripper-to-gripper drift [m] while carrying.
         closed_chain_rotation_error: the same for orientation [rad].
         stage1_s / stage2_s: planning wall time [s] of the approach and of the carry.
+        object_path_length_m: the planned carry's length (metres plus 0.5 m per radian turned).
     """
 
     trajectory: JointTrajectory
@@ -39,6 +46,7 @@ class Plan:
     closed_chain_rotation_error: float
     stage1_s: float
     stage2_s: float
+    object_path_length_m: float = float("nan")
 
 
 def plan_motion(
@@ -56,7 +64,7 @@ def plan_motion(
     # the paper's sequential order first; if a parked robot blocks a route, the next order
     for order in itertools.permutations(range(len(configs))):
         try:
-            builder, aligned = _plan_stage1(ctx, scene, configs, order)
+            builder, aligned = _plan_stage1(ctx, scene, configs, order, options)
             break
         except StageFailure as failure:
             if failure.category != "planning_stage1":
@@ -74,7 +82,7 @@ def plan_motion(
     builder.add_hold("settle", 0.5)
     q = builder.q_last.copy()
     path, carried = _plan_carry(ctx, scene, aligned, q, options)
-    limits = [JointLimits.for_robot(kin) for kin in ctx.robots]
+    limits = [JointLimits.for_robot(kin, options.carry_acceleration_scale) for kin in ctx.robots]
     for name, poses, segment in zip(("lift", "move", "lower"), (path.lift, path.move, path.lower), carried,
                                     strict=True):
         minimum = _object_duration(poses, options)
@@ -89,7 +97,7 @@ def plan_motion(
     builder.add_path("retreat", _retreat(ctx, aligned, q, scene.T_w_end, options.pregrasp_offset_m))
     builder.add_hold("final", settle_s)
     stage2 = time.perf_counter() - started
-    return Plan(builder.build(), position_error, rotation_error, stage1, stage2)
+    return Plan(builder.build(), position_error, rotation_error, stage1, stage2, move_length(path.move))
 
 
 def _plan_carry(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration], q: np.ndarray,
@@ -102,12 +110,12 @@ def _plan_carry(ctx: PlanningContext, scene: Scene, configs: list[GraspConfigura
     """
     blocked: list[StaticBox] = []
     for attempt in range(options.stage2_replans + 1):
-        path = _object_path(scene, options, tuple(blocked))
-        q_segment, carried = q.copy(), []
+        path = _object_path(ctx, scene, configs, options, tuple(blocked))
+        q_segment, carried, T_prev = q.copy(), [], scene.T_w_init
         try:
             for poses in (path.lift, path.move, path.lower):
-                carried.append(follow_object_path(ctx, configs, q_segment, poses))
-                q_segment = carried[-1][-1].copy()
+                carried.append(_follow(ctx, configs, q_segment, T_prev, poses, options.follower))
+                q_segment, T_prev = carried[-1][-1].copy(), poses[-1]
         except StageFailure as failure:
             if failure.pose is None or options.object_path != "ompl" or attempt == options.stage2_replans:
                 raise
@@ -118,37 +126,88 @@ def _plan_carry(ctx: PlanningContext, scene: Scene, configs: list[GraspConfigura
     raise AssertionError("unreachable: the last attempt returns or raises")
 
 
-def _object_path(scene: Scene, options: PlanningOptions, blocked: tuple[StaticBox, ...]) -> ObjectPath:
+def _follow(ctx: PlanningContext, configs: list[GraspConfiguration], q: np.ndarray, T_prev: np.ndarray,
+            poses: np.ndarray, follower: str) -> np.ndarray:
+    """(K, N, n) joints holding every grip site on the object along (K, 4, 4) ``poses``.
+
+    Raises:
+        StageFailure: ``planning_stage2`` with the object pose where a robot could not follow.
+    """
+    if follower == "ik":
+        return follow_object_path(ctx, configs, q, poses)
+    references = np.concatenate([T_prev[None], poses])
+    path, info = track_object_path(ctx, configs, q, references, NEO_STEP_S)
+    if info.blocked:
+        k = info.blocked[0]
+        raise StageFailure("planning_stage2", f"a robot cannot follow the object at waypoint {k} (QP slack)",
+                           pose=references[k])
+    for k, (q_k, T_w_o) in enumerate(zip(path[1:], poses, strict=True)):
+        hits = ctx.collisions(q_k, T_w_o, grasping=True)
+        if hits:
+            raise StageFailure("planning_stage2", f"collision at object waypoint {k}: {hits[0]}", pose=T_w_o)
+    return path[1:]
+
+
+def _object_path(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration], options: PlanningOptions,
+                 blocked: tuple[StaticBox, ...]) -> ObjectPath:
     """OMPL's level carry around the scene's boxes (and the poses marked collision-prone), or the
     straight line. A tilted start is not level: it always takes the direct path (bringing it
     upright in place needs no detour)."""
     level = abs(scene.T_w_init[2, 2] - 1.0) < 1e-6
     if options.object_path == "straight" or not level:
         return plan_object_path(scene.T_w_init, scene.T_w_end, scene.lift_m, options.waypoint_step_m)
-    problem = CarryProblem(scene.object, scene.T_w_init, scene.T_w_end, scene.obstacles + blocked)
+    problem = CarryProblem(scene.object, scene.T_w_init, scene.T_w_end, scene.obstacles + blocked,
+                           carried_outline=_carried_outline(ctx, scene, configs))
     return plan_object_path_ompl(problem, scene.lift_m, ObjectPathOptions(
         clearance_m=options.object_clearance_m, step_m=options.waypoint_step_m, time_budget_s=options.stage2_budget_s,
-        seed=scene.seed % (2**31)))
+        iterations=options.stage2_iterations, seed=scene.seed % (2**31)))
+
+
+def _carried_outline(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration]) -> np.ndarray:
+    """(M, 2) object-frame hull of the object and of every robot's base disc at its grasp configuration.
+
+    The robots keep their places around the object while carrying (the closed chain), so this is
+    the formation's floor outline; the object-path planner only adds its clearance to it.
+    """
+    T_o_w = invert_transform(scene.T_w_init)
+    angles = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
+    disc = BASE_FOOTPRINT_RADIUS_M * np.column_stack([np.cos(angles), np.sin(angles)])
+    points = [outline(scene.object.parts)]
+    for c in configs:
+        pivot_w = ctx.pivot_world(c.robot, c.q_grasp[:3])
+        pivot_o = (T_o_w[:3, :3] @ np.r_[pivot_w, 0.0] + T_o_w[:3, 3])[:2]
+        points.append(pivot_o + disc)
+    return convex_hull(np.concatenate(points))
 
 
 def _plan_stage1(
-    ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration], order: tuple[int, ...]
+    ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration], order: tuple[int, ...],
+    options: PlanningOptions,
 ) -> tuple[TrajectoryBuilder, list[GraspConfiguration]]:
-    """Approach of every robot in ``order``: base route, arm to the pre-grasp, straight reach."""
+    """Approach of every robot in ``order``: base route (A* or OMPL RRT*), the arm to the pre-grasp
+    (straight in joint space when free, else OMPL RRTConnect), straight reach."""
+    stage1 = Stage1Options(time_budget_s=options.stage1_budget_s, seed=scene.seed % (2**31))
     builder = TrajectoryBuilder(q_start=ctx.q_home.copy(), grip_start=np.zeros(len(configs)))
-    footprint = object_footprint(scene.object.parts, scene.T_w_init)
+    # the bases drive round the object and the scene's fixed boxes alike
+    boxes = [[b.center[0], b.center[1], b.half_size[0], b.half_size[1], 0.0] for b in scene.obstacles]
+    footprint = np.concatenate([object_footprint(scene.object.parts, scene.T_w_init), np.reshape(boxes, (-1, 5))])
     aligned = list(configs)
     for index in order:
         c = configs[index]
         others = np.array([ctx.pivot_world(j, builder.q_last[j][:3]) for j in range(len(configs)) if j != c.robot])
         q_start = builder.q_last[c.robot][:3]
         c = _align_yaw(c, q_start[2])
-        route = plan_base_route(ctx, c.robot, q_start, c.q_pregrasp[:3], others, footprint)
+        if options.stage1_base == "ompl":
+            floor = FloorObstacles(footprint, np.column_stack([others.reshape(-1, 2),
+                                                               np.full(len(others), OTHER_ROBOT_RADIUS)]))
+            route = plan_base_path_ompl(ctx, c.robot, q_start, c.q_pregrasp[:3], floor, stage1)
+        else:
+            route = plan_base_route(ctx, c.robot, q_start, c.q_pregrasp[:3], others, footprint)
         aligned[index] = c
         waypoints = np.repeat(builder.q_last[None], len(route), axis=0)
         waypoints[:, c.robot, :3] = route
         builder.add_path(f"base_{c.robot}", waypoints)
-        arm_path = _checked_joint_path(ctx, scene, builder.q_last, c.robot, c.q_pregrasp)
+        arm_path = plan_arm_path_ompl(ctx, builder.q_last, c.robot, c.q_pregrasp, scene.T_w_init, stage1)
         builder.add_path(f"arm_{c.robot}", arm_path)
         approach = cartesian_approach(ctx, c)
         waypoints = np.repeat(builder.q_last[None], len(approach), axis=0)
@@ -164,19 +223,6 @@ def _align_yaw(config: GraspConfiguration, start_yaw: float) -> GraspConfigurati
     shift[2] = 2 * np.pi * turns
     return GraspConfiguration(config.robot, config.label, config.q_grasp + shift, config.q_pregrasp + shift,
                               config.T_w_site, config.T_o_site, config.limit_margin)
-
-
-def _checked_joint_path(
-    ctx: PlanningContext, scene: Scene, q_all: np.ndarray, robot: int, q_goal: np.ndarray
-) -> np.ndarray:
-    """Straight joint-space move of one robot, collision-checked at evenly spaced samples."""
-    waypoints = np.repeat(q_all[None], ARM_CHECK_SAMPLES, axis=0)
-    for k, s in enumerate(np.linspace(0.0, 1.0, ARM_CHECK_SAMPLES + 1)[1:]):
-        waypoints[k, robot] = (1 - s) * q_all[robot] + s * q_goal
-        hits = ctx.collisions(waypoints[k], scene.T_w_init, grasping=False)
-        if hits:
-            raise StageFailure("planning_stage1", f"robot {robot}: arm move to the pre-grasp collides ({hits[0]})")
-    return waypoints
 
 
 def _object_duration(poses: np.ndarray, options: PlanningOptions) -> float:

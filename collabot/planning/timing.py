@@ -55,11 +55,15 @@ class JointLimits:
     jerk: np.ndarray
 
     @classmethod
-    def for_robot(cls, kin: RobotKinematics) -> JointLimits:
-        """Carry limits of one robot's planning joints: base x, y, yaw, then every arm joint."""
+    def for_robot(cls, kin: RobotKinematics, acceleration_scale: float = 1.0) -> JointLimits:
+        """Carry limits of one robot's planning joints: base x, y, yaw, then every arm joint.
+
+        ``acceleration_scale`` scales the acceleration (and jerk) limits: while a grasped object is
+        carried, friction in the grippers, not the motors, bounds how hard the robots may accelerate.
+        """
         rows = [BASE_LINEAR_LIMITS, BASE_LINEAR_LIMITS, BASE_YAW_LIMITS] + [ARM_LIMITS] * (kin.num_joints - 3)
         velocity, acceleration, jerk = np.array(rows, dtype=float).T
-        return cls(velocity, acceleration, jerk)
+        return cls(velocity, acceleration_scale * acceleration, acceleration_scale * jerk)
 
     @classmethod
     def stack(cls, limits: Sequence[JointLimits]) -> JointLimits:
