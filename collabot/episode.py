@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -62,12 +62,16 @@ FLAT_TOP_CATEGORIES = frozenset({"table", "desk", "bench", "chair", "stool"})
 @dataclass(frozen=True)
 class PlannedMotion:
     """IK and planning output: grasp configurations, the timed plan, wall times [s] of building the
-    planning model and of the IK."""
+    planning model and of the IK, and the grasp set planned with (the selection's first, or the
+    next-best one that could be planned after ``grasp_sets_tried - 1`` failures)."""
 
     configs: tuple[GraspConfiguration, ...]
     plan: Plan
     ik_s: float
     model_s: float
+    labels: tuple[int, ...] = ()
+    grasps: tuple[GraspPose, ...] = ()
+    grasp_sets_tried: int = 1
 
 
 def make_env(scene: Scene, robot: RobotSpecConfig, sim: SimOptions) -> CollaborativeCarryEnv:
@@ -194,19 +198,39 @@ def refine(scene: Scene, cloud: PointCloud, com_o: np.ndarray, candidates: list[
 
 
 def plan(scene: Scene, grasps: list[GraspPose], selection: Selection, robot: RobotSpecConfig,
-         planning: PlanningOptions, sim: SimOptions) -> PlannedMotion:
-    """Multi-robot IK, stage 1 and stage 2 on the simulated model."""
+         planning: PlanningOptions, sim: SimOptions,
+         refine_labels: Callable[[tuple[int, ...]], list[GraspPose]] | None = None) -> PlannedMotion:
+    """Multi-robot IK, stage 1 and stage 2 on the simulated model.
+
+    When the chosen set has no IK solution or no carry, the selection's next-best sets are tried
+    in order (``refine_labels`` turns labels into refined grasps); the first failure is raised if
+    none can be planned.
+    """
     started = time.perf_counter()
     ctx = PlanningContext.from_env(make_env(scene, robot, sim))
     model_s = time.perf_counter() - started
-    started = time.perf_counter()
-    payload = scene.object.mass * 9.81 / scene.num_robots
-    configs = solve_grasp_configurations(ctx, grasps, selection.labels, scene.T_w_init, robot.base_standoff_m,
-                                         planning.pregrasp_offset_m, planning.ik_restarts,
-                                         payload_n=payload, max_torque_fraction=robot.max_torque_fraction)
-    ik_s = time.perf_counter() - started
-    motion_plan = plan_motion(ctx, scene, configs, planning, sim.grip_close_s, sim.settle_s)
-    return PlannedMotion(tuple(configs), motion_plan, ik_s, model_s)
+    attempts: list[tuple[tuple[int, ...], list[GraspPose] | None]] = [(selection.labels, grasps)]
+    if refine_labels is not None:
+        attempts += [(labels, None) for labels in selection.alternatives]
+    first: StageFailure | None = None
+    ik_s = 0.0
+    for tried, (labels, chosen) in enumerate(attempts, start=1):
+        try:
+            chosen = chosen if chosen is not None else refine_labels(labels)
+            started = time.perf_counter()
+            configs = solve_grasp_configurations(ctx, chosen, labels, scene.T_w_init, robot.base_standoff_m,
+                                                 planning.pregrasp_offset_m, planning.ik_restarts,
+                                                 payload_n=scene.object.mass * 9.81 / scene.num_robots,
+                                                 max_torque_fraction=robot.max_torque_fraction)
+            ik_s += time.perf_counter() - started
+            motion_plan = plan_motion(ctx, scene, configs, planning, sim.grip_close_s, sim.settle_s)
+        except StageFailure as failure:
+            if failure.category not in ("ik_infeasible", "planning_stage2"):
+                raise
+            first = first or failure
+            continue
+        return PlannedMotion(tuple(configs), motion_plan, ik_s, model_s, tuple(labels), tuple(chosen), tried)
+    raise first
 
 
 def simulate(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: SimOptions,
@@ -252,7 +276,9 @@ def run_episode(
         partial["selected_labels"] = " ".join(map(str, selection.labels))
         grasps = timed("refine", refine, scene, cloud, com_o, candidates, selection, stages.grasping)
         partial["grasps"] = grasps
-        motion = timed("plan", plan, scene, grasps, selection, task.robot, stages.planning, stages.sim)
+        motion = timed("plan", plan, scene, grasps, selection, task.robot, stages.planning, stages.sim,
+                       lambda labels: refine(scene, cloud, com_o, candidates, replace(selection, labels=labels),
+                                             stages.grasping))
         record = timed("rollout", simulate, scene, motion, task.robot, stages.sim, video)
     except StageFailure as failure:
         timings.pop("plan", None)
@@ -267,7 +293,10 @@ def summarize(
     num_candidates: int = 0, selected_labels: str = "", perception: Perception | None = None,
     grasps: list[GraspPose] | None = None, numbered_image: str = "",
 ) -> EpisodeResult:
-    """Assemble the EpisodeResult from whatever stages ran."""
+    """Assemble the EpisodeResult from whatever stages ran (the grasp set planned with, when the
+    planner fell back on a next-best one)."""
+    if motion is not None and motion.grasps:
+        grasps, selected_labels = list(motion.grasps), " ".join(map(str, motion.labels))
     source = stages.perception.source
     common = dict(
         task=task.name, episode=episode, seed=scene.seed, object_id=scene.object.id,
@@ -307,5 +336,6 @@ def summarize(
         max_slip_m=record.max_slip_m, max_tilt_deg=record.max_tilt_deg, lift_height_m=record.lift_height_m,
         chain_drift_m=record.chain_position_drift_m, chain_drift_deg=record.chain_rotation_drift_deg,
         planned_chain_error_m=motion.plan.closed_chain_position_error,
+        object_path_length_m=motion.plan.object_path_length_m, grasp_sets_tried=motion.grasp_sets_tried,
         max_contact_force_n=record.max_contact_force_n, sim_time_s=record.sim_time_s, timings=timings, **common,
     )

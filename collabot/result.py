@@ -58,6 +58,8 @@ class EpisodeResult:
     chain_drift_m: float = float("nan")
     chain_drift_deg: float = float("nan")
     planned_chain_error_m: float = float("nan")
+    object_path_length_m: float = float("nan")  # the planned carry (metres plus 0.5 m per radian turned)
+    grasp_sets_tried: int = 0  # 1: the selection's set was planned; more: next-best sets were needed
     max_contact_force_n: float = float("nan")
     sim_time_s: float = float("nan")
     timings: dict[str, float] = field(default_factory=dict)

@@ -54,7 +54,7 @@ def _episode(call: StateCounter, task: TaskConfig, config: ExperimentConfig, see
     paths["refine"] = call(refine_grasps, paths["scene"], paths["perception"], paths["candidates"],
                            paths["selection"], stages.grasping)
     paths["motion"] = call(plan_motion, paths["scene"], paths["refine"], paths["selection"], task.robot,
-                           stages.planning, stages.sim)
+                           stages.planning, stages.sim, paths["perception"], paths["candidates"], stages.grasping)
     paths["rollout"] = call(rollout_episode, paths["scene"], paths["motion"], task.robot, stages.sim)
     return call(summarize_episode, task, stages, index, paths)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 from prefect import task
@@ -26,7 +27,7 @@ from collabot.vlm.providers import ProviderConfig
 from tasks.store import StageCache, load, pass_failure, run_stage, store_root, write_blob
 
 STAGE_VERSIONS = {
-    "scene": "2", "perception": "6", "candidates": "4", "selection": "3", "refine": "3", "motion": "5",
+    "scene": "2", "perception": "6", "candidates": "4", "selection": "4", "refine": "3", "motion": "6",
     "rollout": "1", "result": "4",
 }
 
@@ -107,12 +108,21 @@ def refine_grasps(scene_path: str, cloud_path: str, candidates_path: str, select
 
 @_stage_task("motion", "plan-motion")
 def plan_motion(scene_path: str, grasps_path: str, selection_path: str, robot: RobotSpecConfig,
-                planning: PlanningOptions, sim: SimOptions) -> str:
-    """Multi-robot IK, stage 1 and stage 2."""
+                planning: PlanningOptions, sim: SimOptions, cloud_path: str, candidates_path: str,
+                grasping: GraspOptions) -> str:
+    """Multi-robot IK, stage 1 and stage 2 (falling back on the selection's next-best grasp sets,
+    refined from the same cloud and candidates)."""
     scene, grasps, selection = load(scene_path, Scene), load(grasps_path, list[GraspPose]), load(
         selection_path, Selection)
-    return pass_failure("motion", scene, grasps, selection) or run_stage(
-        "motion", lambda: episode.plan(scene.value, grasps.value, selection.value, robot, planning, sim))
+    perception, candidates = load(cloud_path, episode.Perception), load(candidates_path, list[Candidate])
+
+    def refine_labels(labels: tuple[int, ...]) -> list[GraspPose]:
+        return episode.refine(scene.value, perception.value.cloud, perception.value.center_of_mass_o,
+                              candidates.value, replace(selection.value, labels=labels), grasping)
+
+    return pass_failure("motion", scene, grasps, selection, perception, candidates) or run_stage(
+        "motion", lambda: episode.plan(scene.value, grasps.value, selection.value, robot, planning, sim,
+                                       refine_labels))
 
 
 @_stage_task("rollout", "rollout-episode")

@@ -157,3 +157,21 @@ def test_a_gripper_inside_the_object_collides_with_its_cloud(scene, cloud):
                            np.array([0.0, 0.0, top]))
     local = (cloud.points - T_w_g[:3, 3]) @ T_w_g[:3, :3]
     assert ROBOTIQ_2F85.collides(local)
+
+
+@pytest.mark.parametrize("name", ["geometric", "optimal", "random"])
+def test_selections_carry_distinct_next_best_sets_for_the_planner(name, scene, candidates):
+    from collabot.grasping.metrics import evaluate_grasps
+    from collabot.grasping.selectors import geometric_score
+
+    com = scene.object.center_of_mass
+    selection = select_grasps(name, candidates, 2, com, np.random.default_rng(0))
+    sets = [selection.labels, *selection.alternatives]
+    assert len(selection.alternatives) == 2 and len(set(sets)) == 3
+    by_label = {c.label: c for c in candidates}
+    if name == "geometric":
+        scores = [geometric_score([by_label[k] for k in labels], com) for labels in sets]
+        assert scores == sorted(scores, reverse=True)
+    if name == "optimal":
+        forces = [evaluate_grasps([by_label[k].grasp for k in labels], com, 1.0, 0.5).f_max for labels in sets]
+        assert forces == sorted(forces)

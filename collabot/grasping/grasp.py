@@ -62,3 +62,6 @@ class Selection:
     raw_response: str
     parse_status: str
     score: float
+    # the next-best label sets, best first (selectors that rank; empty for a VLM): what the planner
+    # tries when the chosen set has no IK solution or no carry
+    alternatives: tuple[tuple[int, ...], ...] = ()

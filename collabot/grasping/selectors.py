@@ -23,6 +23,7 @@ SELECTORS: dict[str, Selector] = {}
 
 STABLE_MARGIN = 0.15  # [m] edge margin beyond which a rim grasp counts as fully stable
 COM_WEIGHT = 10.0  # score lost per metre the centre of mass lies outside the grasp hull
+ALTERNATIVES = 2  # next-best label sets a selection carries for the planner to fall back on
 
 
 def register(name: str) -> Callable[[Selector], Selector]:
@@ -117,9 +118,11 @@ def select_geometric(
     candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float
 ) -> Selection:
     """Exhaustive search over label sets for the best ``geometric_score`` (ties: lowest labels)."""
-    best = max(itertools.combinations(candidates, num_robots), key=lambda s: geometric_score(s, com_o))
+    ranked = sorted(itertools.combinations(candidates, num_robots), key=lambda s: -geometric_score(s, com_o))
+    best = ranked[0]
     labels = tuple(c.label for c in best)
-    return Selection(labels, "geometric", f"labels {list(labels)}", "ok", geometric_score(best, com_o))
+    return Selection(labels, "geometric", f"labels {list(labels)}", "ok", geometric_score(best, com_o),
+                     _labels(ranked[1:1 + ALTERNATIVES]))
 
 
 @register("random")
@@ -130,7 +133,10 @@ def select_random(
     picks = rng.choice(len(candidates), size=num_robots, replace=False)
     chosen = [candidates[int(i)] for i in sorted(picks)]
     labels = tuple(c.label for c in chosen)
-    return Selection(labels, "random", f"labels {list(labels)}", "ok", geometric_score(chosen, com_o))
+    others = [s for s in itertools.combinations(candidates, num_robots) if tuple(c.label for c in s) != labels]
+    order = rng.permutation(len(others))[:ALTERNATIVES]
+    return Selection(labels, "random", f"labels {list(labels)}", "ok", geometric_score(chosen, com_o),
+                     _labels([others[int(i)] for i in order]))
 
 
 @register("optimal")
@@ -145,12 +151,19 @@ def select_optimal(
     Raises:
         StageFailure: ``local_grasp`` when no N-subset can hold the object.
     """
-    best, best_f = None, np.inf
+    feasible = []
     for subset in itertools.combinations(candidates, num_robots):
         f_max = evaluate_grasps([c.grasp for c in subset], com_o, 1.0, friction).f_max
-        if np.isfinite(f_max) and f_max < best_f:
-            best, best_f = subset, f_max
-    if best is None:
+        if np.isfinite(f_max):
+            feasible.append((f_max, subset))
+    if not feasible:
         raise StageFailure("local_grasp", f"no {num_robots} of the {len(candidates)} candidates can hold the object")
+    feasible.sort(key=lambda item: item[0])  # stable: ties keep enumeration order
+    best_f, best = feasible[0]
     labels = tuple(c.label for c in best)
-    return Selection(labels, "optimal", f"labels {list(labels)}", "ok", -float(best_f))
+    return Selection(labels, "optimal", f"labels {list(labels)}", "ok", -float(best_f),
+                     _labels([subset for _, subset in feasible[1:1 + ALTERNATIVES]]))
+
+
+def _labels(sets: Sequence[Sequence[Candidate]]) -> tuple[tuple[int, ...], ...]:
+    return tuple(tuple(c.label for c in subset) for subset in sets)

@@ -18,7 +18,7 @@ from collabot.planning.context import PlanningContext
 from collabot.planning.footprint import convex_hull, outline
 from collabot.planning.grasp_ik import GraspConfiguration
 from collabot.planning.ik import solve_ik
-from collabot.planning.neo import track_object_path
+from collabot.planning.neo import timed_object_poses, track_object_path
 from collabot.planning.object_path import CarryProblem, ObjectPathOptions, move_length, plan_object_path_ompl
 from collabot.planning.stage1 import Stage1Options, plan_arm_path_ompl, plan_base_path_ompl
 from collabot.planning.timing import JointLimits, builder_phase, time_shared_path
@@ -26,7 +26,8 @@ from collabot.planning.trajectory import MIN_JERK_PEAK, JointTrajectory, Traject
 from collabot.scene import Scene, StaticBox
 
 BASE_FOOTPRINT_RADIUS_M = 0.45  # the mobile base's footprint, round its yaw pivot
-NEO_STEP_S = 0.05  # [s] QP step per object waypoint (2 cm apart: 0.4 m/s, inside the joint limits)
+NEO_STEP_S = 0.05  # [s] the closed-chain QP's control step
+NEO_SPEED_MPS, NEO_YAW_RATE_DPS = 0.1, 10.0  # reference speed of the object while the QP follows it
 
 
 @dataclass(frozen=True)
@@ -135,17 +136,22 @@ def _follow(ctx: PlanningContext, configs: list[GraspConfiguration], q: np.ndarr
     """
     if follower == "ik":
         return follow_object_path(ctx, configs, q, poses)
-    references = np.concatenate([T_prev[None], poses])
+    # one reference per control step at a speed the joints can follow; the result is read back
+    # at the waypoints, which the timing stage then times
+    references = timed_object_poses(np.concatenate([T_prev[None], poses]), NEO_STEP_S, NEO_SPEED_MPS,
+                                    np.deg2rad(NEO_YAW_RATE_DPS))
     path, info = track_object_path(ctx, configs, q, references, NEO_STEP_S)
     if info.blocked:
         k = info.blocked[0]
-        raise StageFailure("planning_stage2", f"a robot cannot follow the object at waypoint {k} (QP slack)",
+        raise StageFailure("planning_stage2", f"a robot cannot follow the object at reference {k} (QP slack)",
                            pose=references[k])
-    for k, (q_k, T_w_o) in enumerate(zip(path[1:], poses, strict=True)):
-        hits = ctx.collisions(q_k, T_w_o, grasping=True)
+    rows = np.round(np.linspace(0, len(references) - 1, len(poses) + 1)[1:]).astype(int)
+    for k, row in enumerate(rows):
+        hits = ctx.collisions(path[row], references[row], grasping=True)
         if hits:
-            raise StageFailure("planning_stage2", f"collision at object waypoint {k}: {hits[0]}", pose=T_w_o)
-    return path[1:]
+            raise StageFailure("planning_stage2", f"collision at object waypoint {k}: {hits[0]}",
+                               pose=references[row])
+    return path[rows]
 
 
 def _object_path(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration], options: PlanningOptions,
