@@ -169,6 +169,9 @@ class PerceptionOptions(StrictModel):
     image_height: Annotated[int, Field(ge=32)] = 240
     fovy_deg: Annotated[float, Field(gt=10, lt=150)] = 60.0  # vertical field of view of the mast cameras
     camera_height_m: Annotated[float, Field(gt=0.2, lt=2.5)] = 1.6  # mast camera mount above the floor
+    # simulator: camera poses as the robots know them; colmap: estimated from the images (robot 0's
+    # pose known, a sweep of frames between the robots, pycolmap features + PnP on depth), for real data
+    camera_poses: Literal["simulator", "colmap"] = "simulator"
     num_points: Annotated[int, Field(ge=100)] = 6000  # mesh source only
     noise_std_m: NonNegativeFloat = 0.002  # mesh source only
 

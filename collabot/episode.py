@@ -301,13 +301,16 @@ def summarize(
     common = dict(
         task=task.name, episode=episode, seed=scene.seed, object_id=scene.object.id,
         object_mass_kg=scene.object.mass, num_robots=scene.num_robots,
-        perception_source=source if source == "mesh" else f"{source}:{stages.perception.segmenter}",
+        perception_source=source if source == "mesh" else
+        f"{source}:{stages.perception.segmenter}:{stages.perception.camera_poses}-poses",
         selector=f"vlm:{stages.selection.provider}" if stages.selection.provider else stages.selection.selector,
         num_candidates=num_candidates, selected_labels=selected_labels,
         numbered_image=numbered_image,
     )
     if perception is not None and perception.report is not None:
         report = perception.report
+        common.update(camera_pose_error_m=report.pose_position_error_m,
+                      camera_pose_error_deg=report.pose_rotation_error_deg)
         common.update(segmentation_iou=float(np.mean(report.iou)), cloud_accuracy_m=report.quality["accuracy_m"],
                       cloud_chamfer_m=report.quality["chamfer_m"], cloud_coverage=report.quality["coverage"],
                       cloud_chamfer_visible_m=report.quality.get("chamfer_visible_m", float("nan")),

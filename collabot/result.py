@@ -46,6 +46,8 @@ class EpisodeResult:
     cloud_chamfer_visible_m: float = float("nan")  # Chamfer against the surface some camera saw
     cloud_coverage_visible: float = float("nan")  # fraction of the seen surface within 1 cm of the cloud
     cloud_points: int = 0
+    camera_pose_error_m: float = float("nan")  # largest camera position error, estimated poses only
+    camera_pose_error_deg: float = float("nan")
     grasp_omega: float = float("nan")  # ω of the executed grasps (true mass and CoM, μ of the grasp stage)
     grasp_msv: float = float("nan")
     grasp_f_max: float = float("nan")  # NaN when the contact-force problem is infeasible

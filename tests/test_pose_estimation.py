@@ -147,3 +147,20 @@ def test_missing_open_vocab_checkpoint_is_one_line_naming_the_path(tmp_path):
     message = str(error.value)
     assert str(checkpoint) in message
     assert "\n" not in message
+
+
+@pytest.mark.slow
+def test_the_pipeline_fuses_with_estimated_camera_poses():
+    """``perception.camera_poses: colmap``: robot 1's pose comes from the images (robot 0's known),
+    its error is recorded, and the fused cloud is as accurate as with the simulator's poses."""
+    from collabot.config import PerceptionOptions, StageOptions, load_task
+    from collabot.episode import perceive
+    from collabot.scene import sample_scene
+
+    task = load_task(Path(__file__).resolve().parents[1] / "configs/tasks/table2.yaml")
+    scene = sample_scene(task, 3)
+    sim = StageOptions().sim
+    estimated = perceive(scene, task.robot, PerceptionOptions(camera_poses="colmap"), sim).report
+    known = perceive(scene, task.robot, PerceptionOptions(), sim).report
+    assert estimated.pose_position_error_m < 0.05 and estimated.pose_rotation_error_deg < 2.0
+    assert abs(estimated.quality["chamfer_visible_m"] - known.quality["chamfer_visible_m"]) < 0.002

@@ -13,6 +13,9 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+MAST_HEIGHT = 1.6  # [m] default camera height on a robot's mast
+LOOK_AT_HEIGHT = 0.4  # [m] above p_init the cameras aim at: the middle of a table-sized object
+
 
 @dataclass(frozen=True)
 class CameraIntrinsics:

@@ -8,15 +8,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from collabot.config import PerceptionOptions
-from collabot.perception.camera import CameraView, SceneRenderer, look_at
+from collabot.perception.camera import LOOK_AT_HEIGHT, MAST_HEIGHT, CameraView, SceneRenderer, look_at
 from collabot.perception.cloud import PointCloud
+from collabot.perception.extra_views import localize_robot_views
 from collabot.perception.fuse import cloud_quality, fuse_views, visible_surface
 from collabot.perception.open_vocab import clipseg_segmenter
+from collabot.perception.pose_estimation import pose_errors
 from collabot.perception.segment import geometric_segment, mask_iou, oracle_segmenter
 from collabot.sim.env import CollaborativeCarryEnv
-
-MAST_HEIGHT = 1.6  # [m] camera height on the base's mast
-LOOK_AT_HEIGHT = 0.4  # [m] above p_init: the middle of a table-sized object
 
 
 @dataclass(frozen=True)
@@ -28,6 +27,9 @@ class PerceptionReport:
     fuse_s: float
     iou: tuple[float, ...]
     quality: dict[str, float]
+    # with estimated camera poses: the largest position [m] and rotation [deg] error over the views
+    pose_position_error_m: float = float("nan")
+    pose_rotation_error_deg: float = float("nan")
 
 
 def capture_robot_views(env: CollaborativeCarryEnv, target: np.ndarray, width: int, height: int,
@@ -55,6 +57,12 @@ def perceive_from_cameras(
     started = time.perf_counter()
     views = capture_robot_views(env, T_w_init[:3, 3], options.image_width, options.image_height, options.fovy_deg,
                                 options.camera_height_m)
+    pose_error = (float("nan"), float("nan"))
+    if options.camera_poses == "colmap":
+        truth_poses = {view.view_id: view.T_w_c for view in views}
+        views, _ = localize_robot_views(env, views, T_w_init[:3, 3], options.camera_height_m)
+        positions, angles = pose_errors([v.T_w_c for v in views], [truth_poses[v.view_id] for v in views])
+        pose_error = (float(np.max(positions)), float(np.max(angles)))
     captured = time.perf_counter()
     object_geoms = {g for g in range(env.mj_model.ngeom) if env.mj_model.geom_bodyid[g] == env.object_body_id}
     truth = oracle_segmenter(object_geoms)
@@ -70,5 +78,5 @@ def perceive_from_cameras(
     fused = time.perf_counter()
     iou = tuple(mask_iou(mask, truth(view, category)) for view, mask in zip(views, masks, strict=True))
     quality = cloud_quality(cloud, surface, visible=visible_surface(surface, views))
-    report = PerceptionReport(captured - started, segmented - captured, fused - segmented, iou, quality)
+    report = PerceptionReport(captured - started, segmented - captured, fused - segmented, iou, quality, *pose_error)
     return cloud, report, views

@@ -17,8 +17,7 @@ from itertools import pairwise
 
 import numpy as np
 
-from collabot.perception.camera import CameraView, SceneRenderer, look_at
-from collabot.perception.capture import LOOK_AT_HEIGHT, MAST_HEIGHT
+from collabot.perception.camera import LOOK_AT_HEIGHT, MAST_HEIGHT, CameraView, SceneRenderer, look_at
 from collabot.perception.pose_estimation import (
     PoseEstimate,
     PoseEstimationOptions,
