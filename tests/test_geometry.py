@@ -50,3 +50,17 @@ def test_angles():
 def test_quaternion_is_wxyz():
     q = quat_wxyz_from_matrix(rotation_about_z(np.pi / 2))
     np.testing.assert_allclose(q, [np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)], atol=1e-12)
+
+
+def test_rotation_vector_matches_scipy_including_near_pi_and_identity():
+    from scipy.spatial.transform import Rotation
+
+    from collabot.geometry import rotation_vector
+
+    rng = np.random.default_rng(0)
+    for angle in [*rng.uniform(0.0, np.pi, 200), 0.0, 1e-8, np.pi - 1e-6, np.pi]:
+        axis = rng.normal(size=3)
+        vector = angle * axis / np.linalg.norm(axis)
+        got = rotation_vector(Rotation.from_rotvec(vector).as_matrix())
+        # at exactly π the axis sign is arbitrary: both ±v are the same rotation
+        assert min(np.linalg.norm(got - vector), np.linalg.norm(got + vector) if angle > 3.14 else 1.0) < 1e-5

@@ -7,6 +7,7 @@ from collabot.geometry.se3 import (
     quat_wxyz_from_matrix,
     rotation_about_z,
     rotation_from_approach_closing,
+    rotation_vector,
     tilt_angle,
     yaw_of,
 )
@@ -18,6 +19,7 @@ __all__ = [
     "quat_wxyz_from_matrix",
     "rotation_about_z",
     "rotation_from_approach_closing",
+    "rotation_vector",
     "tilt_angle",
     "yaw_of",
 ]

@@ -10,8 +10,8 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-from scipy.spatial.transform import Rotation
 
+from collabot.geometry import rotation_vector
 from collabot.planning.kinematics import RobotKinematics
 
 
@@ -28,7 +28,7 @@ class IKResult:
 def pose_error(T_target: np.ndarray, T_current: np.ndarray) -> np.ndarray:
     """(6,) error: position difference [m] and rotation vector [rad], both in the world frame."""
     dp = T_target[:3, 3] - T_current[:3, 3]
-    dr = Rotation.from_matrix(T_target[:3, :3] @ T_current[:3, :3].T).as_rotvec()
+    dr = rotation_vector(T_target[:3, :3] @ T_current[:3, :3].T)
     return np.concatenate([dp, dr])
 
 
