@@ -27,7 +27,7 @@ from collabot.vlm.providers import ProviderConfig
 from tasks.store import StageCache, load, pass_failure, run_stage, store_root, write_blob
 
 STAGE_VERSIONS = {
-    "scene": "2", "perception": "6", "candidates": "4", "selection": "4", "refine": "3", "motion": "7",
+    "scene": "2", "perception": "6", "candidates": "4", "selection": "4", "refine": "3", "motion": "8",
     "rollout": "1", "result": "4",
 }
 

@@ -141,3 +141,13 @@ def test_builder_phase_appends_the_exact_samples(timed, path, limits):
     with pytest.raises(ValueError, match="positive duration"):
         builder_phase(ruckig_segment(path[0], np.zeros_like(path[0]), np.zeros_like(path[0]), path[0],
                                      JointLimits.stack([limits] * ROBOTS), 0.04))
+
+
+def test_a_straight_ruckig_move_stays_on_its_joint_space_line(limits):
+    q0 = np.zeros(9)
+    q1 = np.array([0.4, -0.2, 0.3, 1.0, -0.5, 0.2, 0.0, 0.7, -0.3])
+    moved = ruckig_segment(q0, np.zeros(9), np.zeros(9), q1, limits, 0.04, straight=True)
+    s = moved.q @ q1 / (q1 @ q1)
+    np.testing.assert_allclose(moved.q, s[:, None] * q1, atol=1e-9)  # every sample on the line q0 → q1
+    assert np.all(np.diff(s) >= -1e-12) and np.isclose(s[-1], 1.0)
+    assert np.all(np.abs(moved.qd) <= limits.velocity + 1e-9)

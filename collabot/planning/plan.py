@@ -21,8 +21,8 @@ from collabot.planning.ik import solve_ik
 from collabot.planning.neo import timed_object_poses, track_object_path
 from collabot.planning.object_path import CarryProblem, ObjectPathOptions, move_length, plan_object_path_ompl
 from collabot.planning.stage1 import Stage1Options, plan_arm_path_ompl, plan_base_path_ompl
-from collabot.planning.timing import JointLimits, builder_phase, time_shared_path
-from collabot.planning.trajectory import MIN_JERK_PEAK, JointTrajectory, TrajectoryBuilder
+from collabot.planning.timing import JointLimits, builder_phase, ruckig_segment, time_shared_path
+from collabot.planning.trajectory import MIN_JERK_PEAK, SAMPLE_RATE_HZ, JointTrajectory, TrajectoryBuilder
 from collabot.scene import Scene, StaticBox
 
 BASE_FOOTPRINT_RADIUS_M = 0.45  # the mobile base's footprint, round its yaw pivot
@@ -95,7 +95,8 @@ def plan_motion(
         q = segment[-1].copy()
     position_error, rotation_error = closed_chain_error(ctx, np.concatenate(carried, axis=0))
     builder.add_hold("release", grip_close_s, grip=np.zeros(len(configs)))
-    builder.add_path("retreat", _retreat(ctx, aligned, q, scene.T_w_end, options.pregrasp_offset_m))
+    _add_move(builder, "retreat", _retreat(ctx, aligned, q, scene.T_w_end, options.pregrasp_offset_m),
+              [JointLimits.for_robot(kin) for kin in ctx.robots])
     builder.add_hold("final", settle_s)
     stage2 = time.perf_counter() - started
     return Plan(builder.build(), position_error, rotation_error, stage1, stage2, move_length(path.move))
@@ -193,6 +194,7 @@ def _plan_stage1(
     """Approach of every robot in ``order``: base route (A* or OMPL RRT*), the arm to the pre-grasp
     (straight in joint space when free, else OMPL RRTConnect), straight reach."""
     stage1 = Stage1Options(time_budget_s=options.stage1_budget_s, seed=scene.seed % (2**31))
+    limits = [JointLimits.for_robot(kin) for kin in ctx.robots]
     builder = TrajectoryBuilder(q_start=ctx.q_home.copy(), grip_start=np.zeros(len(configs)))
     # the bases drive round the object and the scene's fixed boxes alike
     boxes = [[b.center[0], b.center[1], b.half_size[0], b.half_size[1], 0.0] for b in scene.obstacles]
@@ -214,12 +216,30 @@ def _plan_stage1(
         waypoints[:, c.robot, :3] = route
         builder.add_path(f"base_{c.robot}", waypoints)
         arm_path = plan_arm_path_ompl(ctx, builder.q_last, c.robot, c.q_pregrasp, scene.T_w_init, stage1)
-        builder.add_path(f"arm_{c.robot}", arm_path)
+        _add_move(builder, f"arm_{c.robot}", arm_path, limits)
         approach = cartesian_approach(ctx, c)
         waypoints = np.repeat(builder.q_last[None], len(approach), axis=0)
         waypoints[:, c.robot] = approach
         builder.add_path(f"reach_{c.robot}", waypoints)
     return builder, aligned
+
+
+def _add_move(builder: TrajectoryBuilder, name: str, waypoints: np.ndarray, limits: list[JointLimits]) -> None:
+    """Append a move from rest to rest: a straight joint-space move as a Ruckig jerk-limited,
+    phase-synchronised segment (it stays on the checked line); a path through several distinct
+    waypoints as the min-jerk phase."""
+    path = np.concatenate([builder.q_last[None], waypoints]).reshape(len(waypoints) + 1, -1)
+    direction = path[-1] - path[0]
+    length = float(np.linalg.norm(direction))
+    offsets = path - path[0]
+    along = offsets @ direction / max(length**2, 1e-12)
+    if length > 1e-9 and np.max(np.abs(offsets - along[:, None] * direction)) < 1e-9:
+        zero = np.zeros_like(builder.q_last)
+        segment = ruckig_segment(builder.q_last, zero, zero, waypoints[-1], JointLimits.stack(limits),
+                                 1.0 / SAMPLE_RATE_HZ, straight=True)
+        builder.add_timed(name, *builder_phase(segment))
+    else:
+        builder.add_path(name, waypoints)
 
 
 def _align_yaw(config: GraspConfiguration, start_yaw: float) -> GraspConfiguration:

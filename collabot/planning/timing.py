@@ -218,11 +218,14 @@ def object_poses_at(poses: np.ndarray, timing: PathTiming, times: np.ndarray) ->
 
 def ruckig_segment(
     q0: np.ndarray, qd0: np.ndarray, qdd0: np.ndarray, q1: np.ndarray, limits: JointLimits, dt: float,
+    straight: bool = False,
 ) -> TimedSamples:
     """Time-optimal jerk-limited move from (q0, qd0, qdd0) to rest at ``q1``, every DoF arriving together.
 
     Joints of any shape (n,) or (N, n) go in; ``limits`` is stacked to match ``q0.reshape(-1)``.
-    Samples are evenly spaced at the largest step ≤ ``dt`` that ends exactly at the target.
+    Samples are evenly spaced at the largest step ≤ ``dt`` that ends exactly at the target. With
+    ``straight`` (from rest) every DoF runs the same normalised profile (Ruckig's phase
+    synchronisation), so the move stays on the joint-space line a collision check was run on.
 
     Raises:
         ValueError: if Ruckig rejects the input (e.g. a start state that cannot be braked in limits).
@@ -239,6 +242,8 @@ def ruckig_segment(
     inp.max_velocity = limits.velocity.tolist()
     inp.max_acceleration = limits.acceleration.tolist()
     inp.max_jerk = limits.jerk.tolist()
+    if straight:
+        inp.synchronization = ruckig.Synchronization.Phase
     trajectory = ruckig.Trajectory(dofs)
     result = ruckig.Ruckig(dofs).calculate(inp, trajectory)
     if result not in (ruckig.Result.Working, ruckig.Result.Finished):
