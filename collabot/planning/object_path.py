@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
 
@@ -176,24 +177,33 @@ def move_length(poses: np.ndarray) -> float:
 def _plan_reduced(checker: FootprintChecker, start: np.ndarray, goal: np.ndarray, height: float,
                   options: ObjectPathOptions) -> np.ndarray:
     """(K, 3) (x, y, yaw) vertices of an SE(2) path, simplified (``height`` is implicit in SE(2))."""
+    setup, info, a, b = se2_problem(lambda s: checker.hit(s.getX(), s.getY(), s.getYaw()) is None, start, goal,
+                                    options.resolution_m, options.seed)
+    path = _solve(setup, info, a, b, options)
+    return np.array([[s.getX(), s.getY(), s.getYaw()] for s in (path.getState(k) for k in range(path.getStateCount()))])
+
+
+def se2_problem(valid: Callable[[ob.State], bool], start: np.ndarray, goal: np.ndarray, resolution_m: float,
+                seed: int) -> tuple[og.SimpleSetup, ob.SpaceInformation, ob.State, ob.State]:
+    """An SE(2) planning problem over the room: (x, y, yaw) start and goal, the validity callable,
+    collision checks every ``resolution_m`` of motion, OMPL seeded first (so it repeats)."""
     space = ob.SE2StateSpace()
     bounds = ob.RealVectorBounds(2)
     bounds.setLow(-ROOM_HALF)
     bounds.setHigh(ROOM_HALF)
     space.setBounds(bounds)
-    seed_ompl(options.seed)
+    seed_ompl(seed)
     setup = og.SimpleSetup(space)
-    setup.setStateValidityChecker(lambda s: checker.hit(s.getX(), s.getY(), s.getYaw()) is None)
+    setup.setStateValidityChecker(valid)
     a, b = space.allocState(), space.allocState()
     for state, (x, y, yaw) in ((a, start), (b, goal)):
-        state.setX(x)
-        state.setY(y)
-        state.setYaw(yaw)
+        state.setX(float(x))
+        state.setY(float(y))
+        state.setYaw(float(wrap_angle(yaw)))
     setup.setStartAndGoalStates(a, b)
     info = setup.getSpaceInformation()
-    info.setStateValidityCheckingResolution(options.resolution_m / space.getMaximumExtent())
-    path = _solve(setup, info, a, b, options)
-    return np.array([[s.getX(), s.getY(), s.getYaw()] for s in (path.getState(k) for k in range(path.getStateCount()))])
+    info.setStateValidityCheckingResolution(resolution_m / space.getMaximumExtent())
+    return setup, info, a, b
 
 
 class KeepLevel(ob.Constraint):

@@ -30,7 +30,7 @@ import ompl.geometric as og
 from collabot.errors import StageFailure
 from collabot.planning.base_route import CLEARANCE, FOOTPRINT_RADIUS, ROOM_HALF, FloorObstacles
 from collabot.planning.context import PlanningContext
-from collabot.planning.object_path import seed_ompl, wrap_angle
+from collabot.planning.object_path import se2_problem, seed_ompl, wrap_angle
 
 YAW_WEIGHT = 0.5  # [m/rad] OMPL's SE(2) weight of turning, also used to space the waypoints
 START_RELAXED_M = 0.5  # [m] round the start, states need only the start's own clearance (as the grid route)
@@ -118,22 +118,8 @@ def plan_base_path_ompl(ctx: PlanningContext, i: int, q_base_start: np.ndarray, 
 
     yaw0 = ctx.base_mounts[i][2]
     yaw_start, yaw_goal = yaw0 + q_base_start[2], yaw0 + q_base_goal[2]
-    space = ob.SE2StateSpace()
-    bounds = ob.RealVectorBounds(2)
-    bounds.setLow(-ROOM_HALF)
-    bounds.setHigh(ROOM_HALF)
-    space.setBounds(bounds)
-    seed_ompl(options.seed)
-    setup = og.SimpleSetup(space)
-    setup.setStateValidityChecker(valid)
-    a, b = space.allocState(), space.allocState()
-    for state, (x, y), yaw in ((a, start, yaw_start), (b, goal, yaw_goal)):
-        state.setX(x)
-        state.setY(y)
-        state.setYaw(float(wrap_angle(yaw)))
-    setup.setStartAndGoalStates(a, b)
-    info = setup.getSpaceInformation()
-    info.setStateValidityCheckingResolution(options.resolution_m / space.getMaximumExtent())
+    setup, info, a, b = se2_problem(valid, np.r_[start, yaw_start], np.r_[goal, yaw_goal], options.resolution_m,
+                                    options.seed)
     planner = (og.InformedRRTstar if options.planner == "informed_rrtstar" else og.RRTstar)(info)
     planner.setRange(options.range_m)
     path = _solve(setup, info, planner, a, b, options, lambda: planner.numIterations() >= options.iterations,
