@@ -52,7 +52,9 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _run_prompt_ablation(config)
     from collabot.report import success_table
     from flows.experiment import run_experiment
+    from flows.grasp_selection import load_providers
 
+    load_providers([config.stages.selection.provider] if config.stages.selection.provider else [])
     outcome = run_experiment(config)
     print(success_table(outcome.results).to_markdown(index=False, floatfmt=".2f"))
     states = ", ".join(f"{count} {name.lower()}" for name, count in sorted(outcome.task_states.items()))
@@ -79,8 +81,9 @@ def _run_dataset(config) -> int:
 
 
 def _run_grasp_selection(config) -> int:
-    from flows.grasp_selection import grasp_selection_flow
+    from flows.grasp_selection import grasp_selection_flow, load_providers
 
+    load_providers(config.providers)  # a missing key or SDK is a one-line error before any flow starts
     outcome = grasp_selection_flow(config)
     print(Path(outcome.report_files[0]).read_text())
     _print_states(outcome.task_states, outcome.computed)
@@ -88,8 +91,10 @@ def _run_grasp_selection(config) -> int:
 
 
 def _run_prompt_ablation(config) -> int:
+    from flows.grasp_selection import load_providers
     from flows.prompt_ablation import prompt_ablation_flow
 
+    load_providers(config.providers)
     outcome = prompt_ablation_flow(config)
     print(Path(outcome.report_files[0]).read_text())
     _print_states(outcome.task_states, outcome.computed)

@@ -55,3 +55,13 @@ def test_a_vlm_without_an_image_is_a_vlm_error(scene, candidates):
         episode.choose_grasps(scene, np.zeros(3), candidates, SelectionOptions(provider="x"), None,
                               ProviderConfig(kind="openai", model="m", api_key_env=KEY_ENV))
     assert failure.value.category == "vlm_error"
+
+
+def test_a_missing_key_stops_the_run_with_one_line_before_anything_runs(monkeypatch, capsys):
+    from collabot.cli import main
+
+    monkeypatch.delenv("OPENAI_API_KEY", raising=False)
+    code = main(["run", "configs/experiments/table1.yaml", "--set", "providers=[configs/vlm/gpt41.yaml]"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert err == ["collabot: api_key_env: environment variable OPENAI_API_KEY is not set (the openai key)"]
