@@ -12,16 +12,14 @@ that give the same typed results without a model, for runs and tests with no pro
 from __future__ import annotations
 
 import re
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from importlib import resources
-from typing import Generic, Literal, TypeVar, get_args
+from typing import Literal, TypeVar, get_args
 
 from collabot.vlm.parsing import MAX_ANSWER_CHARS, AnswerError
 from collabot.vlm.providers.client import ProviderClient
-from collabot.vlm.providers.interface import ProviderError, Turn
-from collabot.vlm.select import _echo
+from collabot.vlm.select import Answer, ask_until_parsed
 
 EndPose = Literal["unchanged", "upright", "on_back"]
 END_POSES: tuple[str, ...] = get_args(EndPose)
@@ -53,26 +51,6 @@ KEEP_LEVEL = MotionConstraints(True, DEFAULT_TILT_TOLERANCE_DEG, True, "unchange
 SET_UPRIGHT = MotionConstraints(False, NO_TILT_LIMIT_DEG, True, "upright")
 LAY_ON_BACK = MotionConstraints(False, NO_TILT_LIMIT_DEG, False, "on_back")
 
-
-@dataclass(frozen=True)
-class Answer(Generic[T]):
-    """What one question produced: ``value`` or ``error``, and the exchange that led there.
-
-    Args:
-        value: the parsed answer, or None when no valid answer was obtained.
-        error: why there is no value (the last parser reason, or the provider failure).
-        attempts: how many replies were asked for.
-        responses: each raw reply, in order.
-        answer_errors: the parser's reason for each rejected reply.
-        durations_s: the wall time of each request, the provider's retries included.
-    """
-
-    value: T | None
-    error: str | None
-    attempts: int
-    responses: tuple[str, ...]
-    answer_errors: tuple[str, ...]
-    durations_s: tuple[float, ...]
 
 
 # ------------------------------------------------------------------------------------------------ prompts
@@ -179,30 +157,8 @@ def parse_constraints(text: str) -> MotionConstraints:
 def _ask(provider: ProviderClient, prompt_text: str, images: Sequence[bytes], parse: Callable[[str], T],
          what: str, form: str, max_answer_retries: int) -> Answer[T]:
     """Ask, parse, and feed a rejected reply's reason back up to ``max_answer_retries`` times."""
-    turns = [Turn("user", prompt_text)]
-    responses: list[str] = []
-    answer_errors: list[str] = []
-    durations: list[float] = []
-
-    def result(value: T | None, error: str | None) -> Answer[T]:
-        return Answer(value, error, len(durations), tuple(responses), tuple(answer_errors), tuple(durations))
-
-    for _ in range(1 + max_answer_retries):
-        clock = time.perf_counter()
-        try:
-            text = provider.complete(provider.new_request(turns, images=images))
-        except ProviderError as error:
-            durations.append(time.perf_counter() - clock)
-            return result(None, f"provider failed: {error}")
-        durations.append(time.perf_counter() - clock)
-        responses.append(text)
-        try:
-            return result(parse(text), None)
-        except AnswerError as error:
-            answer_errors.append(str(error))
-            turns += [Turn("assistant", _echo(text)),
-                      Turn("user", FOLLOW_UP.format(error=error, what=what, form=form))]
-    return result(None, f"no valid answer in {len(responses)} replies; last: {answer_errors[-1]}")
+    return ask_until_parsed(provider, prompt_text, images, parse,
+                            lambda error: FOLLOW_UP.format(error=error, what=what, form=form), max_answer_retries)
 
 
 def ask_target(provider: ProviderClient, instruction: str, max_answer_retries: int = 2) -> Answer[str]:

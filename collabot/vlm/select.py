@@ -10,7 +10,9 @@ them too, so a rerun repeats the whole exchange at no cost.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import Generic, TypeVar
 
 from collabot.vlm.parsing import AnswerError, parse_labels
 from collabot.vlm.providers.client import ProviderClient
@@ -22,25 +24,66 @@ FOLLOW_UP = ("Your answer could not be used: {error}. Answer again. End your rep
              "after it:\nANSWER: [{example}]")
 
 
+T = TypeVar("T")
+
+
 @dataclass(frozen=True)
-class VLMSelection:
-    """What one selection produced: ``labels`` (1-based) or ``error``, and the exchange that led there.
+class Answer(Generic[T]):
+    """What one question produced: ``value`` or ``error``, and the exchange that led there.
 
     Args:
-        labels: the N chosen labels, or None when no valid answer was obtained.
-        error: why there are no labels (the last parser reason, or the provider failure).
+        value: the parsed answer, or None when no valid answer was obtained.
+        error: why there is no value (the last parser reason, or the provider failure).
         attempts: how many replies were asked for.
         responses: each raw reply, in order.
         answer_errors: the parser's reason for each rejected reply.
         durations_s: the wall time of each request, retries and backoff included.
     """
 
-    labels: tuple[int, ...] | None
+    value: T | None
     error: str | None
     attempts: int
     responses: tuple[str, ...]
     answer_errors: tuple[str, ...]
     durations_s: tuple[float, ...]
+
+
+class VLMSelection(Answer[tuple[int, ...]]):
+    """A grasp selection's answer: ``labels`` (1-based) are its value."""
+
+    @property
+    def labels(self) -> tuple[int, ...] | None:
+        return self.value
+
+
+def ask_until_parsed(provider: ProviderClient, prompt_text: str, images: Sequence[bytes],
+                     parse: Callable[[str], T], follow_up: Callable[[str], str], max_answer_retries: int,
+                     answer: type[Answer] = Answer) -> Answer[T]:
+    """Ask, parse, and on a rejected reply send ``follow_up(reason)`` back, at most
+    ``max_answer_retries`` times; provider failures after the client's retries end in ``error``."""
+    turns = [Turn("user", prompt_text)]
+    responses: list[str] = []
+    answer_errors: list[str] = []
+    durations: list[float] = []
+
+    def result(value: T | None, error: str | None) -> Answer[T]:
+        return answer(value, error, len(durations), tuple(responses), tuple(answer_errors), tuple(durations))
+
+    for _ in range(1 + max_answer_retries):
+        clock = time.perf_counter()
+        try:
+            text = provider.complete(provider.new_request(turns, images=images))
+        except ProviderError as error:
+            durations.append(time.perf_counter() - clock)
+            return result(None, f"provider failed: {error}")
+        durations.append(time.perf_counter() - clock)
+        responses.append(text)
+        try:
+            return result(parse(text), None)
+        except AnswerError as error:
+            answer_errors.append(str(error))
+            turns += [Turn("assistant", _echo(text)), Turn("user", follow_up(str(error)))]
+    return result(None, f"no valid answer in {len(responses)} replies; last: {answer_errors[-1]}")
 
 
 def follow_up_text(error: str, num_robots: int, num_candidates: int) -> str:
@@ -65,27 +108,7 @@ def select_with_provider(provider: ProviderClient, prompt_text: str, image_png: 
         num_candidates: K, the labels drawn (1..K).
         max_answer_retries: follow-ups after a reply the parser rejects.
     """
-    turns = [Turn("user", prompt_text)]
-    responses: list[str] = []
-    answer_errors: list[str] = []
-    durations: list[float] = []
-
-    def result(labels: tuple[int, ...] | None, error: str | None) -> VLMSelection:
-        return VLMSelection(labels, error, len(durations), tuple(responses), tuple(answer_errors), tuple(durations))
-
-    for _ in range(1 + max_answer_retries):
-        clock = time.perf_counter()
-        try:
-            text = provider.complete(provider.new_request(turns, images=(image_png,)))
-        except ProviderError as error:
-            durations.append(time.perf_counter() - clock)
-            return result(None, f"provider failed: {error}")
-        durations.append(time.perf_counter() - clock)
-        responses.append(text)
-        try:
-            return result(parse_labels(text, num_robots, num_candidates), None)
-        except AnswerError as error:
-            answer_errors.append(str(error))
-            turns += [Turn("assistant", _echo(text)), Turn("user", follow_up_text(str(error), num_robots,
-                                                                                   num_candidates))]
-    return result(None, f"no valid answer in {len(responses)} replies; last: {answer_errors[-1]}")
+    return ask_until_parsed(provider, prompt_text, (image_png,),
+                            lambda text: parse_labels(text, num_robots, num_candidates),
+                            lambda error: follow_up_text(error, num_robots, num_candidates), max_answer_retries,
+                            answer=VLMSelection)
