@@ -52,7 +52,7 @@ from collabot.sim.rollout import RolloutRecord, rollout
 from collabot.vlm.constraints import rule_based_constraints
 from collabot.vlm.prompt import grasp_selection_prompt
 from collabot.vlm.providers import ProviderConfig, load_provider_config, provider_from_config
-from collabot.vlm.select import select_with_provider
+from collabot.vlm.select import VLMSelection, select_with_provider
 
 PERCEPTION_TOLERANCE_M = 0.10
 # a dominant flat top (a table's top, a chair's seat) locates the centre of mass
@@ -179,14 +179,20 @@ def choose_grasps(scene: Scene, com_o: np.ndarray, candidates: list[Candidate], 
         raise StageFailure("local_grasp", f"{len(candidates)} collision-free candidates for {scene.num_robots} robots")
     if numbered_png is None:
         raise StageFailure("vlm_error", "no numbered image to show the VLM (it needs camera perception)")
-    prompt = grasp_selection_prompt(options.prompt_variant, scene.instruction, scene.object.category,
-                                    scene.num_robots, len(candidates))
-    answer = select_with_provider(provider_from_config(provider), prompt, numbered_png, scene.num_robots,
-                                  len(candidates))
+    answer = ask_vlm(scene, len(candidates), numbered_png, provider, options.prompt_variant)
     if answer.labels is None:
         raise StageFailure("vlm_error", f"{provider.model}: {answer.error}")
     return Selection(labels=answer.labels, selector=f"vlm:{provider.model}", raw_response=answer.responses[-1],
                      parse_status=f"ok after {answer.attempts} attempt(s)", score=float("nan"))
+
+
+def ask_vlm(scene: Scene, num_candidates: int, numbered_png: bytes, provider: ProviderConfig,
+            variant: str) -> VLMSelection:
+    """The VLM's labels for the scene's N robots among K numbered candidates (prompt ``variant``)."""
+    prompt = grasp_selection_prompt(variant, scene.instruction, scene.object.category, scene.num_robots,
+                                    num_candidates)
+    return select_with_provider(provider_from_config(provider), prompt, numbered_png, scene.num_robots,
+                                num_candidates)
 
 
 def refine(scene: Scene, cloud: PointCloud, com_o: np.ndarray, candidates: list[Candidate], selection: Selection,

@@ -13,9 +13,7 @@ from collabot.grasping import Candidate
 from collabot.grasping.ik_check import IKCheck, check_grasp_ik
 from collabot.grasping.scoring import ScoredSelection, score_labels, select_and_score
 from collabot.scene import Scene
-from collabot.vlm.prompt import grasp_selection_prompt
-from collabot.vlm.providers import ProviderConfig, provider_from_config
-from collabot.vlm.select import select_with_provider
+from collabot.vlm.providers import ProviderConfig
 from tasks.episode import numbered_image_path
 from tasks.store import StageCache, load, pass_failure, run_stage
 
@@ -52,10 +50,7 @@ def _ask(scene: Scene, candidates: list[Candidate], image: Path, provider: Provi
          friction: float) -> ScoredSelection:
     if not image.is_file():
         raise ValueError(f"{image}: no numbered image (the VLM needs camera perception)")
-    prompt = grasp_selection_prompt(variant, scene.instruction, scene.object.category, scene.num_robots,
-                                    len(candidates))
-    answer = select_with_provider(provider_from_config(provider), prompt, image.read_bytes(), scene.num_robots,
-                                  len(candidates))
+    answer = episode.ask_vlm(scene, len(candidates), image.read_bytes(), provider, variant)
     seconds = float(np.sum(answer.durations_s))
     label = provider.model
     if answer.labels is None:
