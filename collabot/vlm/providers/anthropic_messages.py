@@ -13,7 +13,7 @@ from typing import Any
 
 import anthropic
 
-from collabot.vlm.providers.interface import ProviderError, VLMRequest, one_line, status_is_retryable
+from collabot.vlm.providers.interface import VLMRequest, sdk_error
 
 
 class AnthropicMessages:
@@ -41,13 +41,6 @@ class AnthropicMessages:
             response = self._client.messages.create(
                 model=request.model, max_tokens=request.max_tokens, messages=self.messages(request),
                 **({"system": request.system} if request.system else {}))
-        except anthropic.APIStatusError as error:
-            raise ProviderError(f"anthropic: HTTP {error.status_code}: {one_line(error.message)}",
-                                retryable=status_is_retryable(error.status_code), status=error.status_code) from None
-        except anthropic.APIConnectionError as error:  # timeouts included
-            raise ProviderError(f"anthropic: {error.__class__.__name__}: {one_line(error.message)}",
-                                retryable=True) from None
         except anthropic.AnthropicError as error:
-            raise ProviderError(f"anthropic: {error.__class__.__name__}: {one_line(str(error))}",
-                                retryable=False) from None
+            raise sdk_error("anthropic", error, anthropic.APIStatusError, anthropic.APIConnectionError) from None
         return "".join(block.text for block in response.content if block.type == "text")

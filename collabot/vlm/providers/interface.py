@@ -87,3 +87,15 @@ def one_line(text: str, limit: int = 300) -> str:
     """An SDK's error text folded to one short line, for ``ProviderError`` messages and logs."""
     flat = " ".join(str(text).split())
     return flat if len(flat) <= limit else flat[: limit - 3] + "..."
+
+
+def sdk_error(kind: str, error: Exception, status_error: type, connection_error: type) -> ProviderError:
+    """The ProviderError for an exception of an SDK whose errors have the common shape (the OpenAI and
+    Anthropic SDKs): HTTP status errors retryable by status, connection errors and timeouts
+    retryable, anything else not."""
+    if isinstance(error, status_error):
+        return ProviderError(f"{kind}: HTTP {error.status_code}: {one_line(error.message)}",
+                             retryable=status_is_retryable(error.status_code), status=error.status_code)
+    if isinstance(error, connection_error):  # timeouts included
+        return ProviderError(f"{kind}: {error.__class__.__name__}: {one_line(error.message)}", retryable=True)
+    return ProviderError(f"{kind}: {error.__class__.__name__}: {one_line(str(error))}", retryable=False)

@@ -12,7 +12,7 @@ from typing import Any
 
 import openai
 
-from collabot.vlm.providers.interface import ProviderError, VLMRequest, one_line, status_is_retryable
+from collabot.vlm.providers.interface import VLMRequest, sdk_error
 
 
 class OpenAIChat:
@@ -40,15 +40,8 @@ class OpenAIChat:
             response = self._client.chat.completions.create(
                 model=request.model, messages=self.messages(request), temperature=request.temperature,
                 max_tokens=request.max_tokens, **({"seed": request.seed} if request.seed is not None else {}))
-        except openai.APIStatusError as error:
-            raise ProviderError(f"openai: HTTP {error.status_code}: {one_line(error.message)}",
-                                retryable=status_is_retryable(error.status_code), status=error.status_code) from None
-        except openai.APIConnectionError as error:  # timeouts included
-            raise ProviderError(f"openai: {error.__class__.__name__}: {one_line(error.message)}",
-                                retryable=True) from None
         except openai.OpenAIError as error:
-            raise ProviderError(f"openai: {error.__class__.__name__}: {one_line(str(error))}",
-                                retryable=False) from None
+            raise sdk_error("openai", error, openai.APIStatusError, openai.APIConnectionError) from None
         if not response.choices:
             return ""
         return response.choices[0].message.content or ""
