@@ -11,6 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Literal
 
+import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
 
@@ -27,16 +28,29 @@ class StrictModel(BaseModel):
 
 
 class Range(StrictModel):
-    """A closed interval ``[low, high]`` sampled uniformly."""
+    """A closed interval ``[low, high]`` sampled uniformly; a single number ``v`` means ``[v, v]``."""
 
     low: float
     high: float
+
+    @model_validator(mode="before")
+    @classmethod
+    def _from_number(cls, value: object) -> object:
+        if isinstance(value, int | float) and not isinstance(value, bool):
+            return {"low": value, "high": value}
+        if isinstance(value, list | tuple) and len(value) == 2:
+            return {"low": value[0], "high": value[1]}
+        return value
 
     @model_validator(mode="after")
     def _ordered(self) -> Range:
         if self.high < self.low:
             raise ValueError(f"high ({self.high}) is below low ({self.low})")
         return self
+
+    def draw(self, rng: np.random.Generator) -> float:
+        """A uniform draw; a fixed value draws nothing, so making a value fixed leaves later draws as they were."""
+        return self.low if self.low == self.high else float(rng.uniform(self.low, self.high))
 
 
 class TableFamily(StrictModel):
@@ -117,12 +131,37 @@ class RobotSpecConfig(StrictModel):
 
 
 class Motion(StrictModel):
-    """The object's motion from p_init to p_end: lift, planar move with yaw, put down."""
+    """The object's motion from p_init to p_end: lift, planar move with yaw, put down.
 
-    lift_m: NonNegativeFloat = 0.10
-    translate_m: NonNegativeFloat = 1.0
+    Each of lift, distance and turn is a number or a range drawn per episode (PROTOCOL.md's Tbl:
+    lift 5–10 cm, 1.0–1.5 m, 15–45°). ``flip_deg`` turns the object about its own x axis as well
+    (Flip Chr: 90°, a chair laid on its back); the goal then rests on the floor where the object's
+    floor outline was centred.
+    """
+
+    lift_m: Range = Range(low=0.10, high=0.10)
+    translate_m: Range = Range(low=1.0, high=1.0)
     direction_deg: Range = Range(low=0.0, high=360.0)
-    yaw_deg: float = 30.0
+    yaw_deg: Range = Range(low=30.0, high=30.0)
+    flip_deg: Annotated[float, Field(ge=-180.0, le=180.0)] = 0.0
+
+    @model_validator(mode="after")
+    def _non_negative(self) -> Motion:
+        for name in ("lift_m", "translate_m"):
+            if getattr(self, name).low < 0:
+                raise ValueError(f"{name} must not be negative")
+        return self
+
+
+class TableFixture(StrictModel):
+    """A static table the goal is defined against (PROTOCOL.md, Align): the object's goal is beside
+    the table's long side, its front (+y) facing the table, ``clearance_m`` from the table's edge."""
+
+    top_length_m: Range = Range(low=1.2, high=1.4)
+    top_width_m: Range = Range(low=0.7, high=0.8)
+    height_m: Range = Range(low=0.72, high=0.76)
+    leg_width_m: PositiveFloat = 0.05
+    clearance_m: Range = Range(low=0.10, high=0.20)
 
 
 class Placement(StrictModel):
@@ -142,6 +181,9 @@ class TaskConfig(StrictModel):
     object: ObjectSpec = TableFamily()
     start: StartPose = StartPose()
     obstacles: list[PathObstacle] = Field(default_factory=list)
+    fixture: TableFixture | None = None
+    # the goal's angle tolerance when the task needs its own (PROTOCOL.md: Flip Chr 15°)
+    angle_tolerance_deg: PositiveFloat | None = None
     robot: RobotSpecConfig = RobotSpecConfig()
     motion: Motion = Motion()
     placement: Placement = Placement()
@@ -150,6 +192,9 @@ class TaskConfig(StrictModel):
     def _enough_candidates(self) -> TaskConfig:
         if self.num_candidates < self.num_robots:
             raise ValueError(f"num_candidates ({self.num_candidates}) must be >= num_robots ({self.num_robots})")
+        yaw = self.motion.yaw_deg
+        if self.fixture is not None and (yaw.low != yaw.high or yaw.low % 90 != 0):
+            raise ValueError("a fixture stands square to the room: motion.yaw_deg must be one multiple of 90")
         return self
 
 
@@ -276,10 +321,16 @@ class StageOptions(StrictModel):
 
 
 class TaskEntry(StrictModel):
-    """One task of an experiment and how many episodes to run on it."""
+    """One task of an experiment and how many episodes to run on it.
+
+    ``instances``: how many object instances the episodes share (PROTOCOL.md: 10 episodes =
+    5 instances × 2 robot placements; episode k uses instance k mod instances); unset, every
+    episode draws its own instance.
+    """
 
     task: TaskConfig
     episodes: Annotated[int, Field(ge=1)] = 10
+    instances: Annotated[int, Field(ge=1)] | None = None
 
 
 class ExperimentConfig(StrictModel):
@@ -290,6 +341,9 @@ class ExperimentConfig(StrictModel):
     tasks: list[TaskEntry]
     stages: StageOptions = StageOptions()
     report_dir: str = Field(default="", description="defaults to reports/<name>")
+    # ``table3``: the success and failure tables in the paper's layout, beside its numbers
+    layout: Literal["tasks", "table3"] = "tasks"
+    videos: Annotated[int, Field(ge=0)] = 0  # the first this many episodes of each task get a video and image sheet
 
     @property
     def report_path(self) -> Path:

@@ -25,7 +25,7 @@ from collabot.config import (
     TaskConfig,
 )
 from collabot.errors import StageFailure
-from collabot.geometry import invert_transform
+from collabot.geometry import invert_transform, rotation_vector
 from collabot.grasping import (
     ROBOTIQ_2F85,
     Candidate,
@@ -37,7 +37,7 @@ from collabot.grasping import (
 from collabot.grasping.candidates import estimate_center_of_mass
 from collabot.grasping.metrics import evaluate_grasps
 from collabot.grasping.numbered_image import NumberedImage, draw_numbered_candidates, png_bytes, read_png
-from collabot.grasping.refine import refine_for_balance
+from collabot.grasping.refine import align_with_turn_axis, refine_for_balance
 from collabot.perception import PointCloud, sample_object_cloud
 from collabot.perception.camera import CameraIntrinsics
 from collabot.perception.capture import PerceptionReport, perceive_from_cameras
@@ -57,6 +57,8 @@ from collabot.vlm.select import VLMSelection, select_with_provider
 PERCEPTION_TOLERANCE_M = 0.10
 # a dominant flat top (a table's top, a chair's seat) locates the centre of mass
 FLAT_TOP_CATEGORIES = frozenset({"table", "desk", "bench", "chair", "stool"})
+# a back behind the seat (on −y) moves the centre of mass off the seat's centre
+BACK_HEAVY_CATEGORIES = frozenset({"chair"})
 
 
 @dataclass(frozen=True)
@@ -128,7 +130,8 @@ def perceive(scene: Scene, robot: RobotSpecConfig, options: PerceptionOptions, s
     # with the true one: a raw point centroid is biased wherever cameras saw one side only
     try:
         estimate = estimate_center_of_mass(cloud, scene.T_w_init,
-                                           flat_top=scene.object.category in FLAT_TOP_CATEGORIES)
+                                           flat_top=scene.object.category in FLAT_TOP_CATEGORIES,
+                                           depth_from_cloud=scene.object.category in BACK_HEAVY_CATEGORIES)
     except StageFailure:
         raise StageFailure("perception", "no object top found in the cloud") from None
     if np.linalg.norm(estimate[:2] - scene.object.center_of_mass[:2]) > PERCEPTION_TOLERANCE_M:
@@ -197,10 +200,16 @@ def ask_vlm(scene: Scene, num_candidates: int, numbered_png: bytes, provider: Pr
 
 def refine(scene: Scene, cloud: PointCloud, com_o: np.ndarray, candidates: list[Candidate], selection: Selection,
            options: GraspOptions) -> list[GraspPose]:
-    """The selected candidates' grasps, slid along their edges to balance the object."""
+    """The selected candidates' grasps, slid along their edges to balance the object (and, when
+    the task turns it over, to put the grasp line over its centre of mass across the turn axis)."""
     by_label = {c.label: c for c in candidates}
     grasps = [by_label[label].grasp for label in selection.labels]
-    return refine_for_balance(grasps, cloud, scene.T_w_init, com_o, ROBOTIQ_2F85, options.friction)
+    balanced = refine_for_balance(grasps, cloud, scene.T_w_init, com_o, ROBOTIQ_2F85, options.friction)
+    turn = rotation_vector(scene.T_w_init[:3, :3].T @ scene.T_w_end[:3, :3])
+    turn[2] = 0.0  # only a turn about a horizontal object axis turns the object over
+    if np.linalg.norm(turn) < np.deg2rad(10.0):
+        return balanced
+    return align_with_turn_axis(balanced, cloud, scene.T_w_init, com_o, turn, ROBOTIQ_2F85, options.friction)
 
 
 def plan(scene: Scene, grasps: list[GraspPose], selection: Selection, robot: RobotSpecConfig,
@@ -338,7 +347,9 @@ def summarize(
                              **common)
     # the path constraint comes from the instruction (offline rules; PROTOCOL.md's keep-level tasks)
     constraints = rule_based_constraints(task.instruction)
-    verdict = judge_rollout(record, scene.T_w_end, stages.success, keep_level=constraints.keep_level)
+    success = stages.success if task.angle_tolerance_deg is None else \
+        stages.success.model_copy(update={"angle_tolerance_deg": task.angle_tolerance_deg})
+    verdict = judge_rollout(record, scene.T_w_end, success, keep_level=constraints.keep_level)
     return EpisodeResult(
         success=verdict.success, failure_category=verdict.category, failure_reason=verdict.reason,
         final_position_error_m=verdict.position_error_m, final_angle_error_deg=verdict.angle_error_deg,

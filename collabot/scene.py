@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from collabot.config import LibraryObject, PathObstacle, StartPose, TaskConfig
+from collabot.config import LibraryObject, PathObstacle, StartPose, TableFixture, TaskConfig
 from collabot.errors import StageFailure
 from collabot.geometry import make_transform, rotation_about_z
 from collabot.objects import ObjectModel, sample_family, sample_table
@@ -63,18 +63,38 @@ def episode_seed(experiment_seed: int, task_index: int, episode_index: int) -> i
     return int(sequence.generate_state(1)[0])
 
 
-def sample_scene(task: TaskConfig, seed: int) -> Scene:
-    """Draw the object, the goal pose and the robots' initial base poses from ``seed``."""
+def instance_seed(experiment_seed: int, task_index: int, instance: int) -> int:
+    """Seed of a task's object instance ``instance``; its spawn key has three entries, so it never
+    equals an episode seed (two entries)."""
+    sequence = np.random.SeedSequence(experiment_seed, spawn_key=(task_index, instance, 0))
+    return int(sequence.generate_state(1)[0])
+
+
+def sample_scene(task: TaskConfig, seed: int, object_seed: int | None = None) -> Scene:
+    """Draw the object, the goal pose and the robots' initial base poses from ``seed``.
+
+    Args:
+        object_seed: draw the object instance from this seed instead (episodes sharing an
+            instance, PROTOCOL.md); the rest of the scene still comes from ``seed``.
+    """
     rng = np.random.default_rng(seed)
+    object_rng = rng if object_seed is None else np.random.default_rng(object_seed)
     if isinstance(task.object, LibraryObject):
-        obj = sample_family(task.object.family, rng, task.object.ranges)
+        obj = sample_family(task.object.family, object_rng, task.object.ranges)
     else:
-        obj = sample_table(task.object, rng)
-    direction = np.deg2rad(rng.uniform(task.motion.direction_deg.low, task.motion.direction_deg.high))
+        obj = sample_table(task.object, object_rng)
+    motion = task.motion
+    # ranged values draw here; fixed ones draw nothing, so fixed-motion tasks keep their scenes
+    lift, distance, turn = motion.lift_m.draw(rng), motion.translate_m.draw(rng), motion.yaw_deg.draw(rng)
+    direction = np.deg2rad(rng.uniform(motion.direction_deg.low, motion.direction_deg.high))
     origin = np.array([*task.start.position_m, 0.0])
-    offset = task.motion.translate_m * np.array([np.cos(direction), np.sin(direction), 0.0])
-    T_w_end = make_transform(rotation_about_z(np.deg2rad(task.motion.yaw_deg)), origin + offset)
+    offset = distance * np.array([np.cos(direction), np.sin(direction), 0.0])
+    T_w_end = make_transform(rotation_about_z(np.deg2rad(turn)), origin + offset)
+    if motion.flip_deg:
+        T_w_end = flipped_goal(obj, T_w_end, np.deg2rad(motion.flip_deg))
     path_boxes = tuple(_path_obstacle(k, entry, origin, offset) for k, entry in enumerate(task.obstacles))
+    if task.fixture is not None:
+        path_boxes += fixture_boxes(task.fixture, obj, T_w_end, rng)
     bases = _sample_base_poses(task, rng, origin[:2], path_boxes)
     # drawn last, so tasks without a tilt keep the object, goal and bases they always had
     T_w_init, support = make_transform(np.eye(3), origin), ()
@@ -83,8 +103,44 @@ def sample_scene(task: TaskConfig, seed: int) -> Scene:
         T_tilt, blocks = tilted_start(obj, tilt, task.start)
         T_w_init = make_transform(T_tilt[:3, :3], T_tilt[:3, 3] + origin)
         support = tuple(StaticBox(b.name, b.center + origin, b.half_size) for b in blocks)
-    return Scene(task.name, seed, obj, T_w_init, T_w_end, bases, task.instruction, task.motion.lift_m,
-                 support + path_boxes)
+    return Scene(task.name, seed, obj, T_w_init, T_w_end, bases, task.instruction, lift, support + path_boxes)
+
+
+def flipped_goal(obj: ObjectModel, T_w_goal: np.ndarray, flip: float) -> np.ndarray:
+    """``T_w_goal`` turned by ``flip`` [rad] about the object's x axis (+90°: a chair, back on −y,
+    laid on its back), resting on the floor with its floor outline centred where it was."""
+    c, s = np.cos(flip), np.sin(flip)
+    R = T_w_goal[:3, :3] @ np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    vertices = obj.mesh().vertices
+    before = vertices @ T_w_goal[:3, :3].T
+    after = vertices @ R.T
+    centre = 0.5 * (before.min(axis=0) + before.max(axis=0)) - 0.5 * (after.min(axis=0) + after.max(axis=0))
+    position = T_w_goal[:3, 3] + np.array([centre[0], centre[1], -after[:, 2].min()])
+    return make_transform(R, position)
+
+
+def fixture_boxes(fixture: TableFixture, obj: ObjectModel, T_w_goal: np.ndarray,
+                  rng: np.random.Generator) -> tuple[StaticBox, ...]:
+    """The static table of an Align task as boxes (top and four legs): its long side faces the
+    object's front (+y) at the goal, ``fixture.clearance_m`` from the object's front edge."""
+    length, width = fixture.top_length_m.draw(rng), fixture.top_width_m.draw(rng)
+    height, clearance = fixture.height_m.draw(rng), fixture.clearance_m.draw(rng)
+    front = float(obj.mesh().vertices[:, 1].max())
+    forward = T_w_goal[:3, 1]
+    side = T_w_goal[:3, 0]
+    centre = T_w_goal[:3, 3] + (front + clearance + width / 2) * forward
+    # boxes are axis-aligned in the world: the table stands square to the room (TaskConfig
+    # admits a fixture only with a yaw that is a multiple of 90°)
+    half_x = abs(side[0]) * length / 2 + abs(forward[0]) * width / 2
+    half_y = abs(side[1]) * length / 2 + abs(forward[1]) * width / 2
+    thickness, leg = 0.03, fixture.leg_width_m / 2
+    top = StaticBox("fixture_top", np.r_[centre[:2], height - thickness / 2], np.array([half_x, half_y, thickness / 2]))
+    boxes = [top]
+    for k, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):
+        xy = centre[:2] + np.array([sx * (half_x - leg), sy * (half_y - leg)])
+        boxes.append(StaticBox(f"fixture_leg{k}", np.r_[xy, (height - thickness) / 2],
+                               np.array([leg, leg, (height - thickness) / 2])))
+    return tuple(boxes)
 
 
 def _path_obstacle(index: int, entry: PathObstacle, origin: np.ndarray, offset: np.ndarray) -> StaticBox:

@@ -12,7 +12,7 @@ from collabot.config import ExperimentConfig, TaskConfig
 from collabot.provenance import write_provenance
 from collabot.report import write_episode_report
 from collabot.result import EpisodeResult
-from collabot.scene import episode_seed
+from collabot.scene import episode_seed, instance_seed
 from collabot.vlm.providers import load_provider_config, provider_from_config
 from flows.states import StateCounter
 from tasks.episode import (
@@ -21,6 +21,7 @@ from tasks.episode import (
     load_result,
     perceive_object,
     plan_motion,
+    record_visuals,
     refine_grasps,
     rollout_episode,
     select_grasps,
@@ -41,9 +42,11 @@ class ExperimentOutcome:
         return self.task_states.get("Completed", 0)
 
 
-def _episode(call: StateCounter, task: TaskConfig, config: ExperimentConfig, seed: int, index: int) -> str:
+def _episode(call: StateCounter, task: TaskConfig, config: ExperimentConfig, seed: int, index: int,
+             object_seed: int | None, paths: dict[str, str]) -> str:
+    """Every stage task of one episode; ``paths`` receives each stage's artifact."""
     stages = config.stages
-    paths = {"scene": call(build_scene, task, seed)}
+    paths["scene"] = call(build_scene, task, seed, object_seed)
     paths["perception"] = call(perceive_object, paths["scene"], task.robot, stages.perception, stages.sim)
     checkpoint = file_digest(Path(stages.grasping.checkpoint)) if stages.grasping.source == "lognet" else ""
     paths["candidates"] = call(generate_grasp_candidates, paths["scene"], paths["perception"], stages.grasping,
@@ -70,11 +73,18 @@ def run_experiment(config: ExperimentConfig) -> ExperimentOutcome:
     for task_index, entry in enumerate(config.tasks):
         for episode_index in range(entry.episodes):
             seed = episode_seed(config.seed, task_index, episode_index)
-            result = load_result(_episode(call, entry.task, config, seed, episode_index))
+            object_seed = (instance_seed(config.seed, task_index, episode_index % entry.instances)
+                           if entry.instances else None)
+            paths: dict[str, str] = {}
+            result_path = _episode(call, entry.task, config, seed, episode_index, object_seed, paths)
+            result = load_result(result_path)
+            if episode_index < config.videos:
+                call(record_visuals, entry.task, config.stages, paths, result_path,
+                     str(config.report_path / "episodes"))
             results.append(result)
             verdict = "success" if result.success else f"failed: {result.failure_category} ({result.failure_reason})"
             logger.info("%s episode %d (seed %d): %s", entry.task.name, episode_index, seed, verdict)
-    files = write_episode_report(results, config.report_path, config.name)
+    files = write_episode_report(results, config.report_path, config.name, config.layout)
     files.append(write_provenance(config.report_path, {"experiment": config}))
     logger.info("task runs: %s", dict(call.states))
     return ExperimentOutcome(results, [str(f) for f in files], dict(call.states))

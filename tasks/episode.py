@@ -20,6 +20,7 @@ from collabot.config import (
 )
 from collabot.grasping import Candidate, GraspPose, Selection
 from collabot.grasping.numbered_image import png_bytes, write_numbered_image
+from collabot.report.episode_visuals import write_episode_visuals
 from collabot.result import EpisodeResult
 from collabot.scene import Scene, sample_scene
 from collabot.sim.rollout import RolloutRecord
@@ -27,8 +28,8 @@ from collabot.vlm.providers import ProviderConfig
 from tasks.store import StageCache, load, pass_failure, run_stage, store_root, write_blob
 
 STAGE_VERSIONS = {
-    "scene": "2", "perception": "6", "candidates": "4", "selection": "4", "refine": "3", "motion": "8",
-    "rollout": "1", "result": "4",
+    "scene": "3", "perception": "7", "candidates": "4", "selection": "4", "refine": "4", "motion": "9",
+    "rollout": "1", "result": "5", "visuals": "1",
 }
 
 
@@ -43,9 +44,9 @@ def _stage_task(stage: str, name: str):
 
 
 @_stage_task("scene", "build-scene")
-def build_scene(task_config: TaskConfig, seed: int) -> str:
-    """Sample the object, goal and initial robot poses of one episode."""
-    return run_stage("scene", lambda: sample_scene(task_config, seed))
+def build_scene(task_config: TaskConfig, seed: int, object_seed: int | None = None) -> str:
+    """Sample the object (from ``object_seed`` when episodes share instances), goal and initial robot poses."""
+    return run_stage("scene", lambda: sample_scene(task_config, seed, object_seed))
 
 
 @_stage_task("perception", "perceive-object")
@@ -163,6 +164,22 @@ def summarize_episode(task_config: TaskConfig, stages: StageOptions, episode_ind
         numbered_image=str(numbered) if (numbered := numbered_image_path(paths["candidates"])).is_file() else "",
     )
     return run_stage("result", lambda: result)
+
+
+@_stage_task("visuals", "record-visuals")
+def record_visuals(task_config: TaskConfig, stages: StageOptions, paths: dict[str, str], result_path: str,
+                   folder: str) -> str:
+    """The episode's video and image sheet under ``folder`` (named ``<task>-<episode>``)."""
+    scene = load(paths["scene"], Scene).value
+    motion = load(paths["motion"], episode.PlannedMotion).value
+    candidates = load(paths["candidates"], list[Candidate]).value or []
+    result = load_result(result_path)
+    verdict = "success" if result.success else f"{result.failure_category}: {result.failure_reason}"
+    chosen = [int(label) for label in result.selected_labels.split()]
+    numbered = numbered_image_path(paths["candidates"])
+    return run_stage("visuals", lambda: [str(f) for f in write_episode_visuals(
+        scene, motion, task_config.robot, stages.sim, candidates, chosen, numbered, verdict, Path(folder),
+        f"{task_config.name}-{result.episode}")])
 
 
 def load_result(path: str | Path) -> EpisodeResult:

@@ -72,6 +72,16 @@ def rotation_vector(R: np.ndarray) -> np.ndarray:
     return angle * axis / np.linalg.norm(axis)
 
 
+def rotation_from_vector(v: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation of axis × angle ``v`` [rad] (the exp map, Rodrigues' formula; inverse of ``rotation_vector``)."""
+    angle = float(np.linalg.norm(v))
+    if angle < 1e-12:
+        return np.eye(3)
+    k = np.asarray(v) / angle
+    K = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * K + (1.0 - np.cos(angle)) * (K @ K)
+
+
 def yaw_of(R: np.ndarray) -> float:
     """Heading [rad] of a rotation's x axis projected on the floor."""
     return float(np.arctan2(R[1, 0], R[0, 0]))

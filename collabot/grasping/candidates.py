@@ -165,7 +165,8 @@ def _outline_distance(xy: np.ndarray, ring: np.ndarray) -> np.ndarray:
     return best
 
 
-def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray, flat_top: bool = True) -> np.ndarray:
+def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray, flat_top: bool = True,
+                            depth_from_cloud: bool = False) -> np.ndarray:
     """(3,) centre of mass in the object frame, estimated from the cloud alone.
 
     The cloud is taken into the object frame first (p_init is part of the task), so a tilted
@@ -175,6 +176,11 @@ def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray, flat_top: bool
     towards the side the cameras saw best); for others (chairs, whose highest surface is the
     back) the centre of the cloud's bounding box. Height: the cloud's mean height. The selectors
     use this, not the simulator's true value.
+
+    ``depth_from_cloud`` (chairs): the depth (object y) is the voxelled cloud's centroid instead. A
+    chair's back puts its centre of mass 5–7 cm behind the seat's centre, and thin boards weigh
+    about in proportion to their surface, which the voxelled cloud samples evenly (five CHAIR
+    scenes from the robot cameras: 2.3 cm mean error against 6.6 cm for the seat's centre).
     """
     R, t = T_w_o[:3, :3], T_w_o[:3, 3]
     points, normals = (cloud.points - t) @ R, cloud.normals @ R
@@ -192,7 +198,8 @@ def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray, flat_top: bool
         if area < best_area:
             best_area = area
             center = u * (pu.max() + pu.min()) / 2 + v * (pv.max() + pv.min()) / 2
-    return np.array([center[0], center[1], points[:, 2].mean()])
+    depth = points[:, 1].mean() if depth_from_cloud else center[1]
+    return np.array([center[0], depth, points[:, 2].mean()])
 
 
 def _corners(xy: np.ndarray, min_turn_deg: float = 30.0) -> np.ndarray:

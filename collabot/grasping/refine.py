@@ -83,3 +83,36 @@ def _shifted_options(
             normals=inward_w @ T_o_w[:3, :3].T,
         ), float(s)))
     return found
+
+
+def align_with_turn_axis(
+    grasps: list[GraspPose], cloud: PointCloud, T_w_o: np.ndarray, com_o: np.ndarray, axis_o: np.ndarray,
+    gripper: GripperModel, friction: float,
+) -> list[GraspPose]:
+    """Two grasps facing each other along ``axis_o`` (object frame), slid along their edges so the
+    line between them passes over the centre of mass across that axis.
+
+    When the object is turned over about that axis (a chair laid on its back), gravity then pulls
+    through the grasp line and the grippers only roll their wrists; a line off the centre of mass
+    would twist the object in the pinch. Other grasp sets, and shifts whose pinch is invalid, are
+    returned unchanged.
+    """
+    axis = np.asarray(axis_o, dtype=float) / np.linalg.norm(axis_o)
+    across = np.cross(axis, [0.0, 0.0, 1.0])
+    if len(grasps) != 2 or np.linalg.norm(across) < 1e-6 or \
+            any(abs(g.approach @ axis) < 0.9 for g in grasps):
+        return grasps
+    across /= np.linalg.norm(across)
+    _, _, underside_seen = top_slab(cloud.points, cloud.normals)
+    aligned = []
+    for grasp in grasps:
+        tangent = grasp.T_o_g[:3, 2].copy()
+        tangent[2] = 0.0
+        along = float(tangent @ across) / max(np.linalg.norm(tangent), 1e-12)
+        if abs(along) < 0.5:
+            aligned.append(grasp)
+            continue
+        shift = float((com_o - grasp.T_o_g[:3, 3]) @ across) / along
+        options = _shifted_options(grasp, np.array([shift]), cloud, T_w_o, gripper, friction, underside_seen)
+        aligned.append(options[-1][0])  # the shifted pinch when valid, else the grasp itself
+    return aligned

@@ -19,6 +19,8 @@ from collabot.geometry import (
     invert_transform,
     make_transform,
     rotation_about_z,
+    rotation_from_vector,
+    rotation_vector,
     yaw_of,
 )
 from collabot.planning.context import PlanningContext
@@ -58,6 +60,41 @@ def plan_object_path(T_w_init: np.ndarray, T_w_end: np.ndarray, lift: float, ste
         move.append(make_transform(R, p))
     top = make_transform(T_w_end[:3, :3], T_w_end[:3, 3] + up)
     return ObjectPath(lift=vertical(T_w_init, 1.0), move=np.array(move), lower=vertical(top, -1.0))
+
+
+TURN_CLEARANCE_M = 0.03  # [m] extra floor clearance mid-turn, so nothing drags while it turns over
+
+
+def plan_turnover_path(vertices_o: np.ndarray, T_w_init: np.ndarray, T_w_end: np.ndarray, lift: float,
+                       step: float, pivot_o: np.ndarray) -> ObjectPath:
+    """Object path for a start or goal that is not level (tipped onto a block, laid on its back).
+
+    Up by ``lift``, then the orientation turns along the geodesic (constant angular velocity)
+    about ``pivot_o`` (object frame; the grasps' centroid, so the grippers move least) while that
+    point moves in a straight line, raised wherever the turning object would reach lower than
+    ``lift`` (plus ``TURN_CLEARANCE_M`` mid-turn) above the floor; then down onto the goal.
+
+    Args:
+        vertices_o: (V, 3) the object's mesh vertices in its frame (for the floor clearance).
+    """
+    up = np.array([0.0, 0.0, lift])
+    axis_angle = rotation_vector(T_w_init[:3, :3].T @ T_w_end[:3, :3])
+    start = T_w_init[:3, :3] @ pivot_o + T_w_init[:3, 3] + up
+    end = T_w_end[:3, :3] @ pivot_o + T_w_end[:3, 3] + up
+    distance = np.linalg.norm(end - start) + 0.5 * np.linalg.norm(axis_angle)
+    count = max(int(distance / step), 1)
+    move = []
+    for s in np.linspace(0.0, 1.0, count + 1)[1:]:
+        R = T_w_init[:3, :3] @ rotation_from_vector(s * axis_angle)
+        T = make_transform(R, (1 - s) * start + s * end - R @ pivot_o)
+        lowest = float(np.min(vertices_o @ R[2]) + T[2, 3])
+        floor_low = (1 - s) * float(np.min(vertices_o @ T_w_init[2, :3]) + T_w_init[2, 3]) \
+            + s * float(np.min(vertices_o @ T_w_end[2, :3]) + T_w_end[2, 3])
+        needed = floor_low + lift + TURN_CLEARANCE_M * np.sin(np.pi * s)
+        T[2, 3] += max(0.0, needed - lowest)
+        move.append(T)
+    straight = plan_object_path(T_w_init, T_w_end, lift, step)
+    return ObjectPath(lift=straight.lift, move=np.array(move), lower=straight.lower)
 
 
 def follow_object_path(

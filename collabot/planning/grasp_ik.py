@@ -21,11 +21,17 @@ from collabot.planning.ik import solve_ik
 from collabot.planning.kinematics import grasp_to_site
 
 FLIP_ABOUT_APPROACH = np.diag([1.0, -1.0, -1.0, 1.0])
-# Arm seeds reaching forward with the wrist rolled either way, per arm model: from the
-# downward-pointing home pose DLS rarely finds a horizontal approach with a vertical finger line
-# (UR5e: 12/12 of these seeds converged on three tables, 0–8/12 with the home wrist).
+# Arm seeds reaching forward with the wrist rolled either way, per arm model and reach height:
+# from the downward-pointing home pose DLS rarely finds a horizontal approach with a vertical
+# finger line (UR5e: 12/12 of the table seeds converged on three tables, 0–8/12 with the home
+# wrist). A chair's seat edge (~0.42 m) is below their reach: from them IK failed on 8/8 chairs,
+# from the low seeds, shoulder and elbow opened further down, it converged on 8/8.
+LOW_REACH_BELOW_M = 0.6  # grip-site height [m] under which the low seeds are used
 ARM_SEEDS = {
-    "UR5e": (np.array([0.0, -1.735, 2.48, -0.7, 1.59, 0.0]), np.array([0.0, -1.735, 2.48, -0.7, -1.59, 0.0])),
+    "UR5e": {
+        "table": (np.array([0.0, -1.735, 2.48, -0.7, 1.59, 0.0]), np.array([0.0, -1.735, 2.48, -0.7, -1.59, 0.0])),
+        "low": (np.array([0.0, -1.3, 2.0, -0.7, 1.59, 0.0]), np.array([0.0, -1.3, 2.0, -0.7, -1.59, 0.0])),
+    },
 }
 
 
@@ -101,7 +107,9 @@ def _solve_one(
 ) -> GraspConfiguration:
     kin = ctx.robots[i]
     best: GraspConfiguration | None = None
-    arm_seeds = ARM_SEEDS.get(ctx.arm, (ctx.q_home[i][3:],))
+    height = float(grasp_to_site(T_w_o @ grasp.T_o_g)[2, 3])
+    by_height = ARM_SEEDS.get(ctx.arm)
+    arm_seeds = by_height["low" if height < LOW_REACH_BELOW_M else "table"] if by_height else (ctx.q_home[i][3:],)
     seeds = itertools.product((standoff, standoff - 0.07, standoff + 0.08), (0, 1), arm_seeds, (0.0, 0.3, -0.3))
     reasons: list[str] = []
     for distance, flip, arm_seed, heading in itertools.islice(seeds, restarts):

@@ -10,10 +10,16 @@ import numpy as np
 
 from collabot.config import PlanningOptions
 from collabot.errors import StageFailure
-from collabot.geometry import invert_transform
+from collabot.geometry import angle_between_rotations, invert_transform
 from collabot.planning.approach import OTHER_ROBOT_RADIUS, cartesian_approach, object_footprint, plan_base_route
 from collabot.planning.base_route import FloorObstacles
-from collabot.planning.carry import ObjectPath, closed_chain_error, follow_object_path, plan_object_path
+from collabot.planning.carry import (
+    ObjectPath,
+    closed_chain_error,
+    follow_object_path,
+    plan_object_path,
+    plan_turnover_path,
+)
 from collabot.planning.context import PlanningContext
 from collabot.planning.footprint import convex_hull, outline
 from collabot.planning.grasp_ik import GraspConfiguration
@@ -26,6 +32,7 @@ from collabot.planning.trajectory import MIN_JERK_PEAK, SAMPLE_RATE_HZ, JointTra
 from collabot.scene import Scene, StaticBox
 
 BASE_FOOTPRINT_RADIUS_M = 0.45  # the mobile base's footprint, round its yaw pivot
+STILL_RAD = 1e-4  # [rad or m] a carry segment whose joints move less than this is held, not timed
 NEO_STEP_S = 0.05  # [s] the closed-chain QP's control step
 NEO_SPEED_MPS, NEO_YAW_RATE_DPS = 0.1, 10.0  # reference speed of the object while the QP follows it
 
@@ -40,6 +47,7 @@ class Plan:
         closed_chain_rotation_error: the same for orientation [rad].
         stage1_s / stage2_s: planning wall time [s] of the approach and of the carry.
         object_path_length_m: the planned carry's length (metres plus 0.5 m per radian turned).
+        object_poses: (K, 4, 4) the planned object path, lift to lower (for the episode sheet).
     """
 
     trajectory: JointTrajectory
@@ -48,6 +56,7 @@ class Plan:
     stage1_s: float
     stage2_s: float
     object_path_length_m: float = float("nan")
+    object_poses: np.ndarray | None = None
 
 
 def plan_motion(
@@ -87,6 +96,9 @@ def plan_motion(
     for name, poses, segment in zip(("lift", "move", "lower"), (path.lift, path.move, path.lower), carried,
                                     strict=True):
         minimum = _object_duration(poses, options)
+        if np.max(np.abs(segment - q)) < STILL_RAD:  # nothing to move (a lift in place has no move)
+            builder.add_hold(name, max(minimum, 1.0 / SAMPLE_RATE_HZ))
+            continue
         if options.timing == "toppra":
             timed = time_shared_path(np.concatenate([q[None], segment]), limits, min_duration=minimum)
             builder.add_timed(name, *builder_phase(timed))
@@ -99,7 +111,8 @@ def plan_motion(
               [JointLimits.for_robot(kin) for kin in ctx.robots])
     builder.add_hold("final", settle_s)
     stage2 = time.perf_counter() - started
-    return Plan(builder.build(), position_error, rotation_error, stage1, stage2, move_length(path.move))
+    return Plan(builder.build(), position_error, rotation_error, stage1, stage2, move_length(path.move),
+                np.concatenate([path.lift, path.move, path.lower]))
 
 
 def _plan_carry(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration], q: np.ndarray,
@@ -158,10 +171,14 @@ def _follow(ctx: PlanningContext, configs: list[GraspConfiguration], q: np.ndarr
 def _object_path(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration], options: PlanningOptions,
                  blocked: tuple[StaticBox, ...]) -> ObjectPath:
     """OMPL's level carry around the scene's boxes (and the poses marked collision-prone), or the
-    straight line. A tilted start is not level: it always takes the direct path (bringing it
-    upright in place needs no detour)."""
-    level = abs(scene.T_w_init[2, 2] - 1.0) < 1e-6
-    if options.object_path == "straight" or not level:
+    straight line. A start or goal that is not level (tipped onto a block, laid on its back) turns
+    over on the direct path about the grasps' centroid (righting or flipping it in place needs no detour)."""
+    level = all(abs(T[2, 2] - 1.0) < 1e-6 for T in (scene.T_w_init, scene.T_w_end))
+    if not level:
+        pivot_o = np.mean([c.T_o_site[:3, 3] for c in configs], axis=0)
+        return plan_turnover_path(scene.object.mesh().vertices, scene.T_w_init, scene.T_w_end, scene.lift_m,
+                                  options.waypoint_step_m, pivot_o)
+    if options.object_path == "straight":
         return plan_object_path(scene.T_w_init, scene.T_w_end, scene.lift_m, options.waypoint_step_m)
     problem = CarryProblem(scene.object, scene.T_w_init, scene.T_w_end, scene.obstacles + blocked,
                            carried_outline=_carried_outline(ctx, scene, configs))
@@ -257,7 +274,8 @@ def _object_duration(poses: np.ndarray, options: PlanningOptions) -> float:
     horizontal = float(np.sum(np.linalg.norm(np.diff(p[:, :2], axis=0), axis=1)))
     vertical = float(np.sum(np.abs(np.diff(p[:, 2]))))
     yaw = np.unwrap(np.arctan2(poses[:, 1, 0], poses[:, 0, 0]))
-    turn = float(np.abs(yaw[-1] - yaw[0]))
+    # a level path turns by its yaw; one that turns over (righting, flipping) by its geodesic angle
+    turn = max(float(np.abs(yaw[-1] - yaw[0])), angle_between_rotations(poses[0][:3, :3], poses[-1][:3, :3]))
     average = max(horizontal / options.object_speed_mps, vertical / options.lift_speed_mps,
                   np.rad2deg(turn) / options.object_yaw_rate_dps)
     return MIN_JERK_PEAK * average

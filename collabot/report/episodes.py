@@ -56,13 +56,24 @@ PERCEPTION_FOOTER = ("IoU against the simulator's instance masks; accuracy = mea
                      "not occluded), what fusion can recover. Empty for `mesh` perception.")
 
 
-def write_episode_report(results: Sequence[EpisodeResult], folder: Path, title: str) -> list[Path]:
-    """Write ``episodes.csv``, ``success.md`` and ``perception.md`` into ``folder`` (atomically)."""
+def write_episode_report(results: Sequence[EpisodeResult], folder: Path, title: str,
+                         layout: str = "tasks") -> list[Path]:
+    """Write ``episodes.csv``, the success table and ``perception.md`` into ``folder`` (atomically).
+
+    ``layout="tasks"``: ``success.md`` is the per-task table. ``"table3"``: ``success.{md,csv,tex}``
+    and ``failures.{md,csv}`` take the paper's layout and the per-task table moves to ``tasks.md``.
+    """
     folder = Path(folder)
+    extra: list[Path] = []
+    if layout == "table3":
+        from collabot.report.table3 import write_table3
+
+        extra = write_table3(results, folder, title)
     return [
+        *extra,
         write_csv(folder / "episodes.csv", episodes_frame(results)),
-        write_markdown_table(folder / "success.md", f"{title}: success per task", success_table(results),
-                        SUCCESS_FOOTER, ".2f"),
+        write_markdown_table(folder / ("tasks.md" if layout == "table3" else "success.md"),
+                             f"{title}: success per task", success_table(results), SUCCESS_FOOTER, ".2f"),
         write_markdown_table(folder / "perception.md", f"{title}: perception", perception_table(results),
                         PERCEPTION_FOOTER, ".4f"),
     ]

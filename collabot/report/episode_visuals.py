@@ -1,0 +1,49 @@
+"""An episode's video (overview camera) and its image sheet, written next to the report."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from collabot.artifacts import atomic_write_bytes
+from collabot.config import RobotSpecConfig, SimOptions
+from collabot.episode import PlannedMotion, make_env, simulate
+from collabot.grasping import Candidate
+from collabot.grasping.numbered_image import png_bytes, read_png
+from collabot.report.episode_sheet import draw_episode_sheet
+from collabot.scene import Scene
+
+
+def render_overview(scene: Scene, robot: RobotSpecConfig, sim: SimOptions, width: int = 480,
+                    height: int = 360) -> np.ndarray:
+    """(H, W, 3) the initial scene from the room's overview camera."""
+    env = make_env(scene, robot, sim)
+    renderer = mujoco.Renderer(env.mj_model, height, width)
+    try:
+        renderer.update_scene(env.mj_data, camera="overview")
+        return renderer.render().copy()
+    finally:
+        renderer.close()
+
+
+def write_episode_visuals(scene: Scene, motion: PlannedMotion | None, robot: RobotSpecConfig, sim: SimOptions,
+                          candidates: Sequence[Candidate], chosen: Sequence[int], numbered_png: Path | None,
+                          verdict: str, folder: Path, stem: str) -> list[Path]:
+    """``<stem>.mp4`` (the rollout replayed, when there was a plan) and ``<stem>.png`` (the sheet).
+
+    The rollout is deterministic, so the replay shows the very episode the result describes.
+    """
+    folder = Path(folder)
+    files = []
+    if motion is not None:
+        video = folder / f"{stem}.mp4"
+        simulate(scene, motion, robot, sim, video)
+        files.append(video)
+    numbered = read_png(numbered_png) if numbered_png is not None and numbered_png.is_file() else None
+    poses = motion.plan.object_poses if motion is not None else None
+    sheet = draw_episode_sheet(scene, render_overview(scene, robot, sim), numbered, candidates, chosen, poses, verdict)
+    files.append(atomic_write_bytes(folder / f"{stem}.png", png_bytes(sheet)))
+    return files

@@ -1,0 +1,104 @@
+"""Physical grasps in robosuite: a good grasp holds the table in the air, a fingertip grasp slips.
+
+Nothing is welded: the table hangs from the fingers by friction alone, so these tests exercise
+the gripper force, the friction of the object library and the noslip solver together.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import mujoco
+import numpy as np
+import pytest
+
+from collabot import episode
+from collabot.config import Motion, PerceptionOptions, StageOptions, TaskConfig
+from collabot.geometry import invert_transform
+from collabot.grasping import ROBOTIQ_2F85, GraspPose
+from collabot.planning.trajectory import SAMPLE_RATE_HZ, JointTrajectory
+from collabot.scene import sample_scene
+from collabot.sim.outcome import judge_rollout
+from collabot.sim.rollout import rollout
+
+pytestmark = pytest.mark.slow
+
+HOLD_S = 5.0
+
+
+@pytest.fixture(scope="module")
+def lift_in_place():
+    """A TABLE-2 table lifted 10 cm in place (no move, no turn): the plan and what it was made from."""
+    task = TaskConfig(name="hold", instruction="Lift the table.", motion=Motion(translate_m=0.0, yaw_deg=0.0))
+    stages = StageOptions(perception=PerceptionOptions(source="mesh"))
+    scene = sample_scene(task, seed=3)
+    perception = episode.perceive(scene, task.robot, stages.perception, stages.sim)
+    candidates = episode.propose_candidates(scene, perception.cloud, stages.grasping, task.num_candidates)
+    selection = episode.choose_grasps(scene, perception.center_of_mass_o, candidates, stages.selection)
+    grasps = episode.refine(scene, perception.cloud, perception.center_of_mass_o, candidates, selection,
+                            stages.grasping)
+    return task, stages, scene, selection, grasps
+
+
+def held_in_the_air(trajectory: JointTrajectory, seconds: float) -> JointTrajectory:
+    """The plan up to the end of the lift, then ``seconds`` of holding still (as the carry phase,
+    so the rollout monitors slip and floor contact throughout)."""
+    _, lift_end = trajectory.phase_span("lift")
+    keep = trajectory.times <= lift_end + 1e-9
+    hold = np.arange(1, int(seconds * SAMPLE_RATE_HZ) + 1) / SAMPLE_RATE_HZ + lift_end
+    move = trajectory.phase_names.index("move")
+    return JointTrajectory(
+        times=np.concatenate([trajectory.times[keep], hold]),
+        q=np.concatenate([trajectory.q[keep], np.repeat(trajectory.q[keep][-1:], len(hold), axis=0)]),
+        grip=np.concatenate([trajectory.grip[keep], np.repeat(trajectory.grip[keep][-1:], len(hold), axis=0)]),
+        phase=np.concatenate([trajectory.phase[keep], np.full(len(hold), move)]),
+        phase_names=trajectory.phase_names,
+    )
+
+
+def _hold(task, stages, scene, selection, grasps):
+    """Roll out lift-and-hold; also return each gripper's position in the object frame over time."""
+    motion = episode.plan(scene, grasps, selection, task.robot, stages.planning, stages.sim)
+    trajectory = held_in_the_air(motion.plan.trajectory, HOLD_S)
+    env = episode.make_env(scene, task.robot, stages.sim)
+    sites = [mujoco.mj_name2id(env.mj_model, mujoco.mjtObj.mjOBJ_SITE, r.grip_site) for r in env.robot_indices]
+    samples: list[tuple[float, np.ndarray]] = []
+
+    def sample(t: float) -> None:
+        T_o_w = invert_transform(env.object_pose())
+        samples.append((t, np.array([T_o_w[:3, :3] @ env.mj_data.site_xpos[k] + T_o_w[:3, 3] for k in sites])))
+
+    record = rollout(env, trajectory, on_frame=sample, frame_every_s=0.1)
+    return record, env, samples, trajectory.phase_span("lift")[1]
+
+
+def test_a_good_grasp_holds_the_table_in_the_air_without_slipping(lift_in_place):
+    task, stages, scene, selection, grasps = lift_in_place
+    record, env, samples, hold_start = _hold(task, stages, scene, selection, grasps)
+    # still up after the hold, and the fingers did not creep along the edge while it hung there
+    assert record.final_T_w_o[2, 3] - scene.T_w_init[2, 3] > 0.07
+    assert record.max_slip_m < stages.success.slip_limit_m
+    assert not record.object_touched_floor
+    at_start = next(p for t, p in samples if t >= hold_start)
+    creep = np.linalg.norm(samples[-1][1] - at_start, axis=1)
+    assert samples[-1][0] - hold_start > HOLD_S - 0.2
+    assert np.all(creep < 0.005), creep
+    assert env.object_model.friction > 0 and env.object_model.mass >= 6.0
+
+
+def fingertip_grasp(grasp: GraspPose, rim_depth_m: float, overlap_m: float) -> GraspPose:
+    """``grasp`` (its origin ``rim_depth_m`` in from the edge) backed off along its approach until
+    only ``overlap_m`` of the fingertips covers the edge: a deliberately bad grasp."""
+    reach = rim_depth_m + ROBOTIQ_2F85.finger_tip_extent  # how far the fingers now overlap the wood
+    T = grasp.T_o_g.copy()
+    T[:3, 3] -= grasp.approach * (reach - overlap_m)
+    return replace(grasp, T_o_g=T)
+
+
+def test_a_fingertip_grasp_slips_and_is_classified_as_slip_or_drop(lift_in_place):
+    task, stages, scene, selection, grasps = lift_in_place
+    bad = [fingertip_grasp(g, stages.grasping.finger_depth_m, 0.004) for g in grasps]
+    record, *_ = _hold(task, stages, scene, selection, bad)
+    verdict = judge_rollout(record, scene.T_w_init, stages.success, keep_level=True)
+    assert not verdict.success
+    assert verdict.category == "slip_or_drop", verdict.reason
