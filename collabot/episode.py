@@ -177,6 +177,13 @@ def choose_grasps(scene: Scene, com_o: np.ndarray, candidates: list[Candidate], 
     """
     if provider is None:
         rng = np.random.default_rng([scene.seed, 2])
+        axis = turn_axis_o(scene)
+        if axis is not None:
+            # the model-free selectors do not read the instruction: to turn the object over, the
+            # grasps must face each other along the turn axis (the paper's VLM reasons this from
+            # the task), so they choose among those when there are enough
+            facing = [c for c in candidates if abs(c.grasp.approach @ axis) > 0.9]
+            candidates = facing if len(facing) >= scene.num_robots else candidates
         return select_grasps(options.selector, candidates, scene.num_robots, com_o, rng, options.friction)
     if len(candidates) < scene.num_robots:
         raise StageFailure("local_grasp", f"{len(candidates)} collision-free candidates for {scene.num_robots} robots")
@@ -205,11 +212,18 @@ def refine(scene: Scene, cloud: PointCloud, com_o: np.ndarray, candidates: list[
     by_label = {c.label: c for c in candidates}
     grasps = [by_label[label].grasp for label in selection.labels]
     balanced = refine_for_balance(grasps, cloud, scene.T_w_init, com_o, ROBOTIQ_2F85, options.friction)
-    turn = rotation_vector(scene.T_w_init[:3, :3].T @ scene.T_w_end[:3, :3])
-    turn[2] = 0.0  # only a turn about a horizontal object axis turns the object over
-    if np.linalg.norm(turn) < np.deg2rad(10.0):
+    axis = turn_axis_o(scene)
+    if axis is None:
         return balanced
-    return align_with_turn_axis(balanced, cloud, scene.T_w_init, com_o, turn, ROBOTIQ_2F85, options.friction)
+    return align_with_turn_axis(balanced, cloud, scene.T_w_init, com_o, axis, ROBOTIQ_2F85, options.friction)
+
+
+def turn_axis_o(scene: Scene) -> np.ndarray | None:
+    """Unit object-frame axis about which the task turns the object over (Flip Chr, Tilted TABLE),
+    None when it stays upright (turning about z only)."""
+    turn = rotation_vector(scene.T_w_init[:3, :3].T @ scene.T_w_end[:3, :3])
+    turn[2] = 0.0
+    return turn / np.linalg.norm(turn) if np.linalg.norm(turn) > np.deg2rad(10.0) else None
 
 
 def plan(scene: Scene, grasps: list[GraspPose], selection: Selection, robot: RobotSpecConfig,
@@ -357,5 +371,6 @@ def summarize(
         chain_drift_m=record.chain_position_drift_m, chain_drift_deg=record.chain_rotation_drift_deg,
         planned_chain_error_m=motion.plan.closed_chain_position_error,
         object_path_length_m=motion.plan.object_path_length_m, grasp_sets_tried=motion.grasp_sets_tried,
-        max_contact_force_n=record.max_contact_force_n, sim_time_s=record.sim_time_s, timings=timings, **common,
+        max_contact_force_n=record.max_contact_force_n, grip_force_n=record.grip_force_n,
+        sim_time_s=record.sim_time_s, timings=timings, **common,
     )

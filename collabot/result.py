@@ -63,6 +63,7 @@ class EpisodeResult:
     object_path_length_m: float = float("nan")  # the planned carry (metres plus 0.5 m per radian turned)
     grasp_sets_tried: int = 0  # 1: the selection's set was planned; more: next-best sets were needed
     max_contact_force_n: float = float("nan")
+    grip_force_n: float = float("nan")  # one finger's mean push on the object while carried (rollout)
     sim_time_s: float = float("nan")
     timings: dict[str, float] = field(default_factory=dict)
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
@@ -40,7 +41,7 @@ def draw_episode_sheet(scene: Scene, overview: np.ndarray, numbered: np.ndarray 
     _draw_path(axes[1, 1], scene, object_poses)
     figure.suptitle(f"{scene.task} · seed {scene.seed} · {scene.object.id} · {verdict}")
     figure.tight_layout()
-    canvas = figure.canvas
+    canvas = FigureCanvasAgg(figure)
     canvas.draw()
     return np.asarray(canvas.buffer_rgba())[..., :3].copy()
 

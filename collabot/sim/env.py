@@ -32,8 +32,10 @@ logging.getLogger("robosuite_logs").setLevel(logging.WARNING)
 BASE_VELOCITY_GAIN = 20000.0
 BASE_FORCE_LIMIT = 3000.0
 # robosuite's Robotiq 85 finger servos (kp 20) let a table edge sink about 1.3 cm in the grip;
-# kp 40 roughly doubles the pinch force (NOTES.md: 100 makes the fingers curl, 40 is fine).
-GRIPPER_KP = 20.0
+# kp 40 roughly doubles the pinch force (NOTES.md: 100 makes the fingers curl, 40 is fine). With
+# 20, two Tbl tables of three slipped out while carried and no chair could be laid on its back
+# without turning in the pinch; with 40 those two tables were carried and one chair of two flipped.
+GRIPPER_KP = 40.0
 
 
 @dataclass(frozen=True)

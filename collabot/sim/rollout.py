@@ -40,6 +40,8 @@ class RolloutRecord:
         max_contact_force_n / contact_pair: strongest robot contact with the room or another robot.
         lift_height_m: highest object rise above its start.
         sim_time_s / wall_time_s: simulated and wall-clock duration.
+        grip_force_n: mean squeeze of a gripper on the object during the ``move`` phase (half the
+            normal force of its contacts with the object, so one finger's push) [N]; NaN if never held.
     """
 
     final_T_w_o: np.ndarray
@@ -53,6 +55,7 @@ class RolloutRecord:
     lift_height_m: float
     sim_time_s: float
     wall_time_s: float
+    grip_force_n: float = float("nan")
 
 
 def rollout(
@@ -119,6 +122,7 @@ def rollout(
         lift_height_m=state.max_lift,
         sim_time_s=steps * dt,
         wall_time_s=time.perf_counter() - started,
+        grip_force_n=float(np.mean(state.grip_forces)) if state.grip_forces else float("nan"),
     )
 
 
@@ -153,6 +157,7 @@ class _Monitor:
         self.max_slip = self.max_tilt = self.chain_p = self.chain_r = self.max_force = self.max_lift = 0.0
         self.floor_contact = False
         self.force_pair = ""
+        self.grip_forces: list[float] = []
 
     def observe(self, carrying: bool, T_w_o: np.ndarray, sites: list[np.ndarray], planned: list[np.ndarray],
                 z0: float) -> None:
@@ -177,6 +182,7 @@ class _Monitor:
 
     def observe_contacts(self, model: mujoco.MjModel, data: mujoco.MjData, owners: GeomOwners, moving: bool) -> None:
         force = np.zeros(6)
+        squeeze: dict[int, float] = {}
         for k in range(data.ncon):
             contact = data.contact[k]
             g1, g2 = int(contact.geom1), int(contact.geom2)
@@ -184,6 +190,10 @@ class _Monitor:
             if moving and OBJECT in (a, b) and owners.floor in (g1, g2):
                 self.floor_contact = True
             if (a < 0 and b < 0) or a == b:
+                continue
+            if OBJECT in (a, b) and max(a, b) >= 0:  # a robot (its fingers) on the object
+                mujoco.mj_contactForce(model, data, k, force)
+                squeeze[max(a, b)] = squeeze.get(max(a, b), 0.0) + 0.5 * float(force[0])
                 continue
             if OBJECT in (a, b) or (owners.floor in (g1, g2) and (owners.wheel[g1] or owners.wheel[g2])):
                 continue
@@ -193,3 +203,5 @@ class _Monitor:
                 n1 = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g1) or str(g1)
                 n2 = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g2) or str(g2)
                 self.force_pair = f"{n1}–{n2}"
+        if moving:
+            self.grip_forces.extend(squeeze.values())
