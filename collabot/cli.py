@@ -118,10 +118,21 @@ def _run_training(config) -> int:
 
 
 def cmd_episode(args: argparse.Namespace) -> int:
-    from collabot.config import StageOptions, load_task
+    from collabot.config import StageOptions, load_experiment, load_task
     from collabot.episode import run_episode
+    from collabot.scene import episode_seed, instance_seed
 
-    task = load_task(Path(args.task))
+    if args.experiment:  # episode k of a task of an experiment: its stages, seed and object instance
+        config = load_experiment(Path(args.experiment), args.set)
+        names = [entry.task.name for entry in config.tasks]
+        if args.task not in names:
+            raise CollabotError(f"{args.experiment}: no task {args.task!r} (tasks: {', '.join(names)})")
+        index = names.index(args.task)
+        entry, stages = config.tasks[index], config.stages
+        task, seed = entry.task, episode_seed(config.seed, index, args.episode)
+        object_seed = instance_seed(config.seed, index, args.episode % entry.instances) if entry.instances else None
+    else:
+        task, stages, seed, object_seed = load_task(Path(args.task)), StageOptions(), args.seed, None
     video = Path(args.video) if args.video else None
     if video is not None and video.suffix.lower() not in (".mp4", ".gif"):
         raise CollabotError(f"{video}: video must end in .mp4 or .gif")
@@ -129,8 +140,8 @@ def cmd_episode(args: argparse.Namespace) -> int:
 
     console = Console(stderr=True)
     with console.status("starting") as status:
-        result = run_episode(task, StageOptions(), args.seed, video=video,
-                             progress=lambda stage: status.update(f"{task.name} seed {args.seed}: {stage}"))
+        result = run_episode(task, stages, seed, episode=args.episode, video=video, object_seed=object_seed,
+                             progress=lambda stage: status.update(f"{task.name} seed {seed}: {stage}"))
     for key, value in result.as_row().items():
         print(f"{key}: {value}")
     return 0 if result.success else 1
@@ -152,8 +163,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help="override a config value, e.g. tasks.0.episodes=1 (repeatable)")
     run.set_defaults(handler=cmd_run)
     episode = commands.add_parser("episode", help="run one episode of a task YAML without Prefect")
-    episode.add_argument("task")
-    episode.add_argument("--seed", type=int, default=0)
+    episode.add_argument("task", help="a task YAML, or with --experiment the name of one of its tasks")
+    episode.add_argument("--seed", type=int, default=0, help="the episode seed (task YAML only)")
+    episode.add_argument("--experiment", help="replay episode --episode of the task of this experiment YAML")
+    episode.add_argument("--episode", type=int, default=0, help="episode index (with --experiment)")
+    episode.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                         help="override an experiment field (with --experiment)")
     episode.add_argument("--video", help="write an .mp4 or .gif of the rollout")
     episode.set_defaults(handler=cmd_episode)
     doctor = commands.add_parser("doctor", help="rendering backend, package versions, configured providers")

@@ -276,9 +276,10 @@ def simulate(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: S
 
 def run_episode(
     task: TaskConfig, stages: StageOptions, seed: int, episode: int = 0, video: Path | None = None,
-    progress: Callable[[str], None] | None = None,
+    progress: Callable[[str], None] | None = None, object_seed: int | None = None,
 ) -> EpisodeResult:
-    """Every stage in order; a StageFailure becomes the result's failure category."""
+    """Every stage in order; a StageFailure becomes the result's failure category (``object_seed``:
+    the shared object instance, as ``sample_scene``)."""
     timings: dict[str, float] = {}
     partial: dict = {}
 
@@ -290,7 +291,7 @@ def run_episode(
         timings[stage] = time.perf_counter() - started
         return out
 
-    scene = timed("scene", sample_scene, task, seed)
+    scene = timed("scene", sample_scene, task, seed, object_seed)
     try:
         perception = timed("perception", perceive, scene, task.robot, stages.perception, stages.sim)
         cloud = perception.cloud

@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
 
@@ -46,6 +46,7 @@ from collabot.planning.footprint import edge_normals, inflate, outline, rectangl
 from collabot.scene import Scene, StaticBox
 
 YAW_WEIGHT = 0.5  # [m/rad] one radian of turning counts as half a metre, as in the straight path
+FINAL_MARGIN_M = 0.02  # [m] clearance of the carried outline on the straight last stretch to a staging goal
 
 ou.setLogLevel(ou.LogLevel.LOG_WARN)  # OMPL's per-solve info lines would flood episode logs
 
@@ -57,9 +58,10 @@ class CarryProblem(NamedTuple):
     T_w_init: np.ndarray
     T_w_end: np.ndarray
     obstacles: tuple[StaticBox, ...] = ()
-    # (M, 2) object-frame floor outline of what is carried (the object and the robots holding it);
-    # None: the object's own outline, grown by ``clearance_m`` for robots anywhere around it
-    carried_outline: np.ndarray | None = None
+    # object-frame convex floor pieces of what is carried (the object, the robots holding it and
+    # their arms' corridors), each (M, 2); None: the object's own outline, grown by ``clearance_m``
+    # for robots anywhere around it
+    carried_outline: Sequence[np.ndarray] | None = None
 
 
 @dataclass(frozen=True)
@@ -91,18 +93,23 @@ class ObjectPathOptions:
 class FootprintChecker:
     """Collision test of the inflated level footprint at (x, y, yaw) against walls and boxes.
 
-    Called tens of thousands of times per search, so the separating-axis test is split to do
-    the least work per call: the obstacle boxes are axis-aligned, so their two axes are one
-    bounding-box comparison in the world; the footprint's own axes are tested in the object
-    frame, where its extent along each of them is a constant computed once.
+    The footprint is one or more convex pieces (the object's outline, each robot's base disc and
+    the corridor its arm spans to the grasp): a union, so a formation does not claim the floor
+    between its robots. Called tens of thousands of times per search, so the separating-axis
+    test is split to do the least work per call: the obstacle boxes are axis-aligned, so their
+    two axes are one bounding-box comparison in the world; each piece's own axes are tested in
+    the object frame, where its extent along each of them is a constant computed once.
     """
 
-    def __init__(self, polygon: np.ndarray, obstacles: tuple[StaticBox, ...], room_half: float = ROOM_HALF) -> None:
-        self.polygon = polygon
-        self._normals = edge_normals(polygon).T  # (2, M)
-        extent = polygon @ self._normals
-        self._low, self._high = extent.min(axis=0), extent.max(axis=0)
-        self._radius = float(np.linalg.norm(polygon, axis=1).max())
+    def __init__(self, polygon: np.ndarray | Sequence[np.ndarray], obstacles: tuple[StaticBox, ...],
+                 room_half: float = ROOM_HALF) -> None:
+        pieces = [polygon] if isinstance(polygon, np.ndarray) else list(polygon)
+        self._pieces = []
+        for piece in pieces:
+            normals = edge_normals(piece).T  # (2, M)
+            extent = piece @ normals
+            self._pieces.append((piece, normals, extent.min(axis=0), extent.max(axis=0)))
+        self._radius = max(float(np.linalg.norm(piece, axis=1).max()) for piece in pieces)
         self._room_half = room_half
         self._boxes = []
         for box in obstacles:
@@ -114,18 +121,22 @@ class FootprintChecker:
         """Name of what the footprint at (x, y, yaw) overlaps (``"wall"`` or a box's name), None if free."""
         c, s = math.cos(yaw), math.sin(yaw)
         to_world = np.array([[c, s], [-s, c]])  # row vectors: p_w = p_o @ to_world + (x, y)
-        placed = self.polygon @ to_world + (x, y)
-        low, high = placed.min(axis=0), placed.max(axis=0)
-        if min(low[0], low[1]) < -self._room_half or max(high[0], high[1]) > self._room_half:
-            return "wall"
+        placed = [piece @ to_world + (x, y) for piece, *_ in self._pieces]
+        bounds = [(p.min(axis=0), p.max(axis=0)) for p in placed]
+        for low, high in bounds:
+            if min(low[0], low[1]) < -self._room_half or max(high[0], high[1]) > self._room_half:
+                return "wall"
         for name, corners, box_low, box_high, cx, cy, radius in self._boxes:
             if math.hypot(cx - x, cy - y) >= self._radius + radius:
                 continue  # bounding circles apart
-            if (high <= box_low).any() or (box_high <= low).any():
-                continue  # separated along a box axis
-            extent = ((corners - (x, y)) @ to_world.T) @ self._normals
-            if not ((extent.min(axis=0) >= self._high) | (extent.max(axis=0) <= self._low)).any():
-                return name
+            local = None
+            for (_, normals, piece_low, piece_high), (low, high) in zip(self._pieces, bounds, strict=True):
+                if (high <= box_low).any() or (box_high <= low).any():
+                    continue  # separated along a box axis
+                local = ((corners - (x, y)) @ to_world.T) if local is None else local
+                extent = local @ normals
+                if not ((extent.min(axis=0) >= piece_high) | (extent.max(axis=0) <= piece_low)).any():
+                    return name
         return None
 
 
@@ -146,25 +157,57 @@ def plan_object_path_ompl(
         problem = CarryProblem(problem.object, problem.T_w_init, problem.T_w_end, problem.obstacles)
     else:
         problem = CarryProblem(*problem)
-    shape = outline(problem.object.parts) if problem.carried_outline is None else problem.carried_outline
+    pieces = [outline(problem.object.parts)] if problem.carried_outline is None else list(problem.carried_outline)
     # OMPL checks states resolution_m apart (a radian counting YAW_WEIGHT m): a point of the
     # footprint moves at most max(YAW_WEIGHT, r) * resolution_m from the nearest checked state, so
     # growing the checked footprint by that much keeps the clearance along the continuous path
-    reach = float(np.linalg.norm(shape, axis=1).max()) + options.clearance_m
+    reach = max(float(np.linalg.norm(piece, axis=1).max()) for piece in pieces) + options.clearance_m
     margin = options.clearance_m + max(YAW_WEIGHT, reach) * options.resolution_m
-    checker = FootprintChecker(inflate(shape, margin), problem.obstacles)
+    checker = FootprintChecker([inflate(piece, margin) for piece in pieces], problem.obstacles)
     start = np.array([*problem.T_w_init[:2, 3], yaw_of(problem.T_w_init[:3, :3])])
     goal = np.array([*problem.T_w_end[:2, 3], yaw_of(problem.T_w_end[:3, :3])])
-    for label, pose in (("start", start), ("goal", goal)):
-        hit = checker.hit(*pose)
-        if hit is not None:
-            raise StageFailure("planning_stage2", f"the object's {label} pose collides with obstacle {hit} "
-                                                  f"(footprint inflated by {margin:.2f} m for the robots)")
+    hit = checker.hit(*start)
+    if hit is not None:
+        raise StageFailure("planning_stage2", f"the object's start pose collides with obstacle {hit} "
+                                              f"(footprint inflated by {margin:.2f} m for the robots)")
+    final = goal
+    if checker.hit(*goal) is not None:  # a goal close to furniture (Align): plan to a staging pose
+        final_checker = FootprintChecker([inflate(piece, FINAL_MARGIN_M) for piece in pieces], problem.obstacles)
+        staging = staging_pose(checker, final_checker, goal, options.resolution_m)
+        if staging is None:
+            raise StageFailure("planning_stage2", f"the object's goal pose collides with obstacle {checker.hit(*goal)}"
+                                                  f" even without the robots' clearance")
+        goal = staging
     plan = _plan_reduced if options.space == "reduced" else _plan_constrained
     states = plan(checker, start, goal, problem.T_w_init[2, 3] + lift, options)
+    if final is not goal:
+        states = np.vstack([states, final])
     straight = plan_object_path(problem.T_w_init, problem.T_w_end, lift, options.step_m)
     heights = (problem.T_w_init[2, 3] + lift, problem.T_w_end[2, 3] + lift)
     return ObjectPath(lift=straight.lift, move=_waypoints(states, heights, options.step_m), lower=straight.lower)
+
+
+def staging_pose(checker: FootprintChecker, final: FootprintChecker, goal: np.ndarray, resolution_m: float,
+                 max_distance_m: float = 1.0) -> np.ndarray | None:
+    """(x, y, yaw) nearest to ``goal`` (same yaw; 16 directions, 5 cm steps) that is clear with the
+    robots' full clearance (``checker``), from where the carried outline reaches the goal in a
+    straight line clear of everything by ``FINAL_MARGIN_M`` (``final``); None if there is none.
+
+    A goal beside furniture (a chair set 10–20 cm from a table) is inside the clearance band the
+    search keeps round the formation: the search plans to the staging pose and the last stretch
+    is that straight, slow approach, as a person pushes a chair in.
+    """
+    if final.hit(*goal) is not None:
+        return None
+    for distance in np.arange(0.05, max_distance_m + 1e-9, 0.05):
+        for angle in np.linspace(0.0, 2 * np.pi, 16, endpoint=False):
+            pose = goal + distance * np.array([np.cos(angle), np.sin(angle), 0.0])
+            if checker.hit(*pose) is not None:
+                continue
+            steps = max(int(np.ceil(distance / resolution_m)), 1)
+            if all(final.hit(*(pose + (goal - pose) * k / steps)) is None for k in range(steps + 1)):
+                return pose
+    return None
 
 
 def move_length(poses: np.ndarray) -> float:

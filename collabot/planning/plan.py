@@ -32,7 +32,9 @@ from collabot.planning.trajectory import MIN_JERK_PEAK, SAMPLE_RATE_HZ, JointTra
 from collabot.scene import Scene, StaticBox
 
 BASE_FOOTPRINT_RADIUS_M = 0.45  # the mobile base's footprint, round its yaw pivot
+ARM_HALF_WIDTH_M = 0.1  # half the width of the floor strip an arm spans from its base to the grasp
 STILL_RAD = 1e-4  # [rad or m] a carry segment whose joints move less than this is held, not timed
+RETREAT_STEPS = 5  # waypoints of the straight back-off after release
 NEO_STEP_S = 0.05  # [s] the closed-chain QP's control step
 NEO_SPEED_MPS, NEO_YAW_RATE_DPS = 0.1, 10.0  # reference speed of the object while the QP follows it
 
@@ -187,21 +189,27 @@ def _object_path(ctx: PlanningContext, scene: Scene, configs: list[GraspConfigur
         iterations=options.stage2_iterations, seed=scene.seed % (2**31)))
 
 
-def _carried_outline(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration]) -> np.ndarray:
-    """(M, 2) object-frame hull of the object and of every robot's base disc at its grasp configuration.
+def _carried_outline(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration]) -> list[np.ndarray]:
+    """Object-frame convex floor pieces of the carried formation: the object's outline, every
+    robot's base disc at its grasp configuration, and the strip its arm spans from there to the grasp.
 
     The robots keep their places around the object while carrying (the closed chain), so this is
-    the formation's floor outline; the object-path planner only adds its clearance to it.
+    the formation's floor outline; the object-path planner only adds its clearance to it. The
+    pieces stay separate: the floor between two robots is free (a table may stand there).
     """
     T_o_w = invert_transform(scene.T_w_init)
     angles = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
     disc = BASE_FOOTPRINT_RADIUS_M * np.column_stack([np.cos(angles), np.sin(angles)])
-    points = [outline(scene.object.parts)]
+    pieces = [outline(scene.object.parts)]
     for c in configs:
         pivot_w = ctx.pivot_world(c.robot, c.q_grasp[:3])
         pivot_o = (T_o_w[:3, :3] @ np.r_[pivot_w, 0.0] + T_o_w[:3, 3])[:2]
-        points.append(pivot_o + disc)
-    return convex_hull(np.concatenate(points))
+        grasp_o = c.T_o_site[:2, 3]
+        pieces.append(pivot_o + disc)
+        along = grasp_o - pivot_o
+        side = ARM_HALF_WIDTH_M * np.array([-along[1], along[0]]) / max(np.linalg.norm(along), 1e-9)
+        pieces.append(convex_hull(np.array([pivot_o + side, pivot_o - side, grasp_o - side, grasp_o + side])))
+    return pieces
 
 
 def _plan_stage1(
@@ -282,14 +290,25 @@ def _object_duration(poses: np.ndarray, options: PlanningOptions) -> float:
 
 
 def _retreat(
-    ctx: PlanningContext, configs: list[GraspConfiguration], q: np.ndarray, T_w_o: np.ndarray, offset: float
+    ctx: PlanningContext, configs: list[GraspConfiguration], q: np.ndarray, T_w_o: np.ndarray, offset: float,
+    steps: int = RETREAT_STEPS,
 ) -> np.ndarray:
-    """(1, N, n) joints with every gripper backed off ``offset`` [m] along its approach axis."""
-    q_out = q.copy()
+    """(steps, N, n) joints backing every gripper off ``offset`` [m] along its approach axis in a
+    straight line, each waypoint solved from the last.
+
+    One joint-space move to the backed-off solution is not a straight line for the fingers: on
+    Tbl it swept an open finger up through the top's edge and tipped the table over after it was
+    put down. A robot whose IK does not converge at a waypoint holds its last one.
+    """
+    path = np.repeat(q[None], steps, axis=0)
     for c in configs:
-        T = T_w_o @ c.T_o_site
-        T[:3, 3] -= offset * T[:3, 2]  # the grip site's z axis is the approach direction
-        result = solve_ik(ctx.robots[c.robot], ctx.data, T, q[c.robot], q_posture=q[c.robot],
-                          posture_weights=ctx.robots[c.robot].weights(5.0, 1.0))
-        q_out[c.robot] = result.q
-    return q_out[None]
+        q_i = q[c.robot].copy()
+        for k in range(steps):
+            T = T_w_o @ c.T_o_site
+            T[:3, 3] -= offset * (k + 1) / steps * T[:3, 2]  # the grip site's z axis is the approach direction
+            result = solve_ik(ctx.robots[c.robot], ctx.data, T, q_i, q_posture=q_i,
+                              posture_weights=ctx.robots[c.robot].weights(5.0, 1.0))
+            if result.converged:
+                q_i = result.q
+            path[k, c.robot] = q_i
+    return path

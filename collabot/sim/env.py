@@ -36,6 +36,9 @@ BASE_FORCE_LIMIT = 3000.0
 # 20, two Tbl tables of three slipped out while carried and no chair could be laid on its back
 # without turning in the pinch; with 40 those two tables were carried and one chair of two flipped.
 GRIPPER_KP = 40.0
+# Opened from kp 40, a finger flicked a put-down Tbl table 30 cm up and over (kp 20: it stayed);
+# releasing is done at the stock stiffness, as a real gripper is set to a gentle force to let go.
+GRIPPER_RELEASE_KP = 20.0
 
 
 @dataclass(frozen=True)
@@ -183,13 +186,19 @@ class CollaborativeCarryEnv(ManipulationEnv):
                 model.actuator_forcerange[a] = (-BASE_FORCE_LIMIT, BASE_FORCE_LIMIT)
                 model.actuator_ctrlrange[a] = (-1.5, 1.5)
             self.sim.data.set_joint_qpos(index.torso_joint, self.torso_height)
-            for name in index.gripper_actuators:
-                a = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
-                model.actuator_gainprm[a, 0] = GRIPPER_KP
-                model.actuator_biasprm[a, 1] = -GRIPPER_KP
+        self.set_gripper_gain(GRIPPER_KP)
         pose = np.concatenate([self.T_w_o_init[:3, 3], quat_wxyz_from_matrix(self.T_w_o_init[:3, :3])])
         self.sim.data.set_joint_qpos(self.object_joint, pose)
         self.sim.forward()
+
+    def set_gripper_gain(self, kp: float) -> None:
+        """Stiffness of every finger servo (the gripper's force setting)."""
+        model = self.sim.model._model
+        for index in self.robot_indices:
+            for name in index.gripper_actuators:
+                a = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
+                model.actuator_gainprm[a, 0] = kp
+                model.actuator_biasprm[a, 1] = -kp
 
     def reward(self, action=None) -> float:
         """Unused: success is judged by collabot.sim.outcome, not by a reward."""

@@ -16,7 +16,7 @@ from collabot.geometry import angle_between_rotations, invert_transform, tilt_an
 from collabot.planning.collision import OBJECT, GeomOwners
 from collabot.planning.kinematics import RobotKinematics
 from collabot.planning.trajectory import JointTrajectory
-from collabot.sim.env import CollaborativeCarryEnv
+from collabot.sim.env import GRIPPER_RELEASE_KP, CollaborativeCarryEnv
 from collabot.sim.tracking import JointTracker
 
 MONITOR_EVERY = 10  # physics steps between monitoring samples (50 Hz at 2 ms)
@@ -87,6 +87,8 @@ def rollout(
     state = _Monitor()
     planned = _PlannedSites(env)
     steps = int(np.ceil(trajectory.duration / dt))
+    release = trajectory.phase_names.index("release") if "release" in trajectory.phase_names else -1
+    released = False
     next_frame = 0.0
     for step in range(steps):
         t = step * dt
@@ -96,6 +98,9 @@ def rollout(
         grip = (1 - s) * trajectory.grip[k] + s * trajectory.grip[k + 1]
         if step % MONITOR_EVERY == 0:
             phase = int(trajectory.phase[k + 1])
+            if phase == release and not released:
+                env.set_gripper_gain(GRIPPER_RELEASE_KP)
+                released = True
             # the payload feed-forward ramps in over the settle phase: a step would jolt the wrists
             ramp = np.clip((t - settle_start) / max(settle_end - settle_start, 1e-6), 0.0, 1.0)
             tracker.update_dynamics(share * ramp if phase in held_phase else np.zeros_like(share))
