@@ -41,6 +41,7 @@ def atomic_path(path: Path) -> Iterator[Path]:
         yield Path(tmp)
         with open(tmp, "rb") as handle:
             os.fsync(handle.fileno())
+        os.chmod(tmp, 0o644)  # mkstemp's 0600 would leave reports readable by their writer only
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

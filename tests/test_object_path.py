@@ -93,3 +93,23 @@ def test_seeded_paths_repeat(table):
     first = plan_object_path_ompl(problem, 0.1, ObjectPathOptions(seed=7))
     second = plan_object_path_ompl(problem, 0.1, ObjectPathOptions(seed=7))
     np.testing.assert_array_equal(first.move, second.move)
+
+
+def test_a_goal_beside_furniture_is_reached_from_a_staging_pose(table):
+    """The goal is 10 cm from a box, inside the robots' clearance band: the path reaches a clear
+    staging pose and then goes straight in; a goal that overlaps the box itself still fails."""
+    extent = outline(table.object.parts)[:, 0].max()
+    box = StaticBox("cabinet", np.array([1.0 + extent + 0.1 + 0.3, 0.0, 0.4]), np.array([0.3, 0.6, 0.4]))
+    goal = _pose(1.0, 0.0)
+    path = plan_object_path_ompl((table.object, _pose(-1.0, 0.0), goal, (box,)), 0.1,
+                                 ObjectPathOptions(clearance_m=0.3, step_m=0.02))
+    np.testing.assert_allclose(path.move[-1][:2, 3], goal[:2, 3], atol=1e-9)
+    # the last stretch is straight: every waypoint near the goal lies on the line into it
+    near = path.move[[np.linalg.norm(T[:2, 3] - goal[:2, 3]) < 0.1 for T in path.move]]
+    assert len(near) >= 3
+    directions = (near[:, :2, 3] - goal[:2, 3]) / np.maximum(np.linalg.norm(near[:, :2, 3] - goal[:2, 3], axis=1),
+                                                             1e-9)[:, None]
+    assert np.ptp(directions[:-1], axis=0).max() < 1e-6
+    inside = StaticBox("cabinet", np.array([1.0 + extent - 0.05 + 0.3, 0.0, 0.4]), np.array([0.3, 0.6, 0.4]))
+    with pytest.raises(StageFailure, match="even without the robots' clearance"):
+        plan_object_path_ompl((table.object, _pose(-1.0, 0.0), goal, (inside,)), 0.1, ObjectPathOptions(clearance_m=0.3))
