@@ -112,4 +112,5 @@ def test_a_goal_beside_furniture_is_reached_from_a_staging_pose(table):
     assert np.ptp(directions[:-1], axis=0).max() < 1e-6
     inside = StaticBox("cabinet", np.array([1.0 + extent - 0.05 + 0.3, 0.0, 0.4]), np.array([0.3, 0.6, 0.4]))
     with pytest.raises(StageFailure, match="even without the robots' clearance"):
-        plan_object_path_ompl((table.object, _pose(-1.0, 0.0), goal, (inside,)), 0.1, ObjectPathOptions(clearance_m=0.3))
+        plan_object_path_ompl((table.object, _pose(-1.0, 0.0), goal, (inside,)), 0.1,
+                              ObjectPathOptions(clearance_m=0.3))
