@@ -35,6 +35,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from collabot.config import (
         DatasetConfig,
         GraspSelectionConfig,
+        NightlyConfig,
         PromptAblationConfig,
         TrainingConfig,
         load_run_config,
@@ -50,6 +51,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _run_grasp_selection(config)
     if isinstance(config, PromptAblationConfig):
         return _run_prompt_ablation(config)
+    if isinstance(config, NightlyConfig):
+        return _run_nightly(config)
     from collabot.report import success_table
     from flows.experiment import run_experiment
     from flows.grasp_selection import load_providers
@@ -99,6 +102,15 @@ def _run_prompt_ablation(config) -> int:
     print(Path(outcome.report_files[0]).read_text())
     _print_states(outcome.task_states, outcome.computed)
     return 0
+
+
+def _run_nightly(config) -> int:
+    from flows.nightly_benchmark import nightly_benchmark
+
+    outcome = nightly_benchmark(config)
+    print(Path(outcome.run_dir, "comparison.md").read_text())
+    print(f"run folder: {outcome.run_dir}")
+    return 1 if outcome.regressions else 0
 
 
 def _print_states(states: dict[str, int], computed: int) -> None:

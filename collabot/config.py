@@ -333,6 +333,55 @@ class TaskEntry(StrictModel):
     instances: Annotated[int, Field(ge=1)] | None = None
 
 
+class RunnerOptions(StrictModel):
+    """Where a flow's task runs execute (``flows/runners.py``); results do not depend on it.
+
+    ``sequential`` runs one episode after another in the flow's process (physics and planning
+    share few cores); ``threads`` and ``processes`` run ``workers`` episodes at once on this
+    machine; ``dask`` sends them to the dask.distributed scheduler at ``address`` (e.g.
+    ``tcp://host:8786``) or, with no address, to a ``LocalCluster`` of ``workers`` processes
+    started for the run; ``ray`` to the Ray cluster at ``address`` (``ray://host:10001``, ``auto``).
+
+    Every worker must see the same artifact store (``COLLABOT_ARTIFACTS``) and Prefect result
+    storage: a worker that cannot read an upstream stage's file cannot run the next stage.
+    ``result_storage`` names one folder on storage that every worker mounts (a path or a
+    ``file://`` URL); the run then keeps its artifacts in ``<folder>/artifacts`` and Prefect's
+    results in ``<folder>/results``, and sets ``COLLABOT_ARTIFACTS`` for the flow and for every
+    worker. Left empty, the flow's own store is passed to the workers as an absolute path, which
+    is enough on one machine (a LocalCluster) or where that path is a shared mount. The flow's
+    Prefect settings go to the workers with each task, ``PREFECT_API_URL`` included: without one
+    (the embedded default) each worker process starts a temporary server of its own, which on a
+    remote cluster keeps its task runs in that worker's ``PREFECT_HOME``.
+    """
+
+    kind: Literal["sequential", "threads", "processes", "dask", "ray"] = "sequential"
+    workers: Annotated[int, Field(ge=1)] | None = None  # threads, processes, dask LocalCluster
+    address: str = ""
+    result_storage: str = ""
+
+    @model_validator(mode="after")
+    def _consistent(self) -> RunnerOptions:
+        if self.address and self.kind not in ("dask", "ray"):
+            raise ValueError(f"address is for kind dask or ray, not {self.kind}")
+        if self.kind == "ray" and not self.address:
+            raise ValueError("kind ray needs address: a Ray cluster such as ray://host:10001 or auto")
+        if self.workers is not None and (self.kind in ("sequential", "ray") or self.address):
+            raise ValueError("workers sizes a local pool (threads, processes, dask without address); "
+                             "a running cluster has its own")
+        scheme, sep, _ = self.result_storage.partition("://")
+        if sep and scheme != "file":
+            raise ValueError(f"result_storage {scheme}:// is not supported: the artifact store is a folder, "
+                             "give a path or file:// URL on storage every worker mounts")
+        return self
+
+    @property
+    def storage_path(self) -> Path | None:
+        """The shared folder of ``result_storage`` as an absolute path (None when not set)."""
+        if not self.result_storage:
+            return None
+        return Path(self.result_storage.removeprefix("file://")).expanduser().resolve()
+
+
 class ExperimentConfig(StrictModel):
     """Root config of a `collabot run`: tasks, episode counts, seed, stage options, report folder."""
 
@@ -340,6 +389,7 @@ class ExperimentConfig(StrictModel):
     seed: Annotated[int, Field(ge=0)] = 0
     tasks: list[TaskEntry]
     stages: StageOptions = StageOptions()
+    runner: RunnerOptions = RunnerOptions()
     report_dir: str = Field(default="", description="defaults to reports/<name>")
     # ``table3``: the success and failure tables in the paper's layout, beside its numbers
     layout: Literal["tasks", "table3"] = "tasks"
@@ -522,6 +572,51 @@ class TrainingConfig(StrictModel):
         return Path(self.report_dir or "reports/lognet")
 
 
+MicroBenchmark = Literal["grasp_metrics", "object_path", "toppra", "rollout"]  # collabot.benchmarking
+
+
+class NightlyThresholds(StrictModel):
+    """How much worse than the previous nightly run a figure must be to count as a regression.
+
+    ``min_time_increase_s`` keeps millisecond stages (scene, selection) from flagging on clock
+    noise: a time must also have grown by this many seconds. Real-time factors (higher is better)
+    use ``time_increase`` on the time they stand for: a drop from 5× to 4× is a 25% increase.
+    """
+
+    success_drop: Annotated[float, Field(ge=0, le=1)] = 0.1  # absolute drop of a success rate
+    time_increase: PositiveFloat = 0.25  # relative increase of a time
+    min_time_increase_s: NonNegativeFloat = 0.05
+
+
+class NightlyConfig(StrictModel):
+    """Root config of the nightly benchmark (``kind: nightly``): a fixed episode suite and
+    micro-benchmarks, compared with the previous nightly run of the same ``name``.
+
+    In the YAML, ``experiment`` is an experiment file (relative to this file or the working
+    directory) or an inline experiment mapping, and ``experiment_overrides`` (``key=value``, as
+    ``collabot run --set``) shrink it to the nightly suite; both are resolved when the file is
+    loaded. Run folders ``<history_dir>/<timestamp>/`` keep each night's figures; ``report_dir``
+    (default: ``history_dir``) holds the latest comparison and ``latest.json``.
+    """
+
+    kind: Literal["nightly"] = "nightly"
+    name: str
+    experiment: ExperimentConfig
+    micro: list[MicroBenchmark] = ["grasp_metrics", "object_path", "toppra", "rollout"]
+    repeats: Annotated[int, Field(ge=1)] = 5  # timed calls per micro-benchmark (the median is the figure)
+    thresholds: NightlyThresholds = NightlyThresholds()
+    history_dir: str = "reports/nightly"
+    report_dir: str = Field(default="", description="defaults to history_dir")
+
+    @property
+    def history_path(self) -> Path:
+        return Path(self.history_dir)
+
+    @property
+    def report_path(self) -> Path:
+        return Path(self.report_dir or self.history_dir)
+
+
 def read_yaml(path: Path) -> dict:
     """Read a YAML mapping, naming the file in every error."""
     if not path.is_file():
@@ -615,13 +710,16 @@ def _inline_tasks(data: dict, key: str, path: Path) -> None:
                 validate(TaskConfig, entry["task"], str(task_file))  # errors name the task file
 
 
-RunConfig = ExperimentConfig | DatasetConfig | TrainingConfig | GraspSelectionConfig | PromptAblationConfig
+RunConfig = (ExperimentConfig | DatasetConfig | TrainingConfig | GraspSelectionConfig | PromptAblationConfig
+             | NightlyConfig)
 
 
 def load_run_config(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> RunConfig:
-    """Load what ``collabot run`` was given: by its ``kind`` a dataset, a training, a grasp-selection
-    or an experiment config."""
+    """Load what ``collabot run`` was given: by its ``kind`` a dataset, a training, a grasp-selection,
+    a prompt-ablation, a nightly or an experiment config."""
     data = read_yaml(path)
+    if data.get("kind") == "nightly":
+        return _nightly(data, path, overrides)
     kinds = {"dataset": DatasetConfig, "training": TrainingConfig, "grasp_selection": GraspSelectionConfig,
              "prompt_ablation": PromptAblationConfig}
     if data.get("kind") in kinds:
@@ -640,3 +738,33 @@ def load_run_config(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> 
 def _resolve(reference: str, folder: Path) -> Path:
     candidate = folder / reference
     return candidate if candidate.exists() else Path(reference)
+
+
+def load_nightly(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> NightlyConfig:
+    """Load a nightly-benchmark YAML (``kind: nightly`` may be left out): its experiment resolved
+    and shrunk by ``experiment_overrides``, then ``overrides`` (``experiment.tasks.0.episodes=1``)."""
+    return _nightly(read_yaml(path), path, overrides)
+
+
+def _nightly(data: dict, path: Path, overrides: list[str] | tuple[str, ...]) -> NightlyConfig:
+    """Inline the experiment (its errors name the experiment file), apply both override lists, validate."""
+    experiment, source = data.get("experiment"), path
+    if isinstance(experiment, str):
+        source = _resolve(experiment, path.parent)
+        experiment = read_yaml(source)
+    if not isinstance(experiment, dict):
+        raise ConfigError("must name an experiment file or hold an experiment mapping", file=str(path),
+                          field="experiment")
+    _inline_tasks(experiment, "tasks", source)
+    shrink = data.pop("experiment_overrides", [])
+    if not isinstance(shrink, list) or not all(isinstance(text, str) for text in shrink):
+        raise ConfigError("must be a list of key=value strings", file=str(path), field="experiment_overrides")
+    for text in shrink:
+        keys, value = parse_override(text)
+        apply_override(experiment, keys, value)
+    validate(ExperimentConfig, experiment, str(source))
+    data["experiment"] = experiment
+    for text in overrides:
+        keys, value = parse_override(text)
+        apply_override(data, keys, value)
+    return validate(NightlyConfig, data, str(path))  # type: ignore[return-value]

@@ -1,19 +1,30 @@
-"""``collabot run``: every episode of an experiment through the cached stage tasks, then the report."""
+"""``collabot run``: every episode of an experiment through the cached stage tasks, then the report.
+
+With ``runner.kind: sequential`` the flow calls each episode's stage tasks itself, one episode
+after another. Any other runner gets one submitted ``episode`` task per episode, so episodes run
+at once on its workers while the stages inside an episode stay in order; each stage is still its
+own cached task run, called from the episode task. Results are gathered in (task, episode) order
+either way, so the report does not depend on the runner.
+"""
 
 from __future__ import annotations
 
+import os
+from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
-from prefect import flow, get_run_logger
+from prefect import flow, get_run_logger, task
+from prefect.cache_policies import NO_CACHE
 
 from collabot.artifacts import file_digest
-from collabot.config import ExperimentConfig, TaskConfig
+from collabot.config import ExperimentConfig
 from collabot.provenance import write_provenance
 from collabot.report import write_episode_report
 from collabot.result import EpisodeResult
 from collabot.scene import episode_seed, instance_seed
 from collabot.vlm.providers import load_provider_config, provider_from_config
+from flows.runners import run_flow
 from flows.states import StateCounter
 from tasks.episode import (
     build_scene,
@@ -27,6 +38,7 @@ from tasks.episode import (
     select_grasps,
     summarize_episode,
 )
+from tasks.store import store_root
 
 
 @dataclass(frozen=True)
@@ -42,49 +54,68 @@ class ExperimentOutcome:
         return self.task_states.get("Completed", 0)
 
 
-def _episode(call: StateCounter, task: TaskConfig, config: ExperimentConfig, seed: int, index: int,
-             object_seed: int | None, paths: dict[str, str]) -> str:
-    """Every stage task of one episode; ``paths`` receives each stage's artifact."""
-    stages = config.stages
-    paths["scene"] = call(build_scene, task, seed, object_seed)
-    paths["perception"] = call(perceive_object, paths["scene"], task.robot, stages.perception, stages.sim)
+def _run_episode(config: ExperimentConfig, task_index: int, episode_index: int,
+                 store: str) -> tuple[str, Counter[str]]:
+    """Every stage task of one episode (and its visuals): the result's artifact and the stages' states.
+
+    ``store`` is the flow's artifact store: a worker of a remote cluster does not share the flow's
+    environment, and its stages must read and write the same files.
+    """
+    if store_root() != Path(store):
+        os.environ["COLLABOT_ARTIFACTS"] = store
+    entry, stages, call = config.tasks[task_index], config.stages, StateCounter()
+    seed = episode_seed(config.seed, task_index, episode_index)
+    object_seed = instance_seed(config.seed, task_index, episode_index % entry.instances) if entry.instances else None
+    paths = {"scene": call(build_scene, entry.task, seed, object_seed)}
+    paths["perception"] = call(perceive_object, paths["scene"], entry.task.robot, stages.perception, stages.sim)
     checkpoint = file_digest(Path(stages.grasping.checkpoint)) if stages.grasping.source == "lognet" else ""
     paths["candidates"] = call(generate_grasp_candidates, paths["scene"], paths["perception"], stages.grasping,
-                               task.num_candidates, checkpoint)
+                               entry.task.num_candidates, checkpoint)
     provider = load_provider_config(Path(stages.selection.provider)) if stages.selection.provider else None
     paths["selection"] = call(select_grasps, paths["scene"], paths["perception"], paths["candidates"],
                               stages.selection, provider)
     paths["refine"] = call(refine_grasps, paths["scene"], paths["perception"], paths["candidates"],
                            paths["selection"], stages.grasping)
-    paths["motion"] = call(plan_motion, paths["scene"], paths["refine"], paths["selection"], task.robot,
+    paths["motion"] = call(plan_motion, paths["scene"], paths["refine"], paths["selection"], entry.task.robot,
                            stages.planning, stages.sim, paths["perception"], paths["candidates"], stages.grasping)
-    paths["rollout"] = call(rollout_episode, paths["scene"], paths["motion"], task.robot, stages.sim)
-    return call(summarize_episode, task, stages, index, paths)
+    paths["rollout"] = call(rollout_episode, paths["scene"], paths["motion"], entry.task.robot, stages.sim)
+    result_path = call(summarize_episode, entry.task, stages, episode_index, paths)
+    if episode_index < config.videos:
+        call(record_visuals, entry.task, stages, paths, result_path, str(config.report_path / "episodes"))
+    return result_path, call.states
+
+
+# Not cached itself (its stages are) and not persisted: a rerun asks every stage again.
+episode_task = task(_run_episode, name="episode", task_run_name="episode-{task_index}-{episode_index}",
+                    cache_policy=NO_CACHE, persist_result=False)
 
 
 @flow(name="experiment", flow_run_name="experiment-{config.name}", log_prints=True)
-def run_experiment(config: ExperimentConfig) -> ExperimentOutcome:
-    """Run every episode of ``config`` (sequentially: physics and planning share 2 cores) and report."""
+def experiment_flow(config: ExperimentConfig) -> ExperimentOutcome:
+    """Run every episode of ``config`` (in turn, or at once on the flow's task runner) and report."""
     logger = get_run_logger()
     if config.stages.selection.provider:  # a missing key or SDK stops the run before anything is computed
         provider_from_config(load_provider_config(Path(config.stages.selection.provider)))
-    call = StateCounter()
-    results = []
-    for task_index, entry in enumerate(config.tasks):
-        for episode_index in range(entry.episodes):
-            seed = episode_seed(config.seed, task_index, episode_index)
-            object_seed = (instance_seed(config.seed, task_index, episode_index % entry.instances)
-                           if entry.instances else None)
-            paths: dict[str, str] = {}
-            result_path = _episode(call, entry.task, config, seed, episode_index, object_seed, paths)
-            result = load_result(result_path)
-            if episode_index < config.videos:
-                call(record_visuals, entry.task, config.stages, paths, result_path,
-                     str(config.report_path / "episodes"))
-            results.append(result)
-            verdict = "success" if result.success else f"failed: {result.failure_category} ({result.failure_reason})"
-            logger.info("%s episode %d (seed %d): %s", entry.task.name, episode_index, seed, verdict)
+    store = str(store_root())
+    keys = [(t, e) for t, entry in enumerate(config.tasks) for e in range(entry.episodes)]
+    if config.runner.kind == "sequential":  # lazily, so that each episode is logged as it ends
+        outputs = (_run_episode(config, t, e, store) for t, e in keys)
+    else:  # every episode is submitted before the first is waited for
+        futures = [episode_task.submit(config, t, e, store) for t, e in keys]
+        outputs = (future.result() for future in futures)
+    results, states = [], Counter()
+    for result_path, episode_states in outputs:
+        result = load_result(result_path)
+        results.append(result)
+        states.update(episode_states)
+        verdict = "success" if result.success else f"failed: {result.failure_category} ({result.failure_reason})"
+        logger.info("%s episode %d (seed %d): %s", result.task, result.episode, result.seed, verdict)
     files = write_episode_report(results, config.report_path, config.name, config.layout)
     files.append(write_provenance(config.report_path, {"experiment": config}))
-    logger.info("task runs: %s", dict(call.states))
-    return ExperimentOutcome(results, [str(f) for f in files], dict(call.states))
+    logger.info("task runs: %s", dict(states))
+    return ExperimentOutcome(results, [str(f) for f in files], dict(states))
+
+
+def run_experiment(config: ExperimentConfig) -> ExperimentOutcome:
+    """``experiment_flow`` on the task runner and shared storage that ``config.runner`` names."""
+    return run_flow(experiment_flow, config.runner, config)
