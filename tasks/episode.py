@@ -28,8 +28,8 @@ from collabot.vlm.providers import ProviderConfig
 from tasks.store import StageCache, load, pass_failure, run_stage, store_root, write_blob
 
 STAGE_VERSIONS = {
-    "scene": "3", "perception": "7", "candidates": "4", "selection": "4", "refine": "4", "motion": "10",
-    "rollout": "3", "result": "6", "visuals": "1",
+    "scene": "3", "perception": "8", "candidates": "4", "selection": "4", "refine": "4", "motion": "10",
+    "rollout": "4", "result": "6", "visuals": "1",
 }
 
 

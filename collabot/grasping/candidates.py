@@ -165,6 +165,11 @@ def _outline_distance(xy: np.ndarray, ring: np.ndarray) -> np.ndarray:
     return best
 
 
+# a chair's centre of mass lies at most this fraction of the seat's depth behind the seat's centre
+# (the library's chairs: 0.12–0.16; PROTOCOL.md's seat and back ranges)
+BACK_SHIFT_LIMIT = 0.18
+
+
 def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray, flat_top: bool = True,
                             depth_from_cloud: bool = False) -> np.ndarray:
     """(3,) centre of mass in the object frame, estimated from the cloud alone.
@@ -177,10 +182,14 @@ def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray, flat_top: bool
     back) the centre of the cloud's bounding box. Height: the cloud's mean height. The selectors
     use this, not the simulator's true value.
 
-    ``depth_from_cloud`` (chairs): the depth (object y) is the voxelled cloud's centroid instead. A
-    chair's back puts its centre of mass 5–7 cm behind the seat's centre, and thin boards weigh
-    about in proportion to their surface, which the voxelled cloud samples evenly (five CHAIR
-    scenes from the robot cameras: 2.3 cm mean error against 6.6 cm for the seat's centre).
+    ``depth_from_cloud`` (chairs, back on −y): the depth (object y) is the voxelled cloud's
+    centroid instead, kept between the seat's centre and ``BACK_SHIFT_LIMIT`` of its depth behind
+    it. A chair's back puts its centre of mass 5–7 cm behind the seat's centre, and thin boards
+    weigh about in proportion to their surface, which the voxelled cloud samples evenly; but the
+    back's broad face is seen whole while legs are thin and the seat is seen from above only, so
+    the centroid lies behind the true centre (five Chr scenes: 1.3–5.0 cm; once 11 cm, which
+    failed the perception check). With the bound the five were 0.7–1.7 cm off; the seat's centre
+    alone is 5.6–7.1 cm off.
     """
     R, t = T_w_o[:3, :3], T_w_o[:3, 3]
     points, normals = (cloud.points - t) @ R, cloud.normals @ R
@@ -198,7 +207,10 @@ def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray, flat_top: bool
         if area < best_area:
             best_area = area
             center = u * (pu.max() + pu.min()) / 2 + v * (pv.max() + pv.min()) / 2
-    depth = points[:, 1].mean() if depth_from_cloud else center[1]
+    depth = center[1]
+    if depth_from_cloud:
+        behind = BACK_SHIFT_LIMIT * float(np.ptp(ring[:, 1]))
+        depth = float(np.clip(points[:, 1].mean(), center[1] - behind, center[1]))
     return np.array([center[0], depth, points[:, 2].mean()])
 
 

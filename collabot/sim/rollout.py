@@ -16,7 +16,7 @@ from collabot.geometry import angle_between_rotations, invert_transform, tilt_an
 from collabot.planning.collision import OBJECT, GeomOwners
 from collabot.planning.kinematics import RobotKinematics
 from collabot.planning.trajectory import JointTrajectory
-from collabot.sim.env import GRIPPER_RELEASE_KP, CollaborativeCarryEnv
+from collabot.sim.env import GRIPPER_KP, GRIPPER_RELEASE_KP, CollaborativeCarryEnv
 from collabot.sim.tracking import JointTracker
 
 MONITOR_EVERY = 10  # physics steps between monitoring samples (50 Hz at 2 ms)
@@ -87,8 +87,7 @@ def rollout(
     state = _Monitor()
     planned = _PlannedSites(env)
     steps = int(np.ceil(trajectory.duration / dt))
-    release = trajectory.phase_names.index("release") if "release" in trajectory.phase_names else -1
-    released = False
+    release_start, release_end = trajectory.phase_span("release")
     next_frame = 0.0
     for step in range(steps):
         t = step * dt
@@ -98,12 +97,16 @@ def rollout(
         grip = (1 - s) * trajectory.grip[k] + s * trajectory.grip[k + 1]
         if step % MONITOR_EVERY == 0:
             phase = int(trajectory.phase[k + 1])
-            if phase == release and not released:
-                env.set_gripper_gain(GRIPPER_RELEASE_KP)
-                released = True
-            # the payload feed-forward ramps in over the settle phase: a step would jolt the wrists
-            ramp = np.clip((t - settle_start) / max(settle_end - settle_start, 1e-6), 0.0, 1.0)
-            tracker.update_dynamics(share * ramp if phase in held_phase else np.zeros_like(share))
+            # the payload feed-forward ramps in over the settle phase and out over the release (a
+            # step would jolt the wrists), as the fingers' stiffness eases to the release setting
+            ramp_in = np.clip((t - settle_start) / max(settle_end - settle_start, 1e-6), 0.0, 1.0)
+            ramp_out = np.clip((t - release_start) / max(release_end - release_start, 1e-6), 0.0, 1.0)
+            if phase in held_phase or t >= release_start:
+                tracker.update_dynamics(share * ramp_in * (1.0 - ramp_out))
+            else:
+                tracker.update_dynamics(np.zeros_like(share))
+            if release_start <= t <= release_end + MONITOR_EVERY * dt:
+                env.set_gripper_gain(GRIPPER_KP + ramp_out * (GRIPPER_RELEASE_KP - GRIPPER_KP))
             T_w_o = env.object_pose()
             site_poses = [_site_pose(data, sid) for sid in sites]
             carrying = phase in carry_phase
