@@ -29,7 +29,7 @@ from tasks.store import StageCache, load, pass_failure, run_stage, store_root, w
 
 STAGE_VERSIONS = {
     "scene": "3", "perception": "8", "candidates": "4", "selection": "4", "refine": "4", "motion": "10",
-    "rollout": "4", "result": "6", "visuals": "1",
+    "rollout": "4", "result": "6", "visuals": "2",
 }
 
 

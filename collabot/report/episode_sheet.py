@@ -77,9 +77,20 @@ def _draw_grasps(ax, scene: Scene, candidates: Sequence[Candidate], chosen: Sequ
         ax.plot(x, y, "s", color="tab:green")
         ax.arrow(x, y, 0.25 * np.cos(yaw), 0.25 * np.sin(yaw), color="tab:green", width=0.01)
         ax.annotate(f"R{i}", (x, y), textcoords="offset points", xytext=(5, -10), color="tab:green")
+    _frame(ax, scene)
+
+
+def _frame(ax, scene: Scene, margin: float = 0.6) -> None:
+    """Square view round the start, the goal, the robots and the boxes (inside the room)."""
+    points = [_object_outline(scene, scene.T_w_init), _object_outline(scene, scene.T_w_end), scene.base_poses[:, :2]]
+    points += [box.center[:2] + np.array([sx, sy]) * box.half_size[:2] for box in scene.obstacles
+               for sx in (-1, 1) for sy in (-1, 1)]
+    stacked = np.vstack([np.reshape(p, (-1, 2)) for p in points])
+    low, high = stacked.min(axis=0) - margin, stacked.max(axis=0) + margin
+    centre, half = (low + high) / 2, max(float(np.max(high - low)) / 2, 1.0)
     ax.set_aspect("equal")
-    ax.set_xlim(-ROOM_HALF_M, ROOM_HALF_M)
-    ax.set_ylim(-ROOM_HALF_M, ROOM_HALF_M)
+    ax.set_xlim(max(centre[0] - half, -ROOM_HALF_M), min(centre[0] + half, ROOM_HALF_M))
+    ax.set_ylim(max(centre[1] - half, -ROOM_HALF_M), min(centre[1] + half, ROOM_HALF_M))
 
 
 def _draw_path(ax, scene: Scene, object_poses: np.ndarray | None) -> None:
@@ -95,6 +106,4 @@ def _draw_path(ax, scene: Scene, object_poses: np.ndarray | None) -> None:
         ax.plot(object_poses[:, 0, 3], object_poses[:, 1, 3], "-", color="k", lw=1.5)
     else:
         ax.text(0.5, 0.5, "no plan", transform=ax.transAxes, ha="center")
-    ax.set_aspect("equal")
-    ax.set_xlim(-ROOM_HALF_M, ROOM_HALF_M)
-    ax.set_ylim(-ROOM_HALF_M, ROOM_HALF_M)
+    _frame(ax, scene)
