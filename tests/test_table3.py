@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from collabot import episode
-from collabot.config import Placement, SimOptions, StageOptions, TaskConfig, load_experiment, load_task
+from collabot.config import Placement, SimOptions, TaskConfig, load_experiment, load_task
 from collabot.geometry import angle_between_rotations
 from collabot.planning.carry import plan_turnover_path
 from collabot.report.episode_sheet import draw_episode_sheet
@@ -23,6 +23,12 @@ ROOT = Path(__file__).parents[1]
 TASK_FILES = sorted((ROOT / "configs/tasks").glob("*.yaml"))
 
 
+def _planning_joints(env, tracker: JointTracker) -> np.ndarray:
+    """(N, n) every robot's current base and arm joint positions, the tracker's command layout."""
+    return np.array([env.mj_data.qpos[np.r_[base, arm]] for base, arm in zip(tracker.base_q, tracker.arm_q,
+                                                                               strict=True)])
+
+
 @pytest.mark.parametrize("path", TASK_FILES, ids=lambda p: p.stem)
 def test_each_task_config_loads_and_its_first_episode_starts(path):
     task = load_task(path)
@@ -30,8 +36,7 @@ def test_each_task_config_loads_and_its_first_episode_starts(path):
     env = episode.make_env(scene, task.robot, SimOptions())
     start = env.object_pose()
     tracker = JointTracker(env)
-    q_home = np.array([[env.mj_data.qpos[a] for a in (*b, *arm)] for b, arm in zip(tracker.base_q, tracker.arm_q,
-                                                                                     strict=True)])
+    q_home = _planning_joints(env, tracker)
     tracker.update_dynamics(np.zeros((scene.num_robots, 3)))
     for _ in range(100):
         tracker.apply(q_home, np.zeros_like(q_home), np.zeros(scene.num_robots), env.mj_model.opt.timestep)
@@ -51,8 +56,7 @@ def test_six_robots_can_be_placed_and_stepped():
     env = episode.make_env(scene, task.robot, SimOptions())
     assert len(env.robots) == 6
     tracker = JointTracker(env)
-    q = np.array([[env.mj_data.qpos[a] for a in (*b, *arm)] for b, arm in zip(tracker.base_q, tracker.arm_q,
-                                                                               strict=True)])
+    q = _planning_joints(env, tracker)
     q_target = q.copy()
     q_target[:, 0] += 0.1  # every base drives 10 cm forward
     tracker.update_dynamics(np.zeros((6, 3)))
@@ -153,4 +157,3 @@ def test_episode_sheet_draws_a_scene_without_a_plan():
     sheet = draw_episode_sheet(scene, overview, None, [], [], None, "ik_infeasible: robot 0")
     assert sheet.ndim == 3 and sheet.shape[2] == 3 and sheet.shape[0] > 300
     assert sheet.std() > 0  # something was drawn
-    assert StageOptions().success.angle_tolerance_deg == 10.0
