@@ -88,7 +88,11 @@ def test_a_good_grasp_holds_the_table_in_the_air_without_slipping(lift_in_place)
 
 def fingertip_grasp(grasp: GraspPose, rim_depth_m: float, overlap_m: float) -> GraspPose:
     """``grasp`` (its origin ``rim_depth_m`` in from the edge) backed off along its approach until
-    only ``overlap_m`` of the fingertips covers the edge: a deliberately bad grasp."""
+    the fingers overlap the edge by ``overlap_m`` by the gripper box model: a deliberately bad grasp.
+
+    The simulated Robotiq's pads reach a little beyond the model's fingertip, so a small negative
+    overlap leaves only their tips on the wood (at +4 mm the 66-190 N squeeze still held the table).
+    """
     reach = rim_depth_m + ROBOTIQ_2F85.finger_tip_extent  # how far the fingers now overlap the wood
     T = grasp.T_o_g.copy()
     T[:3, 3] -= grasp.approach * (reach - overlap_m)
@@ -97,8 +101,10 @@ def fingertip_grasp(grasp: GraspPose, rim_depth_m: float, overlap_m: float) -> G
 
 def test_a_fingertip_grasp_slips_and_is_classified_as_slip_or_drop(lift_in_place):
     task, stages, scene, selection, grasps = lift_in_place
-    bad = [fingertip_grasp(g, stages.grasping.finger_depth_m, 0.004) for g in grasps]
+    bad = [fingertip_grasp(g, stages.grasping.finger_depth_m, -0.006) for g in grasps]
     record, *_ = _hold(task, stages, scene, selection, bad)
     verdict = judge_rollout(record, scene.T_w_init, stages.success, keep_level=True)
     assert not verdict.success
-    assert verdict.category == "slip_or_drop", verdict.reason
+    assert verdict.category == "slip_or_drop" and "slipped" in verdict.reason, verdict.reason
+    # it was a grasp: the fingers pressed on the edge and lifted the table before it slid out
+    assert record.lift_height_m > 0.01 and record.grip_force_n > 5.0

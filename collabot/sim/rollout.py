@@ -87,7 +87,10 @@ def rollout(
     state = _Monitor()
     planned = _PlannedSites(env)
     steps = int(np.ceil(trajectory.duration / dt))
-    release_start, release_end = trajectory.phase_span("release")
+    # a trajectory cut before the release (a hold in the air) never lets go
+    released = "release" in trajectory.phase_names and bool(np.any(
+        trajectory.phase == trajectory.phase_names.index("release")))
+    release_start, release_end = trajectory.phase_span("release") if released else (np.inf, np.inf)
     next_frame = 0.0
     for step in range(steps):
         t = step * dt
@@ -100,7 +103,8 @@ def rollout(
             # the payload feed-forward ramps in over the settle phase and out over the release (a
             # step would jolt the wrists), as the fingers' stiffness eases to the release setting
             ramp_in = np.clip((t - settle_start) / max(settle_end - settle_start, 1e-6), 0.0, 1.0)
-            ramp_out = np.clip((t - release_start) / max(release_end - release_start, 1e-6), 0.0, 1.0)
+            ramp_out = float(np.clip((t - release_start) / max(release_end - release_start, 1e-6), 0.0, 1.0)) \
+                if released else 0.0
             if phase in held_phase or t >= release_start:
                 tracker.update_dynamics(share * ramp_in * (1.0 - ramp_out))
             else:
