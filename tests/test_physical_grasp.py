@@ -91,7 +91,8 @@ def fingertip_grasp(grasp: GraspPose, rim_depth_m: float, overlap_m: float) -> G
     the fingers overlap the edge by ``overlap_m`` by the gripper box model: a deliberately bad grasp.
 
     The simulated Robotiq's pads reach a little beyond the model's fingertip, so a small negative
-    overlap leaves only their tips on the wood (at +4 mm a squeeze of 66-191 N, as measured in Table III, still held the table).
+    overlap leaves only their tips on the wood (at +4 mm the fingers' squeeze, 86 N median over the
+    Table III carries, still held the table).
     """
     reach = rim_depth_m + ROBOTIQ_2F85.finger_tip_extent  # how far the fingers now overlap the wood
     T = grasp.T_o_g.copy()
