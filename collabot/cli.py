@@ -132,7 +132,7 @@ def _run_training(config) -> int:
 def cmd_episode(args: argparse.Namespace) -> int:
     from collabot.config import StageOptions, load_experiment, load_task
     from collabot.episode import run_episode
-    from collabot.scene import episode_seed, instance_seed
+    from collabot.scene import experiment_seeds
 
     if args.experiment:  # episode k of a task of an experiment: its stages, seed and object instance
         config = load_experiment(Path(args.experiment), args.set)
@@ -141,8 +141,8 @@ def cmd_episode(args: argparse.Namespace) -> int:
             raise CollabotError(f"{args.experiment}: no task {args.task!r} (tasks: {', '.join(names)})")
         index = names.index(args.task)
         entry, stages = config.tasks[index], config.stages
-        task, seed = entry.task, episode_seed(config.seed, index, args.episode)
-        object_seed = instance_seed(config.seed, index, args.episode % entry.instances) if entry.instances else None
+        task = entry.task
+        seed, object_seed = experiment_seeds(config.seed, index, args.episode, entry.instances)
     else:
         task, stages, seed, object_seed = load_task(Path(args.task)), StageOptions(), args.seed, None
     video = Path(args.video) if args.video else None

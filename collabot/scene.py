@@ -70,6 +70,14 @@ def instance_seed(experiment_seed: int, task_index: int, instance: int) -> int:
     return int(sequence.generate_state(1)[0])
 
 
+def experiment_seeds(experiment_seed: int, task_index: int, episode_index: int,
+                     instances: int | None) -> tuple[int, int | None]:
+    """(episode seed, object seed) of episode ``episode_index`` of a task: with ``instances`` the
+    episodes share that many object instances (episode k uses instance k mod instances)."""
+    seed = episode_seed(experiment_seed, task_index, episode_index)
+    return seed, instance_seed(experiment_seed, task_index, episode_index % instances) if instances else None
+
+
 def sample_scene(task: TaskConfig, seed: int, object_seed: int | None = None) -> Scene:
     """Draw the object, the goal pose and the robots' initial base poses from ``seed``.
 

@@ -22,7 +22,7 @@ from collabot.config import ExperimentConfig
 from collabot.provenance import write_provenance
 from collabot.report import write_episode_report
 from collabot.result import EpisodeResult
-from collabot.scene import episode_seed, instance_seed
+from collabot.scene import experiment_seeds
 from collabot.vlm.providers import load_provider_config, provider_from_config
 from flows.runners import run_flow
 from flows.states import StateCounter
@@ -64,8 +64,7 @@ def _run_episode(config: ExperimentConfig, task_index: int, episode_index: int,
     if store_root() != Path(store):
         os.environ["COLLABOT_ARTIFACTS"] = store
     entry, stages, call = config.tasks[task_index], config.stages, StateCounter()
-    seed = episode_seed(config.seed, task_index, episode_index)
-    object_seed = instance_seed(config.seed, task_index, episode_index % entry.instances) if entry.instances else None
+    seed, object_seed = experiment_seeds(config.seed, task_index, episode_index, entry.instances)
     paths = {"scene": call(build_scene, entry.task, seed, object_seed)}
     paths["perception"] = call(perceive_object, paths["scene"], entry.task.robot, stages.perception, stages.sim)
     checkpoint = file_digest(Path(stages.grasping.checkpoint)) if stages.grasping.source == "lognet" else ""

@@ -187,8 +187,8 @@ def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray, flat_top: bool
     it. A chair's back puts its centre of mass 5–7 cm behind the seat's centre, and thin boards
     weigh about in proportion to their surface, which the voxelled cloud samples evenly; but the
     back's broad face is seen whole while legs are thin and the seat is seen from above only, so
-    the centroid lies behind the true centre (five Chr scenes: 1.3–5.0 cm; once 11 cm, which
-    failed the perception check). With the bound the five were 0.7–1.7 cm off; the seat's centre
+    the centroid lies behind the true centre (five Chr scenes: 1.3–5.0 cm; in two Chr episodes more
+    than 10 cm, which failed the perception check). With the bound the five were 0.7–1.7 cm off; the seat's centre
     alone is 5.6–7.1 cm off.
     """
     R, t = T_w_o[:3, :3], T_w_o[:3, 3]

@@ -82,15 +82,14 @@ def plan_turnover_path(vertices_o: np.ndarray, T_w_init: np.ndarray, T_w_end: np
     start = T_w_init[:3, :3] @ pivot_o + T_w_init[:3, 3] + up
     end = T_w_end[:3, :3] @ pivot_o + T_w_end[:3, 3] + up
     distance = np.linalg.norm(end - start) + 0.5 * np.linalg.norm(axis_angle)
+    low_start, low_end = (float(np.min(vertices_o @ T[2, :3]) + T[2, 3]) for T in (T_w_init, T_w_end))
     count = max(int(distance / step), 1)
     move = []
     for s in np.linspace(0.0, 1.0, count + 1)[1:]:
         R = T_w_init[:3, :3] @ rotation_from_vector(s * axis_angle)
         T = make_transform(R, (1 - s) * start + s * end - R @ pivot_o)
         lowest = float(np.min(vertices_o @ R[2]) + T[2, 3])
-        floor_low = (1 - s) * float(np.min(vertices_o @ T_w_init[2, :3]) + T_w_init[2, 3]) \
-            + s * float(np.min(vertices_o @ T_w_end[2, :3]) + T_w_end[2, 3])
-        needed = floor_low + lift + TURN_CLEARANCE_M * np.sin(np.pi * s)
+        needed = (1 - s) * low_start + s * low_end + lift + TURN_CLEARANCE_M * np.sin(np.pi * s)
         T[2, 3] += max(0.0, needed - lowest)
         move.append(T)
     straight = plan_object_path(T_w_init, T_w_end, lift, step)

@@ -170,8 +170,8 @@ def plan_object_path_ompl(
     if hit is not None:
         raise StageFailure("planning_stage2", f"the object's start pose collides with obstacle {hit} "
                                               f"(footprint inflated by {margin:.2f} m for the robots)")
-    final = goal
-    if checker.hit(*goal) is not None:  # a goal close to furniture (Align): plan to a staging pose
+    final, staged = goal, checker.hit(*goal) is not None
+    if staged:  # a goal close to furniture (Align): plan to a staging pose
         final_checker = FootprintChecker([inflate(piece, FINAL_MARGIN_M) for piece in pieces], problem.obstacles)
         staging = staging_pose(checker, final_checker, goal, options.resolution_m)
         if staging is None:
@@ -180,7 +180,7 @@ def plan_object_path_ompl(
         goal = staging
     plan = _plan_reduced if options.space == "reduced" else _plan_constrained
     states = plan(checker, start, goal, problem.T_w_init[2, 3] + lift, options)
-    if final is not goal:
+    if staged:
         states = np.vstack([states, final])
     straight = plan_object_path(problem.T_w_init, problem.T_w_end, lift, options.step_m)
     heights = (problem.T_w_init[2, 3] + lift, problem.T_w_end[2, 3] + lift)

@@ -33,8 +33,8 @@ BASE_VELOCITY_GAIN = 20000.0
 BASE_FORCE_LIMIT = 3000.0
 # robosuite's Robotiq 85 finger servos (kp 20) let a table edge sink about 1.3 cm in the grip;
 # kp 40 roughly doubles the pinch force (NOTES.md: 100 makes the fingers curl, 40 is fine). With
-# 20, two Tbl tables of three slipped out while carried and no chair could be laid on its back
-# without turning in the pinch; with 40 those two tables were carried and one chair of two flipped.
+# 20, two Tbl tables of three slipped out while carried and two chairs of three turned in the pinch
+# instead of being laid on their backs; with 40 those two tables were carried and one of the chairs flipped.
 GRIPPER_KP = 40.0
 # Opened from kp 40, a finger flicked a put-down Tbl table 30 cm up and over (kp 20: it stayed);
 # releasing is done at the stock stiffness, as a real gripper is set to a gentle force to let go.

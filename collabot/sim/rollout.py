@@ -88,9 +88,9 @@ def rollout(
     planned = _PlannedSites(env)
     steps = int(np.ceil(trajectory.duration / dt))
     # a trajectory cut before the release (a hold in the air) never lets go
-    released = "release" in trajectory.phase_names and bool(np.any(
+    releases = "release" in trajectory.phase_names and bool(np.any(
         trajectory.phase == trajectory.phase_names.index("release")))
-    release_start, release_end = trajectory.phase_span("release") if released else (np.inf, np.inf)
+    release = trajectory.phase_span("release") if releases else None
     next_frame = 0.0
     for step in range(steps):
         t = step * dt
@@ -102,14 +102,12 @@ def rollout(
             phase = int(trajectory.phase[k + 1])
             # the payload feed-forward ramps in over the settle phase and out over the release (a
             # step would jolt the wrists), as the fingers' stiffness eases to the release setting
-            ramp_in = np.clip((t - settle_start) / max(settle_end - settle_start, 1e-6), 0.0, 1.0)
-            ramp_out = float(np.clip((t - release_start) / max(release_end - release_start, 1e-6), 0.0, 1.0)) \
-                if released else 0.0
-            if phase in held_phase or t >= release_start:
-                tracker.update_dynamics(share * ramp_in * (1.0 - ramp_out))
+            ramp_out = _ramp(t, *release) if release else 0.0
+            if phase in held_phase or (release and t >= release[0]):
+                tracker.update_dynamics(share * _ramp(t, settle_start, settle_end) * (1.0 - ramp_out))
             else:
                 tracker.update_dynamics(np.zeros_like(share))
-            if release_start <= t <= release_end + MONITOR_EVERY * dt:
+            if release and release[0] <= t <= release[1] + MONITOR_EVERY * dt:
                 env.set_gripper_gain(GRIPPER_KP + ramp_out * (GRIPPER_RELEASE_KP - GRIPPER_KP))
             T_w_o = env.object_pose()
             site_poses = [_site_pose(data, sid) for sid in sites]
@@ -136,6 +134,11 @@ def rollout(
         wall_time_s=time.perf_counter() - started,
         grip_force_n=float(np.mean(state.grip_forces)) if state.grip_forces else float("nan"),
     )
+
+
+def _ramp(t: float, start: float, end: float) -> float:
+    """0 before ``start``, 1 after ``end``, linear between."""
+    return float(np.clip((t - start) / max(end - start, 1e-6), 0.0, 1.0))
 
 
 class _PlannedSites:
