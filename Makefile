@@ -8,7 +8,7 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 # OpenCV (pulled in by robosuite) needs libGL and glib.
 APT_PACKAGES := libusb-1.0-0 libegl1 libegl-mesa0 libgl1 libosmesa6 libglib2.0-0
 
-.PHONY: setup test reproduce lint clean-state
+.PHONY: setup test reproduce smoke lint clean-state
 
 setup: $(STAMP)
 
@@ -34,7 +34,11 @@ lint: setup
 test: setup lint
 	$(PY) -m pytest -q -ra
 
+# every table of the paper at reduced counts (reports/paper_quick/); a second run recomputes nothing
 reproduce: setup
+	$(VENV)/bin/collabot run configs/experiments/paper_quick.yaml
+
+smoke: setup
 	$(VENV)/bin/collabot run configs/experiments/smoke.yaml
 
 clean-state:

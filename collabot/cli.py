@@ -36,6 +36,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         DatasetConfig,
         GraspSelectionConfig,
         NightlyConfig,
+        PaperConfig,
         PromptAblationConfig,
         TrainingConfig,
         load_run_config,
@@ -53,6 +54,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _run_prompt_ablation(config)
     if isinstance(config, NightlyConfig):
         return _run_nightly(config)
+    if isinstance(config, PaperConfig):
+        return _run_paper(config)
     from collabot.report import success_table
     from flows.experiment import run_experiment
     from flows.grasp_selection import load_providers
@@ -111,6 +114,16 @@ def _run_nightly(config) -> int:
     print(Path(outcome.run_dir, "comparison.md").read_text())
     print(f"run folder: {outcome.run_dir}")
     return 1 if outcome.regressions else 0
+
+
+def _run_paper(config) -> int:
+    from flows.paper_tables import paper_tables
+
+    outcome = paper_tables(config)
+    print(Path(config.report_path, "index.md").read_text())
+    _print_states(outcome.task_states, outcome.computed)
+    print(f"report: {config.report_path} ({outcome.seconds:.0f} s)")
+    return 0
 
 
 def _print_states(states: dict[str, int], computed: int) -> None:

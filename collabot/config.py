@@ -617,6 +617,34 @@ class NightlyConfig(StrictModel):
         return Path(self.report_dir or self.history_dir)
 
 
+PAPER_SECTIONS = {"table1": "grasp_selection", "table2": "prompt_ablation", "table3": "experiment",
+                  "lognet": "training"}
+
+
+class PaperConfig(StrictModel):
+    """Root config of the paper's tables (``kind: paper``): Table I, Table II, Table III with its
+    failure analysis and component timings, and the LoGNet comparison, in one report folder.
+
+    In the YAML each section is a config file (relative to this file or the working directory) or
+    ``{file: ..., overrides: [key=value, ...]}``, which shrinks it (fewer episodes, a smaller
+    training) the way ``collabot run --set`` would; both are resolved when the file is loaded.
+    Each section's own report goes to ``<report_dir>/<section>/`` (``report_dir`` defaults to
+    ``reports/<name>``); the combined tables, plots and provenance sit at the top of the folder.
+    """
+
+    kind: Literal["paper"] = "paper"
+    name: str
+    table1: GraspSelectionConfig
+    table2: PromptAblationConfig
+    table3: ExperimentConfig
+    lognet: TrainingConfig
+    report_dir: str = Field(default="", description="defaults to reports/<name>")
+
+    @property
+    def report_path(self) -> Path:
+        return Path(self.report_dir or f"reports/{self.name}")
+
+
 def read_yaml(path: Path) -> dict:
     """Read a YAML mapping, naming the file in every error."""
     if not path.is_file():
@@ -711,15 +739,17 @@ def _inline_tasks(data: dict, key: str, path: Path) -> None:
 
 
 RunConfig = (ExperimentConfig | DatasetConfig | TrainingConfig | GraspSelectionConfig | PromptAblationConfig
-             | NightlyConfig)
+             | NightlyConfig | PaperConfig)
 
 
 def load_run_config(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> RunConfig:
     """Load what ``collabot run`` was given: by its ``kind`` a dataset, a training, a grasp-selection,
-    a prompt-ablation, a nightly or an experiment config."""
+    a prompt-ablation, a nightly, a paper-tables or an experiment config."""
     data = read_yaml(path)
     if data.get("kind") == "nightly":
         return _nightly(data, path, overrides)
+    if data.get("kind") == "paper":
+        return _paper(data, path, overrides)
     kinds = {"dataset": DatasetConfig, "training": TrainingConfig, "grasp_selection": GraspSelectionConfig,
              "prompt_ablation": PromptAblationConfig}
     if data.get("kind") in kinds:
@@ -768,3 +798,36 @@ def _nightly(data: dict, path: Path, overrides: list[str] | tuple[str, ...]) -> 
         keys, value = parse_override(text)
         apply_override(data, keys, value)
     return validate(NightlyConfig, data, str(path))  # type: ignore[return-value]
+
+
+def load_paper(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> PaperConfig:
+    """Load a paper-tables YAML (``kind: paper`` may be left out): every section's file loaded with
+    its own overrides, then ``overrides`` (``table3.runner.kind=processes``) on the whole."""
+    return _paper(read_yaml(path), path, overrides)
+
+
+def _paper(data: dict, path: Path, overrides: list[str] | tuple[str, ...]) -> PaperConfig:
+    """Resolve each section to its validated config (errors name the section's file), apply
+    ``overrides``, validate the whole."""
+    for section, kind in PAPER_SECTIONS.items():
+        entry = data.get(section)
+        if isinstance(entry, str):
+            entry = {"file": entry}
+        if not isinstance(entry, dict) or not isinstance(entry.get("file"), str) or \
+                set(entry) - {"file", "overrides"}:
+            raise ConfigError("must be a config file or {file: ..., overrides: [...]}", file=str(path),
+                              field=section)
+        shrink = entry.get("overrides", [])
+        if not isinstance(shrink, list) or not all(isinstance(text, str) for text in shrink):
+            raise ConfigError("must be a list of key=value strings", file=str(path), field=f"{section}.overrides")
+        source = _resolve(entry["file"], path.parent)
+        loaded = load_run_config(source, shrink)
+        found = getattr(loaded, "kind", "experiment")
+        if found != kind:
+            raise ConfigError(f"{source} is a {found} config, {section} needs kind {kind}", file=str(path),
+                              field=section)
+        data[section] = loaded.model_dump(mode="json")
+    for text in overrides:
+        keys, value = parse_override(text)
+        apply_override(data, keys, value)
+    return validate(PaperConfig, data, str(path))  # type: ignore[return-value]

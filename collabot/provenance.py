@@ -43,8 +43,9 @@ def package_versions() -> dict[str, str]:
     return versions
 
 
-def write_provenance(folder: Path, configs: dict[str, BaseModel]) -> Path:
-    """``provenance.json`` beside a report: commit, config digests, package versions, machine, date.
+def write_provenance(folder: Path, configs: dict[str, BaseModel], run: dict | None = None) -> Path:
+    """``provenance.json`` beside a report: commit, config digests, package versions, machine, date,
+    and ``run`` (facts of the run itself, such as its wall time) when given.
 
     A config enters as the SHA-256 of its canonical JSON dump, so two reports made from the same
     settings show the same digest whatever file they were loaded from.
@@ -58,4 +59,6 @@ def write_provenance(folder: Path, configs: dict[str, BaseModel]) -> Path:
                     "processor": platform.machine(), "cpus": os.cpu_count()},
         "date": datetime.now(UTC).isoformat(timespec="seconds"),
     }
+    if run is not None:
+        record["run"] = run
     return atomic_write_text(Path(folder) / "provenance.json", json.dumps(record, indent=1, sort_keys=True))

@@ -18,15 +18,22 @@ from collabot.config import DatasetConfig, TrainingConfig, load_run_config
 from collabot.data.shards import read_manifest
 from collabot.errors import ConfigError
 from flows.dataset import run_dataset
+from flows.states import StateCounter
 from tasks.training import evaluate_models, train_model
 
 
 @dataclass(frozen=True)
 class TrainingOutcome:
-    """The report written and the model folders."""
+    """The report written, the model folders, and how many task runs (datasets included) were
+    computed versus read from the cache."""
 
     report: str
     models: dict[str, str]
+    task_states: dict[str, int]
+
+    @property
+    def computed(self) -> int:
+        return self.task_states.get("Completed", 0)
 
 
 def dataset_config(config: TrainingConfig) -> DatasetConfig:
@@ -55,21 +62,21 @@ def train_lognet_flow(config: TrainingConfig) -> TrainingOutcome:
     datasets = {"local": dataset_config(config)}
     if config.whole_view_baseline:
         datasets["whole"] = whole_view_twin(datasets["local"])
-    runs = {}
+    runs, call = {}, StateCounter()
     for variant, data in datasets.items():
-        run_dataset(data)
+        call.states.update(run_dataset(data).task_states)
         folder = data.output_path.resolve()
         digest = file_digest(folder / "manifest.json")
         task = train_model
         if not (config.output_path / variant / "best.pt").is_file():
             task = train_model.with_options(refresh_cache=True)  # the model folder was removed: retrain
-        model = task(config, str(folder), digest, variant)
+        model = call(task, config, str(folder), digest, variant)
         runs[variant] = {"dataset": str(folder), "model": model,
                          "digest": file_digest(Path(model) / "best.pt")}
         logger.info("%s model: %s", variant, model)
     evaluate = evaluate_models
     if not (config.report_path / "eval.md").is_file():
         evaluate = evaluate_models.with_options(refresh_cache=True)  # the report was removed: write it again
-    report = evaluate(config, runs["local"], runs.get("whole"))
+    report = call(evaluate, config, runs["local"], runs.get("whole"))
     logger.info("report: %s", report)
-    return TrainingOutcome(report, {variant: run["model"] for variant, run in runs.items()})
+    return TrainingOutcome(report, {variant: run["model"] for variant, run in runs.items()}, dict(call.states))
