@@ -26,6 +26,7 @@ import torch
 from collabot.artifacts import atomic_write_text, file_digest
 from collabot.config import TrainingConfig
 from collabot.data.shards import read_split
+from collabot.devices import select_device
 from collabot.errors import ConfigError
 from collabot.grasping.lognet import load_checkpoint, lognet_loss, save_checkpoint
 from collabot.grasping.lognet_model import LoGNet, LoGNetConfig
@@ -59,13 +60,6 @@ class TrainingResult:
     records: tuple[EpochRecord, ...]
     resumed_at_epoch: int
     device: str
-
-
-def select_device(choice: str) -> torch.device:
-    """``auto`` takes a CUDA GPU when one is present; asking for ``cuda`` without one is a config error."""
-    if choice == "cuda" and not torch.cuda.is_available():
-        raise ConfigError("device: cuda requested but no CUDA GPU is available")
-    return torch.device("cuda" if choice in ("auto", "cuda") and torch.cuda.is_available() else "cpu")
 
 
 def training_digest(config: TrainingConfig, dataset_folder: Path) -> str:

@@ -1,0 +1,1 @@
+"""Learned baselines that CollaBot is compared against (Diffusion Policy over all robots' actions)."""
