@@ -44,7 +44,7 @@ def plot_success(episodes: pd.DataFrame, path: Path) -> Path:
     ax.set_xticks(x, labels)
     ax.set_ylim(0, 1.1)
     ax.set_ylabel("success rate")
-    ax.legend(loc="lower right", fontsize=8)
+    ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8)
     return _save(figure, path)
 
 
