@@ -100,7 +100,8 @@ def test_every_table_is_written_as_markdown_csv_and_booktabs_latex_with_its_best
     tex = (tmp_path / "table3.tex").read_text()
     assert r"\toprule" in tex and r"\bottomrule" in tex and r"\textbf{9/10}" in tex and r"\textbf{8/10}" not in tex
     assert "1.25" in tex and "–" in tex  # floats with two decimals, NaN as a dash
-    assert "| 1.25 |" in (tmp_path / "table3.md").read_text()
+    markdown = (tmp_path / "table3.md").read_text()
+    assert markdown.startswith("# Table III\n") and "| 1.25   |" in markdown and "| –      |" in markdown
     assert pd.read_csv(tmp_path / "table3.csv")["Tbl"].tolist() == ["8/10", "9/10"]
     index = (tmp_path / "index.md").read_text()
     assert index.startswith("# quick") and "## Table III" in index and "preamble" in index

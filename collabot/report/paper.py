@@ -125,7 +125,7 @@ def write_paper_tables(tables: Sequence[PaperTable], folder: Path, title: str, p
         text = f"## {table.title}\n\n{markdown}\n\n{table.footer}\n"
         sections.append(text)
         files += [
-            atomic_write_text(folder / f"{table.key}.md", f"#{text}"),
+            atomic_write_text(folder / f"{table.key}.md", text[1:]),  # its own file: a top-level heading
             write_csv(folder / f"{table.key}.csv", table.frame),
             write_latex_table(folder / f"{table.key}.tex", _formatted(table.frame), table.title,
                               f"tab:{table.key}", table.bold),
