@@ -50,6 +50,7 @@ from torch import nn
 from torch.utils.data import DataLoader, Dataset, StackDataset
 
 from collabot.artifacts import atomic_path
+from collabot.checkpoints import read_payload
 from collabot.devices import select_device
 from collabot.errors import ArtifactError, ConfigError
 
@@ -804,15 +805,7 @@ def load_policy(path: Path | str, device: str | torch.device = "cpu") -> Diffusi
             weights do not fit its config; the message names the file.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ArtifactError(f"{path}: Diffusion Policy checkpoint not found")
-    try:
-        payload = torch.load(path, map_location=device, weights_only=True)
-    except Exception as error:
-        raise ArtifactError(f"{path}: unreadable checkpoint ({type(error).__name__}: {error})") from error
-    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
-        found = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
-        raise ArtifactError(f"{path}: not a {CHECKPOINT_FORMAT} checkpoint (found {found!r})")
+    payload = read_payload(path, CHECKPOINT_FORMAT, "Diffusion Policy", device)
     try:
         policy = DiffusionPolicy(DiffusionPolicyConfig(**payload["config"]))
         policy.load_state_dict(payload["state_dict"])

@@ -14,6 +14,7 @@ import torch
 from scipy.spatial import cKDTree
 
 from collabot.artifacts import atomic_path
+from collabot.checkpoints import read_payload
 from collabot.data.resampling import resample_indices
 from collabot.errors import ArtifactError, ConfigError
 from collabot.geometry.grasp_frame import rotation_from_approach_angle
@@ -143,15 +144,7 @@ def load_checkpoint(path: Path | str, device: str | torch.device = "cpu") -> tup
             not fit its config; the message names the file.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ArtifactError(f"{path}: LoGNet checkpoint not found")
-    try:
-        payload = torch.load(path, map_location=device, weights_only=True)
-    except Exception as error:
-        raise ArtifactError(f"{path}: unreadable LoGNet checkpoint ({type(error).__name__}: {error})") from error
-    if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
-        found = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
-        raise ArtifactError(f"{path}: not a {CHECKPOINT_FORMAT} checkpoint (found {found!r})")
+    payload = read_payload(path, CHECKPOINT_FORMAT, "LoGNet", device)
     try:
         config = LoGNetConfig(**payload["config"])
         model = LoGNet(config)
