@@ -23,6 +23,7 @@ from collections.abc import Callable
 import torch
 
 from collabot.baselines.diffusion_policy import DiffusionPolicy, DiffusionPolicyConfig
+from collabot.benchmarking import wall_times
 from collabot.devices import select_device
 
 ACTION_PER_ROBOT, STATE_PER_ROBOT, OBJECT_STATE = 10, 10, 13
@@ -30,14 +31,7 @@ ACTION_PER_ROBOT, STATE_PER_ROBOT, OBJECT_STATE = 10, 10, 13
 
 def timed(run: Callable[[], object], repeat: int, device: torch.device) -> tuple[float, float]:
     """(best, median) wall time of ``run`` [s] over ``repeat`` calls after one warm-up call."""
-    run()
-    times = []
-    for _ in range(repeat):
-        started = time.perf_counter()
-        run()
-        if device.type == "cuda":
-            torch.cuda.synchronize()
-        times.append(time.perf_counter() - started)
+    times = wall_times(run, repeat, torch.cuda.synchronize if device.type == "cuda" else None)[1]
     return min(times), statistics.median(times)
 
 

@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import torch
 
+from collabot.benchmarking import wall_times
 from collabot.config import TaskConfig
 from collabot.grasping import ROBOTIQ_2F85, generate_edge_candidates, select_grasps
 from collabot.grasping.lognet import LoGNet, load_checkpoint
@@ -32,12 +32,7 @@ from collabot.scene import sample_scene
 
 def timed(label: str, run: Callable[[], object], repeat: int) -> object:
     """Print the best and median wall time of ``run`` over ``repeat`` calls after one warm-up."""
-    result = run()
-    times = []
-    for _ in range(repeat):
-        started = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - started)
+    result, times = wall_times(run, repeat)
     print(f"{label:<44}{1000 * min(times):9.1f} ms (median {1000 * statistics.median(times):.1f})", flush=True)
     return result
 

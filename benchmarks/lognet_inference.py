@@ -15,23 +15,18 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 from collections.abc import Callable
 
 import numpy as np
 import torch
 
+from collabot.benchmarking import wall_times
 from collabot.grasping.lognet import LoGNet, lognet_loss, predict_world_grasps
 
 
 def timed(run: Callable[[], object], repeat: int) -> tuple[float, float]:
     """(best, median) wall time of ``run`` [s] over ``repeat`` calls after one warm-up call."""
-    run()
-    times = []
-    for _ in range(repeat):
-        started = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - started)
+    times = wall_times(run, repeat)[1]
     return min(times), statistics.median(times)
 
 

@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import argparse
 import statistics
-import time
 from collections.abc import Callable
 from types import SimpleNamespace
 
 import numpy as np
 
+from collabot.benchmarking import wall_times
 from collabot.planning.timing import JointLimits, ruckig_segment, time_shared_path
 from collabot.planning.trajectory import SAMPLE_RATE_HZ
 
@@ -22,12 +22,7 @@ JOINTS, WAYPOINTS = 9, 50
 
 def timed(label: str, run: Callable[[], object], repeat: int) -> object:
     """Print the best and median wall time of ``run`` over ``repeat`` calls after one warm-up."""
-    result = run()
-    times = []
-    for _ in range(repeat):
-        started = time.perf_counter()
-        run()
-        times.append(time.perf_counter() - started)
+    result, times = wall_times(run, repeat)
     print(f"{label:<44} best {1e3 * min(times):8.3f} ms   median {1e3 * statistics.median(times):8.3f} ms")
     return result
 

@@ -44,16 +44,27 @@ class Figure:
         return DIRECTIONS[self.kind]
 
 
-def _median_seconds(run: Callable[[], object], repeats: int) -> float:
-    """Median wall time of ``run`` over ``repeats`` calls, after one untimed warm-up call
-    (first calls compile solvers and fill caches, which is not what a nightly tracks)."""
-    run()
+def wall_times(run: Callable[[], object], repeats: int,
+               sync: Callable[[], object] | None = None) -> tuple[object, list[float]]:
+    """The result of one untimed warm-up call of ``run`` and the wall times [s] of ``repeats`` more.
+
+    First calls compile solvers and fill caches, which is not what a benchmark tracks. ``sync``
+    runs inside each timed span after the call (``torch.cuda.synchronize`` for asynchronous GPU work).
+    """
+    result = run()
     times = []
     for _ in range(repeats):
         started = time.perf_counter()
         run()
+        if sync is not None:
+            sync()
         times.append(time.perf_counter() - started)
-    return statistics.median(times)
+    return result, times
+
+
+def _median_seconds(run: Callable[[], object], repeats: int) -> float:
+    """Median wall time of ``run`` over ``repeats`` calls after a warm-up."""
+    return statistics.median(wall_times(run, repeats)[1])
 
 
 def grasp_metrics(repeats: int) -> Figure:

@@ -143,7 +143,7 @@ def paper_tables(config: PaperConfig | str) -> PaperOutcome:
                 f"Code {code_version()}; machine, packages and this run's time: `provenance.json`.")
     files = write_paper_tables(tables, folder, f"{config.name}: the paper's tables", preamble)
     files += [plot_success(episodes_frame(table3.results), folder / "success_per_task.png"),
-              plot_timings(tables[4].frame, folder / "timings.png"),
+              plot_timings(next(t.frame for t in tables if t.key == "timings"), folder / "timings.png"),
               plot_training(pd.read_csv(config.lognet.report_path / "training.csv"), folder / "lognet_training.png")]
     if table1.scenes:
         files.append(plot_f_max(selections_frame(table1.scenes), folder / "f_max_per_selector.png"))
