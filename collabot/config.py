@@ -617,6 +617,73 @@ class NightlyConfig(StrictModel):
         return Path(self.report_dir or self.history_dir)
 
 
+class DemonstrationOptions(StrictModel):
+    """How many expert demonstrations to record per task, and how many expert episodes to try for them."""
+
+    demos_per_task: Annotated[int, Field(ge=1)] = 50
+    max_attempts_per_task: Annotated[int, Field(ge=1)] = 150
+    control_hz: PositiveFloat = 10.0
+
+
+class DiffusionPolicyOptions(StrictModel):
+    """The Diffusion Policy's horizons, widths and sampler (its input and output widths follow from the task)."""
+
+    obs_horizon: Annotated[int, Field(ge=1)] = 2
+    pred_horizon: Annotated[int, Field(ge=1)] = 16
+    action_horizon: Annotated[int, Field(ge=1)] = 8
+    down_dims: list[Annotated[int, Field(ge=1)]] = [64, 128, 256]
+    kernel_size: Annotated[int, Field(ge=1)] = 5
+    num_groups: Annotated[int, Field(ge=1)] = 8
+    diffusion_step_embed_dim: Annotated[int, Field(ge=2)] = 128
+    num_train_timesteps: Annotated[int, Field(ge=2)] = 100
+    num_inference_steps: Annotated[int, Field(ge=1)] = 100
+    sampler: Literal["ddpm", "ddim"] = "ddpm"
+
+
+class DiffusionTrainingOptions(StrictModel):
+    """Optimiser settings of one policy's training (``collabot.baselines.diffusion_policy.train``)."""
+
+    epochs: Annotated[int, Field(ge=1)] = 100
+    batch_size: Annotated[int, Field(ge=1)] = 256
+    lr: PositiveFloat = 1e-4
+    weight_decay: NonNegativeFloat = 1e-6
+    warmup_steps: Annotated[int, Field(ge=0)] = 500
+    ema_decay: Annotated[float, Field(ge=0, lt=1)] = 0.9999
+    seed: Annotated[int, Field(ge=0)] = 0
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+
+
+class PolicyEvaluationOptions(StrictModel):
+    """Closed-loop evaluation: the experiment's episodes (same seeds, scenes and checks as CollaBot's),
+    each given ``time_limit_factor`` × the task's longest demonstration."""
+
+    time_limit_factor: Annotated[float, Field(ge=1)] = 1.25
+
+
+class DiffusionBaselineConfig(StrictModel):
+    """Root config of the Diffusion Policy baseline (``kind: dp_baseline``).
+
+    ``experiment`` (a file relative to this one, or a mapping, shrunk by ``experiment_overrides``
+    as for the nightly benchmark) is CollaBot's Table III run: its pipeline is the expert, its
+    tasks are the ones demonstrated and its episodes the ones evaluated. One policy is trained per
+    task, as the paper does.
+    """
+
+    kind: Literal["dp_baseline"] = "dp_baseline"
+    name: str
+    experiment: ExperimentConfig
+    demonstrations: DemonstrationOptions = DemonstrationOptions()
+    policy: DiffusionPolicyOptions = DiffusionPolicyOptions()
+    training: DiffusionTrainingOptions = DiffusionTrainingOptions()
+    evaluation: PolicyEvaluationOptions = PolicyEvaluationOptions()
+    runner: RunnerOptions = RunnerOptions()
+    report_dir: str = Field(default="", description="defaults to reports/<name>")
+
+    @property
+    def report_path(self) -> Path:
+        return Path(self.report_dir or f"reports/{self.name}")
+
+
 PAPER_SECTIONS = {"table1": "grasp_selection", "table2": "prompt_ablation", "table3": "experiment",
                   "lognet": "training"}
 
@@ -739,15 +806,17 @@ def _inline_tasks(data: dict, key: str, path: Path) -> None:
 
 
 RunConfig = (ExperimentConfig | DatasetConfig | TrainingConfig | GraspSelectionConfig | PromptAblationConfig
-             | NightlyConfig | PaperConfig)
+             | NightlyConfig | PaperConfig | DiffusionBaselineConfig)
 
 
 def load_run_config(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> RunConfig:
     """Load what ``collabot run`` was given: by its ``kind`` a dataset, a training, a grasp-selection,
-    a prompt-ablation, a nightly, a paper-tables or an experiment config."""
+    a prompt-ablation, a nightly, a paper-tables, a Diffusion Policy baseline or an experiment config."""
     data = read_yaml(path)
     if data.get("kind") == "nightly":
-        return _nightly(data, path, overrides)
+        return _with_experiment(data, path, overrides)
+    if data.get("kind") == "dp_baseline":
+        return _with_experiment(data, path, overrides, DiffusionBaselineConfig)
     if data.get("kind") == "paper":
         return _paper(data, path, overrides)
     kinds = {"dataset": DatasetConfig, "training": TrainingConfig, "grasp_selection": GraspSelectionConfig,
@@ -773,11 +842,14 @@ def _resolve(reference: str, folder: Path) -> Path:
 def load_nightly(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> NightlyConfig:
     """Load a nightly-benchmark YAML (``kind: nightly`` may be left out): its experiment resolved
     and shrunk by ``experiment_overrides``, then ``overrides`` (``experiment.tasks.0.episodes=1``)."""
-    return _nightly(read_yaml(path), path, overrides)
+    return _with_experiment(read_yaml(path), path, overrides)
 
 
-def _nightly(data: dict, path: Path, overrides: list[str] | tuple[str, ...]) -> NightlyConfig:
-    """Inline the experiment (its errors name the experiment file), apply both override lists, validate."""
+def _with_experiment(data: dict, path: Path, overrides: list[str] | tuple[str, ...],
+                     model: type[NightlyConfig | DiffusionBaselineConfig] = NightlyConfig,
+                     ) -> NightlyConfig | DiffusionBaselineConfig:
+    """Inline the experiment (its errors name the experiment file), apply both override lists, validate
+    as ``model`` (a nightly or a Diffusion Policy baseline: both wrap one experiment)."""
     experiment, source = data.get("experiment"), path
     if isinstance(experiment, str):
         source = _resolve(experiment, path.parent)
@@ -797,7 +869,7 @@ def _nightly(data: dict, path: Path, overrides: list[str] | tuple[str, ...]) -> 
     for text in overrides:
         keys, value = parse_override(text)
         apply_override(data, keys, value)
-    return validate(NightlyConfig, data, str(path))  # type: ignore[return-value]
+    return validate(model, data, str(path))  # type: ignore[return-value]
 
 
 def load_paper(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> PaperConfig:

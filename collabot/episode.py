@@ -47,8 +47,8 @@ from collabot.planning.plan import Plan, plan_motion
 from collabot.result import EpisodeResult
 from collabot.scene import Scene, sample_scene
 from collabot.sim.env import CollaborativeCarryEnv
-from collabot.sim.outcome import judge_rollout
-from collabot.sim.rollout import RolloutRecord, rollout
+from collabot.sim.outcome import Judgement, judge_rollout
+from collabot.sim.rollout import ControlObserver, RolloutRecord, rollout
 from collabot.vlm.constraints import rule_based_constraints
 from collabot.vlm.prompt import grasp_selection_prompt
 from collabot.vlm.providers import ProviderConfig, load_provider_config, provider_from_config
@@ -263,15 +263,31 @@ def plan(scene: Scene, grasps: list[GraspPose], selection: Selection, robot: Rob
 
 
 def simulate(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: SimOptions,
-             video: Path | None = None) -> RolloutRecord:
-    """robosuite physics rollout of the plan, optionally recording a video."""
+             video: Path | None = None,
+             observer: Callable[[CollaborativeCarryEnv], ControlObserver] | None = None) -> RolloutRecord:
+    """robosuite physics rollout of the plan, optionally recording a video.
+
+    ``observer`` builds the rollout's ``on_control`` observer for the new environment (a
+    demonstration recorder: ``collabot.baselines.demonstrations``).
+    """
     env = make_env(scene, robot, sim)
+    on_control = observer(env) if observer is not None else None
     if video is None:
-        return rollout(env, motion.plan.trajectory)
+        return rollout(env, motion.plan.trajectory, on_control=on_control)
     from collabot.sim.video import VideoRecorder
 
     with VideoRecorder(env, video) as recorder:
-        return rollout(env, motion.plan.trajectory, on_frame=recorder.capture, frame_every_s=1.0 / recorder.fps)
+        return rollout(env, motion.plan.trajectory, on_frame=recorder.capture, frame_every_s=1.0 / recorder.fps,
+                       on_control=on_control)
+
+
+def judge(scene: Scene, task: TaskConfig, stages: StageOptions, record: RolloutRecord) -> Judgement:
+    """The rollout checks of PROTOCOL.md with the task's tolerances and its instruction's path constraint
+    (offline rules: the keep-level tasks)."""
+    success = stages.success if task.angle_tolerance_deg is None else \
+        stages.success.model_copy(update={"angle_tolerance_deg": task.angle_tolerance_deg})
+    keep_level = rule_based_constraints(task.instruction).keep_level
+    return judge_rollout(record, scene.T_w_end, success, keep_level=keep_level)
 
 
 def run_episode(
@@ -360,11 +376,7 @@ def summarize(
         category = failure.category if failure else "planning_stage1"
         return EpisodeResult(success=False, failure_category=category, failure_reason=reason, timings=timings,
                              **common)
-    # the path constraint comes from the instruction (offline rules; PROTOCOL.md's keep-level tasks)
-    constraints = rule_based_constraints(task.instruction)
-    success = stages.success if task.angle_tolerance_deg is None else \
-        stages.success.model_copy(update={"angle_tolerance_deg": task.angle_tolerance_deg})
-    verdict = judge_rollout(record, scene.T_w_end, success, keep_level=constraints.keep_level)
+    verdict = judge(scene, task, stages, record)
     return EpisodeResult(
         success=verdict.success, failure_category=verdict.category, failure_reason=verdict.reason,
         final_position_error_m=verdict.position_error_m, final_angle_error_deg=verdict.angle_error_deg,

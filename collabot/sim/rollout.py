@@ -23,6 +23,9 @@ MONITOR_EVERY = 10  # physics steps between monitoring samples (50 Hz at 2 ms)
 CONTACT_EVERY = 5  # monitoring samples between contact-force scans (10 Hz)
 CARRY_PHASES = ("lift", "move", "lower")
 
+ControlObserver = Callable[[float, np.ndarray, np.ndarray], None]
+"""Called with (simulated time [s], (N, n) joint commands, (N,) gripper commands)."""
+
 
 @dataclass(frozen=True)
 class RolloutRecord:
@@ -60,7 +63,7 @@ class RolloutRecord:
 
 def rollout(
     env: CollaborativeCarryEnv, trajectory: JointTrajectory, on_frame: Callable[[float], None] | None = None,
-    frame_every_s: float = 0.1,
+    frame_every_s: float = 0.1, on_control: ControlObserver | None = None,
 ) -> RolloutRecord:
     """Track ``trajectory`` with physics from the environment's reset state.
 
@@ -68,6 +71,9 @@ def rollout(
         env: a freshly reset environment of the scene the plan was made for.
         trajectory: the plan's joint trajectory.
         on_frame: called with the simulated time every ``frame_every_s`` (video capture).
+        on_control: called at every monitoring sample (50 Hz), before the step's commands are
+            written, with the simulated time and the (N, n) joint and (N,) gripper commands
+            (demonstration recording). It only reads, so the rollout is the same with or without it.
     """
     started = time.perf_counter()
     model, data = env.mj_model, env.mj_data
@@ -84,8 +90,8 @@ def rollout(
     share = np.tile([0.0, 0.0, weight / num], (num, 1))
     z0 = env.object_pose()[2, 3]
     velocity = np.gradient(trajectory.q, trajectory.times, axis=0)
-    state = _Monitor()
-    planned = _PlannedSites(env)
+    state = Monitor()
+    planned = PlannedSites(env)
     steps = int(np.ceil(trajectory.duration / dt))
     # a trajectory cut before the release (a hold in the air) never lets go
     releases = "release" in trajectory.phase_names and bool(np.any(
@@ -110,30 +116,19 @@ def rollout(
             if release and release[0] <= t <= release[1] + MONITOR_EVERY * dt:
                 env.set_gripper_gain(GRIPPER_KP + ramp_out * (GRIPPER_RELEASE_KP - GRIPPER_KP))
             T_w_o = env.object_pose()
-            site_poses = [_site_pose(data, sid) for sid in sites]
+            site_poses = [site_pose(data, sid) for sid in sites]
             carrying = phase in carry_phase
             state.observe(carrying, T_w_o, site_poses, planned.poses(q_des) if carrying else [], z0)
             if (step // MONITOR_EVERY) % CONTACT_EVERY == 0:
                 state.observe_contacts(model, data, owners, phase == move_phase)
+            if on_control is not None:
+                on_control(t, q_des, grip)
         tracker.apply(q_des, velocity[k + 1], grip, dt)
         mujoco.mj_step(model, data)
         if on_frame is not None and t >= next_frame:
             on_frame(t)
             next_frame += frame_every_s
-    return RolloutRecord(
-        final_T_w_o=env.object_pose(),
-        max_slip_m=state.max_slip,
-        object_touched_floor=state.floor_contact,
-        max_tilt_deg=float(np.rad2deg(state.max_tilt)),
-        chain_position_drift_m=state.chain_p,
-        chain_rotation_drift_deg=float(np.rad2deg(state.chain_r)),
-        max_contact_force_n=state.max_force,
-        contact_pair=state.force_pair,
-        lift_height_m=state.max_lift,
-        sim_time_s=steps * dt,
-        wall_time_s=time.perf_counter() - started,
-        grip_force_n=float(np.mean(state.grip_forces)) if state.grip_forces else float("nan"),
-    )
+    return state.record(env, steps * dt, started)
 
 
 def _ramp(t: float, start: float, end: float) -> float:
@@ -141,7 +136,7 @@ def _ramp(t: float, start: float, end: float) -> float:
     return float(np.clip((t - start) / max(end - start, 1e-6), 0.0, 1.0))
 
 
-class _PlannedSites:
+class PlannedSites:
     """Grip-site poses of the commanded joints, by forward kinematics on a scratch copy of the model."""
 
     def __init__(self, env: CollaborativeCarryEnv) -> None:
@@ -157,14 +152,14 @@ class _PlannedSites:
         return out
 
 
-def _site_pose(data: mujoco.MjData, site: int) -> np.ndarray:
+def site_pose(data: mujoco.MjData, site: int) -> np.ndarray:
     T = np.eye(4)
     T[:3, :3] = data.site_xmat[site].reshape(3, 3)
     T[:3, 3] = data.site_xpos[site]
     return T
 
 
-class _Monitor:
+class Monitor:
     """Running maxima of the quantities the success checks read."""
 
     def __init__(self) -> None:
@@ -220,3 +215,20 @@ class _Monitor:
                 self.force_pair = f"{n1}–{n2}"
         if moving:
             self.grip_forces.extend(squeeze.values())
+
+    def record(self, env: CollaborativeCarryEnv, sim_time_s: float, started: float) -> RolloutRecord:
+        """The rollout's record: these maxima, the object's final pose and the durations."""
+        return RolloutRecord(
+            final_T_w_o=env.object_pose(),
+            max_slip_m=self.max_slip,
+            object_touched_floor=self.floor_contact,
+            max_tilt_deg=float(np.rad2deg(self.max_tilt)),
+            chain_position_drift_m=self.chain_p,
+            chain_rotation_drift_deg=float(np.rad2deg(self.chain_r)),
+            max_contact_force_n=self.max_force,
+            contact_pair=self.force_pair,
+            lift_height_m=self.max_lift,
+            sim_time_s=sim_time_s,
+            wall_time_s=time.perf_counter() - started,
+            grip_force_n=float(np.mean(self.grip_forces)) if self.grip_forces else float("nan"),
+        )
