@@ -34,6 +34,7 @@ def _prepare_prefect() -> None:
 def cmd_run(args: argparse.Namespace) -> int:
     from collabot.config import (
         DatasetConfig,
+        DiffusionBaselineConfig,
         GraspSelectionConfig,
         NightlyConfig,
         PaperConfig,
@@ -56,6 +57,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         return _run_nightly(config)
     if isinstance(config, PaperConfig):
         return _run_paper(config)
+    if isinstance(config, DiffusionBaselineConfig):
+        return _run_dp_baseline(config)
     from collabot.report import success_table
     from flows.experiment import run_experiment
     from flows.grasp_selection import load_providers
@@ -123,6 +126,17 @@ def _run_paper(config) -> int:
     print(Path(config.report_path, "index.md").read_text())
     _print_states(outcome.task_states, outcome.computed)
     print(f"report: {config.report_path} ({outcome.seconds:.0f} s)")
+    return 0
+
+
+def _run_dp_baseline(config) -> int:
+    from flows.dp_baseline import run_dp_baseline
+
+    outcome = run_dp_baseline(config)
+    print(Path(config.report_path, "table3.md").read_text())
+    print(Path(config.report_path, "training.md").read_text())
+    _print_states(outcome.task_states, outcome.computed)
+    print(f"report: {config.report_path}")
     return 0
 
 

@@ -677,6 +677,8 @@ class DiffusionBaselineConfig(StrictModel):
     training: DiffusionTrainingOptions = DiffusionTrainingOptions()
     evaluation: PolicyEvaluationOptions = PolicyEvaluationOptions()
     runner: RunnerOptions = RunnerOptions()
+    # CollaBot's episodes.csv of the same experiment (a Table III run), shown beside the baseline
+    collabot_episodes: str = ""
     report_dir: str = Field(default="", description="defaults to reports/<name>")
 
     @property

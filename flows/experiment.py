@@ -18,7 +18,7 @@ from prefect import flow, get_run_logger, task
 from prefect.cache_policies import NO_CACHE
 
 from collabot.artifacts import file_digest
-from collabot.config import ExperimentConfig
+from collabot.config import ExperimentConfig, StageOptions, TaskConfig
 from collabot.provenance import write_provenance
 from collabot.report import write_episode_report
 from collabot.result import EpisodeResult
@@ -54,29 +54,38 @@ class ExperimentOutcome:
         return self.task_states.get("Completed", 0)
 
 
-def _run_episode(config: ExperimentConfig, task_index: int, episode_index: int,
-                 store: str) -> tuple[str, Counter[str]]:
-    """Every stage task of one episode (and its visuals): the result's artifact and the stages' states.
-
-    ``store`` is the flow's artifact store: a worker of a remote cluster does not share the flow's
-    environment, and its stages must read and write the same files.
-    """
-    if store_root() != Path(store):
-        os.environ["COLLABOT_ARTIFACTS"] = store
-    entry, stages, call = config.tasks[task_index], config.stages, StateCounter()
-    seed, object_seed = experiment_seeds(config.seed, task_index, episode_index, entry.instances)
-    paths = {"scene": call(build_scene, entry.task, seed, object_seed)}
-    paths["perception"] = call(perceive_object, paths["scene"], entry.task.robot, stages.perception, stages.sim)
+def plan_episode(task_config: TaskConfig, stages: StageOptions, seed: int, object_seed: int | None,
+                 call: StateCounter) -> dict[str, str]:
+    """The cached stage tasks of one episode from its scene to its planned motion: their artifacts by stage."""
+    paths = {"scene": call(build_scene, task_config, seed, object_seed)}
+    paths["perception"] = call(perceive_object, paths["scene"], task_config.robot, stages.perception, stages.sim)
     checkpoint = file_digest(Path(stages.grasping.checkpoint)) if stages.grasping.source == "lognet" else ""
     paths["candidates"] = call(generate_grasp_candidates, paths["scene"], paths["perception"], stages.grasping,
-                               entry.task.num_candidates, checkpoint)
+                               task_config.num_candidates, checkpoint)
     provider = load_provider_config(Path(stages.selection.provider)) if stages.selection.provider else None
     paths["selection"] = call(select_grasps, paths["scene"], paths["perception"], paths["candidates"],
                               stages.selection, provider)
     paths["refine"] = call(refine_grasps, paths["scene"], paths["perception"], paths["candidates"],
                            paths["selection"], stages.grasping)
-    paths["motion"] = call(plan_motion, paths["scene"], paths["refine"], paths["selection"], entry.task.robot,
+    paths["motion"] = call(plan_motion, paths["scene"], paths["refine"], paths["selection"], task_config.robot,
                            stages.planning, stages.sim, paths["perception"], paths["candidates"], stages.grasping)
+    return paths
+
+
+def use_store(store: str) -> None:
+    """Point this process's stages at the flow's artifact store ``store``: a worker of a remote
+    cluster does not share the flow's environment, and its stages must read and write the same files."""
+    if store_root() != Path(store):
+        os.environ["COLLABOT_ARTIFACTS"] = store
+
+
+def _run_episode(config: ExperimentConfig, task_index: int, episode_index: int,
+                 store: str) -> tuple[str, Counter[str]]:
+    """Every stage task of one episode (and its visuals): the result's artifact and the stages' states."""
+    use_store(store)
+    entry, stages, call = config.tasks[task_index], config.stages, StateCounter()
+    seed, object_seed = experiment_seeds(config.seed, task_index, episode_index, entry.instances)
+    paths = plan_episode(entry.task, stages, seed, object_seed, call)
     paths["rollout"] = call(rollout_episode, paths["scene"], paths["motion"], entry.task.robot, stages.sim)
     result_path = call(summarize_episode, entry.task, stages, episode_index, paths)
     if episode_index < config.videos:

@@ -207,6 +207,8 @@ def test_min_max_normaliser_maps_the_range_onto_minus_one_one():
     torch.testing.assert_close(normalised[:, :2].amax(0), torch.tensor([1.0, 1.0]))
     torch.testing.assert_close(normalised[:, 2], torch.zeros(3))  # a constant dimension is centred, not divided by 0
     torch.testing.assert_close(normaliser.unnormalize(normalised), data)
+    # whatever a sample holds in a constant dimension maps back onto the constant
+    torch.testing.assert_close(normaliser.unnormalize(torch.tensor([[0.0, 0.0, 0.7]]))[0, 2], torch.tensor(5.0))
     assert bool(normaliser.fitted)
 
 

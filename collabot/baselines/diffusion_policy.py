@@ -35,6 +35,7 @@ in the paper) is left to the data pipeline.
 from __future__ import annotations
 
 import copy
+import io
 import itertools
 import math
 import time
@@ -49,7 +50,7 @@ import torch.nn.functional as F  # noqa: N812 (the torch convention)
 from torch import nn
 from torch.utils.data import DataLoader, Dataset, StackDataset
 
-from collabot.artifacts import atomic_path
+from collabot.artifacts import atomic_write_bytes
 from collabot.checkpoints import read_payload
 from collabot.devices import select_device
 from collabot.errors import ArtifactError, ConfigError
@@ -470,9 +471,11 @@ class MinMaxNormalizer(nn.Module):
 
     The diffusion model's noise is N(0, I) and its x̂_0 is clipped to [−1, 1], so actions must live
     in that range; states get the same scaling so that no dimension dominates the condition by its
-    units. A dimension (nearly) constant in the data is only centred (scale 1), so it maps to 0
-    instead of to a division by zero. ``fitted`` travels with the buffers, so a loaded policy
-    knows it was fitted.
+    units. A dimension (nearly) constant in the data is only centred (scale 1) instead of divided
+    by zero, and maps back onto its constant: a joint the demonstrations never moved stays put
+    whatever the sampler leaves in that channel, and its float rounding is not blown up into
+    targets the network cannot fit. ``fitted`` travels with the buffers, so a loaded policy knows
+    it was fitted.
     """
 
     def __init__(self, dim: int, eps: float = 1e-4) -> None:
@@ -480,6 +483,7 @@ class MinMaxNormalizer(nn.Module):
         self.eps = eps
         self.register_buffer("center", torch.zeros(dim))
         self.register_buffer("half_range", torch.ones(dim))
+        self.register_buffer("varies", torch.ones(dim, dtype=torch.bool))
         self.register_buffer("fitted", torch.tensor(False))
 
     def fit(self, data: torch.Tensor | np.ndarray) -> None:
@@ -490,14 +494,15 @@ class MinMaxNormalizer(nn.Module):
         low, high = values.amin(dim=0), values.amax(dim=0)
         half = (high - low) / 2
         self.center.copy_((high + low) / 2)
-        self.half_range.copy_(torch.where(half < self.eps, torch.ones_like(half), half))
+        self.varies.copy_(half >= self.eps)
+        self.half_range.copy_(torch.where(self.varies, half, torch.ones_like(half)))
         self.fitted.fill_(True)
 
     def normalize(self, x: torch.Tensor) -> torch.Tensor:
         return (x - self.center) / self.half_range
 
     def unnormalize(self, x: torch.Tensor) -> torch.Tensor:
-        return x * self.half_range + self.center
+        return torch.where(self.varies, x * self.half_range + self.center, self.center)
 
 
 # --------------------------------------------------------------------------------------------------- policy
@@ -560,7 +565,11 @@ class DiffusionPolicy(nn.Module):
     def compute_loss(self, batch: Observation, generator: torch.Generator | None = None) -> torch.Tensor:
         """Mean squared error of the predicted noise (ε prediction, Ho et al.'s simple loss).
 
-        Each sample gets a timestep drawn uniformly from [0, T) and fresh N(0, I) noise.
+        Each sample gets a timestep drawn uniformly from [0, T) and fresh N(0, I) noise. Action
+        dimensions constant in the training data (a joint the demonstrations never moved) are
+        neither diffused nor scored: their channels enter the network as zeros and leave the
+        loss out, so the network spends nothing on predicting noise in them (the normaliser maps
+        them back onto their constant).
 
         Args:
             batch: observations plus ``"action"`` (B, pred_horizon, action_dim), unnormalised.
@@ -573,8 +582,9 @@ class DiffusionPolicy(nn.Module):
         count = len(actions)
         t = torch.randint(0, config.num_train_timesteps, (count,), generator=generator, device=self.device)
         noise = torch.randn(actions.shape, generator=generator, device=self.device)
-        predicted = self.noise_net(self.schedule.add_noise(actions, noise, t), t, features)
-        return F.mse_loss(predicted, noise)
+        varies = self.action_normalizer.varies
+        predicted = self.noise_net(self.schedule.add_noise(actions, noise, t) * varies, t, features)
+        return F.mse_loss(predicted[..., varies], noise[..., varies])
 
     @torch.no_grad()
     def sample_trajectory(self, obs: Observation, generator: torch.Generator | None = None,
@@ -593,8 +603,10 @@ class DiffusionPolicy(nn.Module):
         count = len(features)
         noise = torch.randn((count, config.pred_horizon, config.action_dim), generator=generator, device=self.device)
 
+        varies = self.action_normalizer.varies
+
         def denoise(x: torch.Tensor, t: int) -> torch.Tensor:
-            return self.noise_net(x, torch.full((count,), t, device=self.device), features)
+            return self.noise_net(x * varies, torch.full((count,), t, device=self.device), features)
 
         sample = self.schedule.sample(denoise, noise, sampler or config.sampler,
                                       num_inference_steps or config.num_inference_steps, config.ddim_eta,
@@ -776,25 +788,28 @@ def train(policy: DiffusionPolicy, data: Dataset | Mapping[str, np.ndarray | tor
 
 # ---------------------------------------------------------------------------------------------- checkpoints
 
-def save_policy(path: Path | str, policy: DiffusionPolicy) -> Path:
-    """Write the policy's config and weights (normalisers included) atomically.
+def policy_bytes(policy: DiffusionPolicy) -> bytes:
+    """The checkpoint of ``policy`` (config and weights, normalisers included) as bytes.
 
-    The file goes to a temporary file in the same folder and is moved into place with
-    ``os.replace``, so a crash mid-write never leaves a truncated checkpoint under ``path``.
     Only tensors and primitives are stored, so ``torch.load(weights_only=True)`` reads it back.
-
-    Returns:
-        ``path`` as a ``Path``.
     """
-    path = Path(path)
     payload = {
         "format": CHECKPOINT_FORMAT,
         "config": policy.config.to_dict(),
         "state_dict": {name: tensor.detach().cpu() for name, tensor in policy.state_dict().items()},
     }
-    with atomic_path(path) as temporary:
-        torch.save(payload, temporary)
-    return path
+    buffer = io.BytesIO()
+    torch.save(payload, buffer)
+    return buffer.getvalue()
+
+
+def save_policy(path: Path | str, policy: DiffusionPolicy) -> Path:
+    """Write ``policy_bytes(policy)`` to ``path`` atomically (a crash never leaves a truncated checkpoint).
+
+    Returns:
+        ``path`` as a ``Path``.
+    """
+    return atomic_write_bytes(Path(path), policy_bytes(policy))
 
 
 def load_policy(path: Path | str, device: str | torch.device = "cpu") -> DiffusionPolicy:

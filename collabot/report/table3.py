@@ -41,8 +41,13 @@ def _column(task: str) -> str:
 
 def success_layout(results: Sequence[EpisodeResult], method: str = "CollaBot (ours)") -> pd.DataFrame:
     """Rows: the paper's CollaBot and Diffusion Policy, then ours; columns: tasks then overall."""
-    frame = episodes_frame(results)
-    tasks = list(dict.fromkeys(frame["task"]))
+    return measured_success_layout([(method, episodes_frame(results))])
+
+
+def measured_success_layout(measured: Sequence[tuple[str, pd.DataFrame]]) -> pd.DataFrame:
+    """The paper's two rows, then one row per ``(method, episodes)``: a frame with ``task`` and
+    ``success`` columns (an ``episodes.csv``). Columns: the tasks in order of first appearance, then overall."""
+    tasks = list(dict.fromkeys(task for _, frame in measured for task in frame["task"]))
     columns = [_column(t) for t in tasks]
     rows = []
     for name, index in (("CollaBot (paper)", 1), ("Diffusion Policy (paper)", 2)):
@@ -51,11 +56,12 @@ def success_layout(results: Sequence[EpisodeResult], method: str = "CollaBot (ou
         total = sum(PAPER_TASKS[t][index] for t in known)
         cells["overall"] = f"{100 * total / (PAPER_EPISODES * len(known)):.0f} %" if known else "–"
         rows.append({"method": name, **cells})
-    ours = {}
-    for task, group in frame.groupby("task", sort=False):
-        ours[_column(task)] = f"{int(group['success'].sum())}/{len(group)}"
-    ours["overall"] = f"{100 * frame['success'].mean():.0f} %"
-    rows.append({"method": method, **ours})
+    for method, frame in measured:
+        ours = {_column(t): "–" for t in tasks}
+        for task, group in frame.groupby("task", sort=False):
+            ours[_column(task)] = f"{int(group['success'].sum())}/{len(group)}"
+        ours["overall"] = f"{100 * frame['success'].mean():.0f} %"
+        rows.append({"method": method, **ours})
     return pd.DataFrame(rows, columns=["method", *columns, "overall"])
 
 
@@ -93,7 +99,7 @@ def write_table3(results: Sequence[EpisodeResult], folder: Path, title: str) -> 
     folder = Path(folder)
     success = success_layout(results)
     failures = failure_layout(results)
-    bold = [(_best_row(success, c), c) for c in success.columns[1:]]
+    bold = [(best_row(success, c), c) for c in success.columns[1:]]
     markdown = (f"# {title}: success (Table III)\n\n{success.to_markdown(index=False)}\n\n{SUCCESS_FOOTER}\n")
     failure_md = (f"# {title}: failure analysis\n\n{failures.to_markdown(index=False)}\n\n{FAILURE_FOOTER}\n")
     return [
@@ -105,7 +111,7 @@ def write_table3(results: Sequence[EpisodeResult], folder: Path, title: str) -> 
     ]
 
 
-def _best_row(table: pd.DataFrame, column: str) -> int:
+def best_row(table: pd.DataFrame, column: str) -> int:
     """Row position of the highest success in ``column`` (``k/n`` or ``p %``; ``–`` counts as none)."""
     def value(cell: str) -> float:
         if "/" in cell:

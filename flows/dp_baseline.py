@@ -1,0 +1,169 @@
+"""``collabot run configs/baselines/dp.yaml``: the Diffusion Policy baseline of Table III.
+
+1. **Demonstrations.** Per task, CollaBot (the experiment's stages) is the expert: attempt ``a``
+   plans on a fresh scene (seed from ``SeedSequence([seed, task, a, 1])``, never an evaluation
+   scene) and its rollout is recorded. The first ``demos_per_task`` successes in attempt order
+   are kept, or as many as ``max_attempts_per_task`` attempts gave; attempts are submitted
+   ``workers`` at a time, so the kept set does not depend on the runner.
+2. **Training.** One policy per task on that task's demonstrations file (in the artifact store).
+3. **Evaluation.** Every episode of the experiment (the same scenes, seeds and checks as
+   CollaBot's Table III run) in closed loop, for ``time_limit_factor`` × the task's longest
+   demonstration.
+
+Every stage is a cached task, so a rerun recomputes nothing and a longer demonstration target
+reuses the attempts already made.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+from dataclasses import dataclass
+
+import numpy as np
+from prefect import flow, get_run_logger, task
+from prefect.cache_policies import NO_CACHE
+
+from collabot.baselines.demonstrations import DemoAttempt, demonstration_bytes, read_demonstrations
+from collabot.baselines.task_policy import PolicyEpisode
+from collabot.config import DiffusionBaselineConfig
+from collabot.provenance import write_provenance
+from collabot.report.dp_baseline import write_dp_report
+from collabot.scene import experiment_seeds
+from flows.experiment import plan_episode, use_store
+from flows.runners import run_flow
+from flows.states import StateCounter
+from tasks.diffusion_baseline import (
+    TrainedPolicy,
+    evaluate_episode,
+    load_attempt,
+    load_episode,
+    record_demonstration,
+    train_diffusion_policy,
+)
+from tasks.episode import build_scene
+from tasks.store import load, store_root, write_blob
+
+
+@dataclass(frozen=True)
+class BaselineOutcome:
+    """What a baseline run produced: per task its attempts, training and episodes, and the task-run states."""
+
+    attempts: dict[str, list[DemoAttempt]]
+    trained: dict[str, TrainedPolicy]
+    episodes: list[PolicyEpisode]
+    report_files: list[str]
+    task_states: dict[str, int]
+
+    @property
+    def computed(self) -> int:
+        return self.task_states.get("Completed", 0)
+
+
+def demonstration_seed(seed: int, task_index: int, attempt: int) -> int:
+    """The scene seed of a demonstration attempt (disjoint from the experiment's episode seeds)."""
+    return int(np.random.SeedSequence([seed, task_index, attempt, 1]).generate_state(1)[0])
+
+
+def _attempt(config: DiffusionBaselineConfig, task_index: int, attempt: int, store: str) -> tuple[str, Counter]:
+    """Plan (cached experiment stages) and record one expert attempt: its artifact and the stages' states."""
+    use_store(store)
+    experiment, call = config.experiment, StateCounter()
+    entry = experiment.tasks[task_index]
+    paths = plan_episode(entry.task, experiment.stages, demonstration_seed(experiment.seed, task_index, attempt),
+                         None, call)
+    path = call(record_demonstration, entry.task, experiment.stages, paths["scene"], paths["motion"],
+                config.demonstrations.control_hz)
+    return path, call.states
+
+
+def _evaluate(config: DiffusionBaselineConfig, task_index: int, episode: int, policy_path: str, duration_s: float,
+              store: str) -> tuple[str, Counter]:
+    use_store(store)
+    experiment, call = config.experiment, StateCounter()
+    entry = experiment.tasks[task_index]
+    seed, object_seed = experiment_seeds(experiment.seed, task_index, episode, entry.instances)
+    scene_path = call(build_scene, entry.task, seed, object_seed)
+    path = call(evaluate_episode, policy_path, scene_path, entry.task, experiment.stages, episode, duration_s,
+                config.demonstrations.control_hz)
+    return path, call.states
+
+
+# Not cached themselves (their stages are), so a rerun asks every stage again.
+attempt_task = task(_attempt, name="demonstration-attempt", cache_policy=NO_CACHE, persist_result=False,
+                    task_run_name="attempt-{task_index}-{attempt}")
+evaluate_task = task(_evaluate, name="policy-episode", cache_policy=NO_CACHE, persist_result=False,
+                     task_run_name="policy-episode-{task_index}-{episode}")
+
+
+@flow(name="dp-baseline", flow_run_name="dp-baseline-{config.name}", log_prints=True)
+def dp_baseline_flow(config: DiffusionBaselineConfig) -> BaselineOutcome:
+    """Demonstrations, one policy per task, closed-loop evaluation, report."""
+    logger = get_run_logger()
+    store, states = str(store_root()), Counter()
+    parallel = config.runner.kind != "sequential"
+    batch = (config.runner.workers or 2) if parallel else 1
+    options = config.demonstrations
+    attempts: dict[str, list[DemoAttempt]] = {}
+    demo_files: dict[str, str] = {}
+    longest: dict[str, float] = {}  # the task's longest kept demonstration [s]
+    for t, entry in enumerate(config.experiment.tasks):
+        name, made, kept = entry.task.name, [], []
+        while len(kept) < options.demos_per_task and len(made) < options.max_attempts_per_task:
+            indices = range(len(made), min(len(made) + batch, options.max_attempts_per_task))
+            if parallel:
+                futures = [attempt_task.submit(config, t, a, store) for a in indices]
+                outputs = [future.result() for future in futures]
+            else:
+                outputs = [_attempt(config, t, a, store) for a in indices]
+            for path, attempt_states in outputs:
+                states.update(attempt_states)
+                made.append(load_attempt(path))
+                if made[-1].success and len(kept) < options.demos_per_task:
+                    kept.append(made[-1].file)
+        attempts[name] = made
+        logger.info("%s: %d demonstrations from %d expert attempts", name, len(kept), len(made))
+        if not kept:
+            logger.warning("%s: no expert attempt succeeded; no policy is trained for it", name)
+            continue
+        demos = [demo for file in kept for demo in read_demonstrations(file)]
+        longest[name] = max(demo.steps for demo in demos) / options.control_hz
+        demo_files[name] = write_blob("demonstrations", demonstration_bytes(demos, options.control_hz), ".h5")
+    trained: dict[str, TrainedPolicy] = {}
+    call = StateCounter()
+    for name, file in demo_files.items():
+        policy_path = call(train_diffusion_policy, file, config.policy, config.training)
+        trained[name] = load(policy_path, TrainedPolicy).value
+        summary = trained[name].summary
+        logger.info("%s: trained %d epochs on %d windows in %.0f s (%s), final loss %.4f", name, summary.epochs,
+                    summary.windows, summary.seconds, summary.device, summary.losses[-1])
+        trained[name] = TrainedPolicy(policy_path, summary)  # the stage artifact: what evaluation is keyed on
+    states.update(call.states)
+    keys = []
+    for t, entry in enumerate(config.experiment.tasks):
+        if entry.task.name not in trained:
+            continue
+        limit = config.evaluation.time_limit_factor * longest[entry.task.name]
+        keys += [(t, e, trained[entry.task.name].checkpoint, limit)
+                 for e in range(entry.episodes)]
+    if parallel:
+        futures = [evaluate_task.submit(config, t, e, path, limit, store) for t, e, path, limit in keys]
+        outputs = [future.result() for future in futures]
+    else:
+        outputs = [_evaluate(config, t, e, path, limit, store) for t, e, path, limit in keys]
+    episodes = []
+    for path, episode_states in outputs:
+        states.update(episode_states)
+        episodes.append(load_episode(path))
+        result = episodes[-1]
+        verdict = "success" if result.success else f"failed: {result.failure_category} ({result.failure_reason})"
+        logger.info("%s episode %d (seed %d): %s", result.task, result.episode, result.seed, verdict)
+    files = write_dp_report(config, attempts, {n: p.summary for n, p in trained.items()}, episodes)
+    files.append(write_provenance(config.report_path, {"dp_baseline": config}))
+    logger.info("task runs: %s", dict(states))
+    return BaselineOutcome(attempts, trained, episodes, [str(f) for f in files], dict(states))
+
+
+def run_dp_baseline(config: DiffusionBaselineConfig) -> BaselineOutcome:
+    """``dp_baseline_flow`` on the task runner and shared storage that ``config.runner`` names."""
+    return run_flow(dp_baseline_flow, config.runner, config)
+
