@@ -651,6 +651,9 @@ class DiffusionTrainingOptions(StrictModel):
     ema_decay: Annotated[float, Field(ge=0, lt=1)] = 0.9999
     seed: Annotated[int, Field(ge=0)] = 0
     device: Literal["auto", "cpu", "cuda"] = "auto"
+    # CPU threads of one training (0: torch's default); with several policies training side by
+    # side on a runner's workers, 1 each uses the cores without oversubscribing them
+    threads: Annotated[int, Field(ge=0)] = 0
 
 
 class PolicyEvaluationOptions(StrictModel):

@@ -5,7 +5,8 @@
    scene) and its rollout is recorded. The first ``demos_per_task`` successes in attempt order
    are kept, or as many as ``max_attempts_per_task`` attempts gave; attempts are submitted
    ``workers`` at a time, so the kept set does not depend on the runner.
-2. **Training.** One policy per task on that task's demonstrations file (in the artifact store).
+2. **Training.** One policy per task on that task's demonstrations file (in the artifact store),
+   the tasks' trainings side by side on the runner's workers.
 3. **Evaluation.** Every episode of the experiment (the same scenes, seeds and checks as
    CollaBot's Table III run) in closed loop, for ``time_limit_factor`` × the task's longest
    demonstration.
@@ -17,7 +18,7 @@ reuses the attempts already made.
 from __future__ import annotations
 
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from prefect import flow, get_run_logger, task
@@ -28,7 +29,7 @@ from collabot.baselines.task_policy import PolicyEpisode
 from collabot.config import DiffusionBaselineConfig
 from collabot.provenance import write_provenance
 from collabot.report.dp_baseline import write_dp_report
-from collabot.scene import experiment_seeds
+from collabot.scene import Scene, experiment_seeds
 from flows.experiment import plan_episode, use_store
 from flows.runners import run_flow
 from flows.states import StateCounter
@@ -64,8 +65,10 @@ def demonstration_seed(seed: int, task_index: int, attempt: int) -> int:
     return int(np.random.SeedSequence([seed, task_index, attempt, 1]).generate_state(1)[0])
 
 
-def _attempt(config: DiffusionBaselineConfig, task_index: int, attempt: int, store: str) -> tuple[str, Counter]:
-    """Plan (cached experiment stages) and record one expert attempt: its artifact and the stages' states."""
+def _attempt(config: DiffusionBaselineConfig, task_index: int, attempt: int,
+             store: str) -> tuple[str, Counter, str]:
+    """Plan (cached experiment stages) and record one expert attempt: its artifact, the stages' states
+    and the scene's artifact."""
     use_store(store)
     experiment, call = config.experiment, StateCounter()
     entry = experiment.tasks[task_index]
@@ -73,7 +76,7 @@ def _attempt(config: DiffusionBaselineConfig, task_index: int, attempt: int, sto
                          None, call)
     path = call(record_demonstration, entry.task, experiment.stages, paths["scene"], paths["motion"],
                 config.demonstrations.control_hz)
-    return path, call.states
+    return path, call.states, paths["scene"]
 
 
 def _evaluate(config: DiffusionBaselineConfig, task_index: int, episode: int, policy_path: str, duration_s: float,
@@ -88,9 +91,16 @@ def _evaluate(config: DiffusionBaselineConfig, task_index: int, episode: int, po
     return path, call.states
 
 
+def _train(config: DiffusionBaselineConfig, demonstrations_path: str, store: str) -> tuple[str, Counter]:
+    use_store(store)
+    call = StateCounter()
+    return call(train_diffusion_policy, demonstrations_path, config.policy, config.training), call.states
+
+
 # Not cached themselves (their stages are), so a rerun asks every stage again.
 attempt_task = task(_attempt, name="demonstration-attempt", cache_policy=NO_CACHE, persist_result=False,
                     task_run_name="attempt-{task_index}-{attempt}")
+train_task = task(_train, name="policy-training", cache_policy=NO_CACHE, persist_result=False)
 evaluate_task = task(_evaluate, name="policy-episode", cache_policy=NO_CACHE, persist_result=False,
                      task_run_name="policy-episode-{task_index}-{episode}")
 
@@ -115,29 +125,34 @@ def dp_baseline_flow(config: DiffusionBaselineConfig) -> BaselineOutcome:
                 outputs = [future.result() for future in futures]
             else:
                 outputs = [_attempt(config, t, a, store) for a in indices]
-            for path, attempt_states in outputs:
+            for path, attempt_states, scene_path in outputs:
                 states.update(attempt_states)
                 made.append(load_attempt(path))
                 if made[-1].success and len(kept) < options.demos_per_task:
-                    kept.append(made[-1].file)
+                    kept.append((made[-1].file, scene_path))
         attempts[name] = made
         logger.info("%s: %d demonstrations from %d expert attempts", name, len(kept), len(made))
         if not kept:
             logger.warning("%s: no expert attempt succeeded; no policy is trained for it", name)
             continue
-        demos = [demo for file in kept for demo in read_demonstrations(file)]
+        # the bases' placements come from the scenes (the one record of them every file agrees with)
+        demos = [replace(demo, placement=load(scene_path, Scene).value.base_poses)
+                 for file, scene_path in kept for demo in read_demonstrations(file)]
         longest[name] = max(demo.steps for demo in demos) / options.control_hz
         demo_files[name] = write_blob("demonstrations", demonstration_bytes(demos, options.control_hz), ".h5")
+    names = list(demo_files)
+    if parallel:
+        futures = [train_task.submit(config, demo_files[name], store) for name in names]
+        outputs = [future.result() for future in futures]
+    else:
+        outputs = [_train(config, demo_files[name], store) for name in names]
     trained: dict[str, TrainedPolicy] = {}
-    call = StateCounter()
-    for name, file in demo_files.items():
-        policy_path = call(train_diffusion_policy, file, config.policy, config.training)
-        trained[name] = load(policy_path, TrainedPolicy).value
-        summary = trained[name].summary
+    for name, (policy_path, train_states) in zip(names, outputs, strict=True):
+        states.update(train_states)
+        summary = load(policy_path, TrainedPolicy).value.summary
         logger.info("%s: trained %d epochs on %d windows in %.0f s (%s), final loss %.4f", name, summary.epochs,
                     summary.windows, summary.seconds, summary.device, summary.losses[-1])
         trained[name] = TrainedPolicy(policy_path, summary)  # the stage artifact: what evaluation is keyed on
-    states.update(call.states)
     keys = []
     for t, entry in enumerate(config.experiment.tasks):
         if entry.task.name not in trained:

@@ -53,6 +53,9 @@ class TrainedPolicy:
 def train_diffusion_policy(demonstrations_path: str, policy: DiffusionPolicyOptions,
                            training: DiffusionTrainingOptions) -> str:
     """One task's policy trained on its demonstrations file."""
+    if training.threads:
+        torch.set_num_threads(training.threads)
+
     def fit() -> TrainedPolicy:
         trained, summary = train_on_demonstrations(read_demonstrations(demonstrations_path), policy, training)
         return TrainedPolicy(write_blob("dp_policies", policy_bytes(trained), ".pt"), summary)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import h5py
 import numpy as np
 import pytest
@@ -15,6 +17,7 @@ from collabot.baselines.demonstrations import (
     action_layout,
     action_vector,
     demonstration_bytes,
+    observation,
     read_demonstrations,
     split_action,
     state_layout,
@@ -112,8 +115,15 @@ def test_demonstration_files_round_trip(tmp_path, short_demo):
     np.testing.assert_array_equal(back[0].state, demo.state)
     np.testing.assert_array_equal(back[1].action, other.action)
     assert demonstration_bytes([demo, other]) == path.read_bytes()  # no timestamps: equal data, equal bytes
-    arrays, ends = training_arrays(back)
+    np.testing.assert_array_equal(back[0].placement, short_demo[0].base_poses)  # the recorder keeps them
+    assert back[1].placement is None
+    with pytest.raises(ValueError, match="placement"):
+        training_arrays(back)
+    arrays, ends = training_arrays([back[0], replace(back[1], placement=back[0].placement)])
     assert ends == [demo.steps, demo.steps + 10] and len(arrays["state"]) == ends[-1]
+    # what the policy observes: the state, then every base's placement on every row
+    assert arrays["state"].shape[1] == demo.state.shape[1] + 3 * demo.num_robots
+    np.testing.assert_array_equal(arrays["state"][-1, -6:], back[0].placement.reshape(-1))
 
 
 def test_a_file_that_is_not_demonstrations_is_refused_by_name(tmp_path):
@@ -147,7 +157,7 @@ def test_a_policy_overfit_on_one_short_demonstration_replays_it_in_simulation(sh
 
     def logged(history: np.ndarray) -> np.ndarray:
         states.append(history[-1])
-        return act(history)
+        return act(observation(history, demo.placement))
 
     policy_rollout(env, logged, short_demo[0].T_w_end, SCRIPT_S, options.obs_horizon)
     num, n = trajectory.q.shape[1:]

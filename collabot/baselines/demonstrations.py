@@ -9,10 +9,17 @@ A demonstration is a CollaBot rollout sampled at ``CONTROL_HZ``. Each step store
 * ``action`` (A,) = per robot its joint targets and gripper command, A = N (n + 1): the expert's
   commands to the joint tracker at that instant, so a policy drives the same low-level controller.
 
+The base joints are relative to where each base was placed at reset, so a demonstration also
+keeps ``placement`` (N, 3): each base's world pose (x, y, yaw) at reset. A policy observes the
+state with the placement appended (``observation``): without it the robots' joints could not be
+related to the object's and the goal's world poses.
+
 On disk (HDF5, ``FORMAT``): root attributes ``format``, ``control_hz``, ``state_layout`` and
 ``action_layout`` (JSON lists naming each column); one group ``/data/demo_<k>`` per demonstration
-with datasets ``state`` (T, S) and ``action`` (T, A) (float64) and attributes ``task``, ``seed``
-and ``num_robots``. Files are written without HDF5 timestamps, so equal demonstrations give equal bytes.
+with datasets ``state`` (T, S) and ``action`` (T, A) (float64) and ``placement`` (N, 3) (absent in files
+recorded before placements were kept: the flow takes them from the episode's scene), and
+attributes ``task``, ``seed`` and ``num_robots``. Files are written without HDF5 timestamps, so
+equal demonstrations give equal bytes.
 """
 
 from __future__ import annotations
@@ -50,10 +57,18 @@ class Demonstration:
     num_robots: int
     state: np.ndarray
     action: np.ndarray
+    placement: np.ndarray | None = None  # (N, 3) each base's world x, y, yaw at reset
 
     @property
     def steps(self) -> int:
         return len(self.action)
+
+
+def observation(states: np.ndarray, placement: np.ndarray) -> np.ndarray:
+    """(..., S + 3N) what a policy observes: state rows with the bases' placement appended."""
+    states = np.asarray(states, dtype=float)
+    tiled = np.broadcast_to(np.asarray(placement, dtype=float).reshape(-1), (*states.shape[:-1], placement.size))
+    return np.concatenate([states, tiled], axis=-1)
 
 
 def pose_vector(T: np.ndarray) -> np.ndarray:
@@ -125,7 +140,8 @@ class DemoRecorder:
         self.actions.append(action_vector(q, grip))
 
     def demonstration(self, task: str, seed: int) -> Demonstration:
-        return Demonstration(task, seed, len(self.reader.robots), np.array(self.states), np.array(self.actions))
+        return Demonstration(task, seed, len(self.reader.robots), np.array(self.states), np.array(self.actions),
+                             self.reader.env.base_poses.copy())
 
 
 def demonstration_bytes(demos: Sequence[Demonstration], control_hz: float = CONTROL_HZ) -> bytes:
@@ -147,6 +163,8 @@ def demonstration_bytes(demos: Sequence[Demonstration], control_hz: float = CONT
             entry = group.create_group(f"demo_{k}")
             entry.create_dataset("state", data=demo.state, track_times=False)
             entry.create_dataset("action", data=demo.action, track_times=False)
+            if demo.placement is not None:
+                entry.create_dataset("placement", data=demo.placement, track_times=False)
             entry.attrs.update({"task": demo.task, "seed": demo.seed, "num_robots": demo.num_robots})
     return buffer.getvalue()
 
@@ -171,17 +189,23 @@ def read_demonstrations(path: Path | str) -> list[Demonstration]:
                 raise ArtifactError(f"{path}: not a demonstrations file (format {file.attrs.get('format')!r})")
             groups = sorted(file["data"], key=lambda name: int(name.removeprefix("demo_")))
             return [Demonstration(str(g.attrs["task"]), int(g.attrs["seed"]), int(g.attrs["num_robots"]),
-                                  g["state"][()], g["action"][()]) for g in (file["data"][n] for n in groups)]
+                                  g["state"][()], g["action"][()],
+                                  g["placement"][()] if "placement" in g else None)
+                    for g in (file["data"][n] for n in groups)]
     except (OSError, KeyError, ValueError) as error:
         raise ArtifactError(f"{path}: cannot read demonstrations ({type(error).__name__}: {error})") from error
 
 
 def training_arrays(demos: Sequence[Demonstration]) -> tuple[dict[str, np.ndarray], list[int]]:
-    """Concatenated ``state`` and ``action`` arrays of ``demos`` and each one's exclusive end index."""
+    """Concatenated observations (``"state"``: see ``observation``) and actions of ``demos``, and each
+    one's exclusive end index."""
     if not demos:
         raise ValueError("no demonstrations to train on")
+    if any(demo.placement is None for demo in demos):
+        raise ValueError("every demonstration needs its bases' placement (Demonstration.placement)")
     ends = np.cumsum([demo.steps for demo in demos]).tolist()
-    arrays = {"state": np.concatenate([d.state for d in demos]), "action": np.concatenate([d.action for d in demos])}
+    arrays = {"state": np.concatenate([observation(d.state, d.placement) for d in demos]),
+              "action": np.concatenate([d.action for d in demos])}
     return arrays, ends
 
 

@@ -1,7 +1,7 @@
 """One Diffusion Policy per task: trained on that task's demonstrations, evaluated on its episodes.
 
-The policy is the low-dimensional variant: it sees every robot's joints and gripper closure, the
-object's pose and the goal pose (``collabot.baselines.demonstrations``), two steps of history,
+The policy is the low-dimensional variant: it sees every robot's joints, gripper closure and base
+placement, the object's pose and the goal pose (``collabot.baselines.demonstrations``), two steps of history,
 and outputs every robot's joint targets and gripper commands. The paper's baseline sees camera
 images and proprioception instead; the object's true pose is strictly more information than its
 images carry, so this variant bounds what the image variant could do with the same data.
@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from collabot.baselines.demonstrations import Demonstration, training_arrays
+from collabot.baselines.demonstrations import Demonstration, observation, training_arrays
 from collabot.baselines.diffusion_policy import (
     DiffusionPolicy,
     DiffusionPolicyConfig,
@@ -116,7 +116,7 @@ def evaluate_policy(policy: DiffusionPolicy, scene: Scene, task: TaskConfig, sta
 
     def timed(history: np.ndarray) -> np.ndarray:
         started = time.perf_counter()
-        out = act(history)
+        out = act(observation(history, scene.base_poses))
         calls["queries"] += 1
         calls["seconds"] += time.perf_counter() - started
         return out
