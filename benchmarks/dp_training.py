@@ -1,15 +1,18 @@
 """Training throughput and inference latency of the Diffusion Policy baseline at its default sizes, for N robots.
 
-One policy controls all robots: the action is 10 numbers per robot, the low-dimensional state 10 per
-robot plus the object's 13 (position, quaternion, twist); the image variant adds ``--cameras``
-96 × 96 cameras. On random data (made on the device once, so data loading is not timed) it prints
+One policy controls all robots, with the widths the baseline's demonstrations have
+(``collabot.baselines.demonstrations``): the action is 10 numbers per robot (9 joint targets and a
+gripper command), the observation 13 per robot (9 joints, the gripper's closure, the base's
+placement) plus 18 for the object's and the goal's pose; the image variant adds ``--cameras``
+96 × 96 cameras. ``--down-dims`` sets the U-Net's widths (``configs/baselines/dp_cpu.yaml``: 32 64 128).
+On random data (made on the device once, so data loading is not timed) it prints
 training samples/s (forward + backward + AdamW step, the EMA update excluded) and the wall time of
 one action chunk at batch 1 for DDPM with 100 steps and DDIM with 10 and 16 steps. Each inference
 figure is the best of ``--repeat`` runs after a warm-up (median in brackets); on a shared machine
 the best is the least disturbed.
 
 Usage: ``.venv/bin/python benchmarks/dp_training.py [--variant lowdim|image] [--cameras K] [--robots N]
-[--steps 20] [--batch-size 256] [--device auto] [--threads T] [--repeat 5]``.
+[--down-dims 64 128 256] [--steps 20] [--batch-size 256] [--device auto] [--threads T] [--repeat 5]``.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from collabot.baselines.diffusion_policy import DiffusionPolicy, DiffusionPolicy
 from collabot.benchmarking import wall_times
 from collabot.devices import select_device
 
-ACTION_PER_ROBOT, STATE_PER_ROBOT, OBJECT_STATE = 10, 10, 13
+ACTION_PER_ROBOT, STATE_PER_ROBOT, OBJECT_STATE = 10, 13, 18
 
 
 def timed(run: Callable[[], object], repeat: int, device: torch.device) -> tuple[float, float]:
@@ -57,6 +60,7 @@ def main() -> None:
     parser.add_argument("--variant", choices=("lowdim", "image"), default="lowdim")
     parser.add_argument("--cameras", type=int, default=None, help="cameras of the image variant (default 2)")
     parser.add_argument("--robots", type=int, default=3)
+    parser.add_argument("--down-dims", type=int, nargs="+", default=[64, 128, 256], help="U-Net widths")
     parser.add_argument("--steps", type=int, default=20, help="timed training steps")
     parser.add_argument("--batch-size", type=int, default=256)
     parser.add_argument("--device", choices=("auto", "cuda", "cpu"), default="auto")
@@ -72,7 +76,8 @@ def main() -> None:
         parser.error("--cameras is for --variant image")
     device = select_device(args.device)
     config = DiffusionPolicyConfig(action_dim=ACTION_PER_ROBOT * args.robots,
-                                   lowdim_dim=STATE_PER_ROBOT * args.robots + OBJECT_STATE, cameras=cameras)
+                                   lowdim_dim=STATE_PER_ROBOT * args.robots + OBJECT_STATE, cameras=cameras,
+                                   down_dims=tuple(args.down_dims))
     torch.manual_seed(0)
     policy = DiffusionPolicy(config)
     generator = torch.Generator(device=device).manual_seed(0)

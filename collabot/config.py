@@ -710,7 +710,18 @@ class PaperConfig(StrictModel):
     table2: PromptAblationConfig
     table3: ExperimentConfig
     lognet: TrainingConfig
+    # the Diffusion Policy baseline, evaluated on table3's episodes: its row joins Table III
+    dp_baseline: DiffusionBaselineConfig | None = None
     report_dir: str = Field(default="", description="defaults to reports/<name>")
+
+    @model_validator(mode="after")
+    def _baseline_on_table3(self) -> PaperConfig:
+        if self.dp_baseline is not None:
+            theirs, ours = self.dp_baseline.experiment, self.table3
+            same_tasks = [t.model_dump() for t in theirs.tasks] == [t.model_dump() for t in ours.tasks]
+            if theirs.seed != ours.seed or not same_tasks:
+                raise ValueError("dp_baseline.experiment must run table3's episodes (the same seed and tasks)")
+        return self
 
     @property
     def report_path(self) -> Path:
@@ -886,7 +897,8 @@ def load_paper(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Paper
 def _paper(data: dict, path: Path, overrides: list[str] | tuple[str, ...]) -> PaperConfig:
     """Resolve each section to its validated config (errors name the section's file), apply
     ``overrides``, validate the whole."""
-    for section, kind in PAPER_SECTIONS.items():
+    optional = {"dp_baseline": "dp_baseline"} if "dp_baseline" in data else {}
+    for section, kind in {**PAPER_SECTIONS, **optional}.items():
         entry = data.get(section)
         if isinstance(entry, str):
             entry = {"file": entry}

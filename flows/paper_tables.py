@@ -11,6 +11,7 @@ states), and the same tables as Prefect table artifacts.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections import Counter
@@ -24,6 +25,7 @@ from prefect.runtime import flow_run
 
 from collabot.config import PaperConfig, load_paper
 from collabot.provenance import code_version, write_provenance
+from collabot.report.dp_baseline import METHOD as DP_METHOD
 from collabot.report.episodes import episodes_frame
 from collabot.report.grasp_selection import selections_frame, table1_frame
 from collabot.report.paper import (
@@ -36,7 +38,8 @@ from collabot.report.paper import (
 )
 from collabot.report.paper_plots import plot_f_max, plot_success, plot_timings, plot_training
 from collabot.report.prompt_ablation import table2_frame
-from collabot.report.table3 import FAILURE_FOOTER, SUCCESS_FOOTER, failure_layout, success_layout
+from collabot.report.table3 import FAILURE_FOOTER, SUCCESS_FOOTER, failure_layout, measured_success_layout
+from flows.dp_baseline import run_dp_baseline
 from flows.experiment import ExperimentOutcome, run_experiment
 from flows.grasp_selection import GraspSelectionOutcome, grasp_selection_flow, load_providers
 from flows.prompt_ablation import PromptAblationOutcome, prompt_ablation_flow
@@ -59,20 +62,28 @@ class PaperOutcome:
 def sections(config: PaperConfig) -> PaperConfig:
     """``config`` with each section's report in its subfolder of the paper's report folder."""
     folder = config.report_path
-    return config.model_copy(update={
-        name: getattr(config, name).model_copy(update={"report_dir": str(folder / name)})
-        for name in ("table1", "table2", "table3", "lognet")})
+    update = {name: getattr(config, name).model_copy(update={"report_dir": str(folder / name)})
+              for name in ("table1", "table2", "table3", "lognet")}
+    if config.dp_baseline is not None:  # its row joins this report's Table III, beside table3's
+        update["dp_baseline"] = config.dp_baseline.model_copy(
+            update={"report_dir": str(folder / "dp_baseline"), "collabot_episodes": ""})
+    return config.model_copy(update=update)
 
 
 def paper_table_list(config: PaperConfig, table1: GraspSelectionOutcome, table2: PromptAblationOutcome,
-                     table3: ExperimentOutcome, lognet: pd.DataFrame) -> list[PaperTable]:
-    """The report's tables in the paper's order, each with the cells it sets in bold."""
+                     table3: ExperimentOutcome, lognet: pd.DataFrame,
+                     dp_episodes: pd.DataFrame | None = None) -> list[PaperTable]:
+    """The report's tables in the paper's order, each with the cells it sets in bold (Table III with
+    the Diffusion Policy's measured row when ``dp_episodes`` are given)."""
     t1 = table1_frame(table1.scenes)
     ours1 = [c for c in t1.columns if c not in ("scene", "N / K", "failure") and not c.startswith("paper ")]
     vlm_used = bool(config.table2.providers)
     t2 = table2_frame(table2.outcomes, vlm_used)
     ours2 = [c for c in t2.columns[1:] if not c.startswith("paper ")]
-    success = success_layout(table3.results)
+    measured = [("CollaBot (ours)", episodes_frame(table3.results))]
+    if dp_episodes is not None:
+        measured.append((DP_METHOD, dp_episodes))
+    success = measured_success_layout(measured)
     timings = timing_table(table3.results)
     return [
         PaperTable("table1", "Table I: grasp selection, ω / MSV / f_max", t1,
@@ -81,7 +92,9 @@ def paper_table_list(config: PaperConfig, table1: GraspSelectionOutcome, table2:
         PaperTable("table2", "Table II: prompt ablation, f_max mean ± std (successes)", t2,
                    "Lowest mean f_max of a column in bold. Definitions: `table2/table2.md`; per view: "
                    "`table2/ablation.csv`.", best_in_columns(t2, ours2, higher=False)),
-        PaperTable("table3", "Table III: success per task", success, SUCCESS_FOOTER,
+        PaperTable("table3", "Table III: success per task", success, SUCCESS_FOOTER + (
+            f" *{DP_METHOD}*: measured on the same episodes (`dp_baseline/`; demonstrations and training "
+            "budget: `dp_baseline/training.md`)." if dp_episodes is not None else ""),
                    best_in_columns(success, list(success.columns[1:]), higher=True)),
         PaperTable("failures", "Failure analysis", failure_layout(table3.results), FAILURE_FOOTER),
         PaperTable("timings", "Component timings [s]", timings, TIMING_FOOTER,
@@ -113,7 +126,8 @@ def run_name() -> str:
 
 @flow(name="paper-tables", flow_run_name=run_name, log_prints=True)
 def paper_tables(config: PaperConfig | str) -> PaperOutcome:
-    """Run the four sections, then write the combined report, plots, provenance and artifacts.
+    """Run the four sections (and the Diffusion Policy baseline when configured), then write the
+    combined report, plots, provenance and artifacts.
 
     ``config`` is a PaperConfig or the path of its YAML (what a deployment passes).
     """
@@ -129,17 +143,24 @@ def paper_tables(config: PaperConfig | str) -> PaperOutcome:
     table2 = prompt_ablation_flow(config.table2)
     table3 = run_experiment(config.table3)
     lognet = train_lognet_flow(config.lognet)
+    baseline = run_dp_baseline(config.dp_baseline) if config.dp_baseline is not None else None
     states = Counter(table1.task_states) + Counter(table2.task_states) + Counter(table3.task_states) \
-        + Counter(lognet.task_states)
-    outcome_files = table1.report_files + table2.report_files + table3.report_files + [lognet.report]
+        + Counter(lognet.task_states) + Counter(baseline.task_states if baseline else {})
+    outcome_files = table1.report_files + table2.report_files + table3.report_files + [lognet.report] \
+        + (baseline.report_files if baseline else [])
+    dp_episodes = pd.DataFrame([dataclasses.asdict(e) for e in baseline.episodes]) if baseline else None
 
     folder = config.report_path
-    tables = paper_table_list(config, table1, table2, table3, pd.read_csv(config.lognet.report_path / "eval.csv"))
+    tables = paper_table_list(config, table1, table2, table3, pd.read_csv(config.lognet.report_path / "eval.csv"),
+                              dp_episodes)
     episodes = sum(entry.episodes for entry in config.table3.tasks)
     preamble = (f"Config `{config.name}`: {len(config.table1.scenes)} Table I scenes, {len(config.table2.views)} "
                 f"Table II views, {episodes} Table III episodes over {len(config.table3.tasks)} tasks, LoGNet "
                 f"`{config.lognet.name}` ({config.lognet.epochs} epochs on `{config.lognet.dataset}`). "
-                f"VLM providers: {', '.join(config.table1.providers + config.table2.providers) or 'none'}. "
+                + (f"Diffusion Policy baseline `{config.dp_baseline.name}` "
+                   f"({config.dp_baseline.demonstrations.demos_per_task} demonstrations per task, budget in "
+                   "`dp_baseline/training.md`). " if config.dp_baseline else "")
+                + f"VLM providers: {', '.join(config.table1.providers + config.table2.providers) or 'none'}. "
                 f"Code {code_version()}; machine, packages and this run's time: `provenance.json`.")
     files = write_paper_tables(tables, folder, f"{config.name}: the paper's tables", preamble)
     files += [plot_success(episodes_frame(table3.results), folder / "success_per_task.png"),
@@ -148,8 +169,9 @@ def paper_tables(config: PaperConfig | str) -> PaperOutcome:
     if table1.scenes:
         files.append(plot_f_max(selections_frame(table1.scenes), folder / "f_max_per_selector.png"))
     seconds = time.perf_counter() - started
-    files.append(write_provenance(folder, {"paper": config, "table1": config.table1, "table2": config.table2,
-                                           "table3": config.table3, "lognet": config.lognet},
+    sections_run = {"paper": config, "table1": config.table1, "table2": config.table2, "table3": config.table3,
+                    "lognet": config.lognet, **({"dp_baseline": config.dp_baseline} if config.dp_baseline else {})}
+    files.append(write_provenance(folder, sections_run,
                                   run={"seconds": round(seconds, 1), "task_runs": dict(states)}))
     for table in tables:
         create_table_artifact(table=_records(table.frame), key=artifact_key(config.name, table.key),

@@ -43,7 +43,7 @@ def test_quick_config_shrinks_table3_and_keeps_the_other_sections():
     assert config.table3.videos == 0 and config.table3.runner.kind == "processes"
     assert [scene.label for scene in config.table1.scenes] == ["TABLE-2", "TABLE-3", "Tilted TABLE", "CHAIR"]
     assert len(config.table2.views) == 3 and config.lognet.name == "quick"
-    full = load_paper(ROOT / "configs/experiments/paper.yaml", ["table3.seed=4"])
+    full = load_paper(ROOT / "configs/experiments/paper.yaml", ["table3.seed=4", "dp_baseline.experiment.seed=4"])
     assert [entry.episodes for entry in full.table3.tasks] == [10] * 5 and full.table3.seed == 4
     assert full.report_path == Path("reports/paper")
 
@@ -65,6 +65,26 @@ def test_a_section_of_the_wrong_kind_or_form_is_a_one_line_error_naming_it(tmp_p
     (tmp_path / "missing.yaml").write_text(yaml.safe_dump(missing))
     with pytest.raises(ConfigError, match="table2"):
         load_paper(tmp_path / "missing.yaml")
+
+
+def test_the_diffusion_policy_section_must_evaluate_table3s_episodes(tmp_path):
+    full = load_paper(ROOT / "configs/experiments/paper.yaml")
+    assert full.dp_baseline is not None and full.dp_baseline.experiment.tasks == full.table3.tasks
+    assert load_paper(ROOT / "configs/experiments/paper_quick.yaml").dp_baseline is None
+    data = yaml.safe_load((ROOT / "configs/experiments/paper.yaml").read_text())
+    folder = ROOT / "configs/experiments"
+    data.update({key: str(folder / value) for key, value in data.items() if key.startswith("table")
+                 and isinstance(value, str)}, lognet=str(ROOT / "configs/training/small.yaml"),
+                dp_baseline={"file": str(ROOT / "configs/baselines/dp_cpu.yaml"), "overrides": ["experiment.seed=5"]})
+    data["table3"]["file"] = str(folder / "table3.yaml")
+    (tmp_path / "other_seed.yaml").write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError, match="table3's episodes"):
+        load_paper(tmp_path / "other_seed.yaml")
+    data["dp_baseline"] = str(folder / "table3.yaml")
+    (tmp_path / "wrong_kind.yaml").write_text(yaml.safe_dump(data))
+    with pytest.raises(ConfigError) as error:
+        load_paper(tmp_path / "wrong_kind.yaml")
+    assert error.value.field == "dp_baseline"
 
 
 def test_cells_are_read_as_the_numbers_they_stand_for():

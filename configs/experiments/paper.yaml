@@ -16,3 +16,5 @@ table3:
     - runner.kind=processes
     - runner.workers=2
 lognet: ../training/small.yaml
+# the Diffusion Policy baseline on table3's episodes (its own report in reports/paper/dp_baseline/)
+dp_baseline: ../baselines/dp_cpu.yaml
