@@ -147,19 +147,19 @@ def dp_baseline_flow(config: DiffusionBaselineConfig) -> BaselineOutcome:
     else:
         outputs = [_train(config, demo_files[name], store) for name in names]
     trained: dict[str, TrainedPolicy] = {}
+    policy_paths: dict[str, str] = {}  # the training stages' artifacts, what evaluation is keyed on
     for name, (policy_path, train_states) in zip(names, outputs, strict=True):
         states.update(train_states)
-        summary = load(policy_path, TrainedPolicy).value.summary
+        policy_paths[name], trained[name] = policy_path, load(policy_path, TrainedPolicy).value
+        summary = trained[name].summary
         logger.info("%s: trained %d epochs on %d windows in %.0f s (%s), final loss %.4f", name, summary.epochs,
                     summary.windows, summary.seconds, summary.device, summary.losses[-1])
-        trained[name] = TrainedPolicy(policy_path, summary)  # the stage artifact: what evaluation is keyed on
     keys = []
     for t, entry in enumerate(config.experiment.tasks):
         if entry.task.name not in trained:
             continue
         limit = config.evaluation.time_limit_factor * longest[entry.task.name]
-        keys += [(t, e, trained[entry.task.name].checkpoint, limit)
-                 for e in range(entry.episodes)]
+        keys += [(t, e, policy_paths[entry.task.name], limit) for e in range(entry.episodes)]
     if parallel:
         futures = [evaluate_task.submit(config, t, e, path, limit, store) for t, e, path, limit in keys]
         outputs = [future.result() for future in futures]
