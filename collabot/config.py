@@ -882,6 +882,11 @@ def _with_experiment(data: dict, path: Path, overrides: list[str] | tuple[str, .
         apply_override(experiment, keys, value)
     validate(ExperimentConfig, experiment, str(source))
     data["experiment"] = experiment
+    if isinstance(data.get("collabot_episodes"), str) and data["collabot_episodes"]:
+        episodes = _resolve(data["collabot_episodes"], path.parent)  # like the experiment: relative to this file
+        if not episodes.is_file():
+            raise ConfigError(f"file not found: {data['collabot_episodes']}", file=str(path), field="collabot_episodes")
+        data["collabot_episodes"] = str(episodes)
     for text in overrides:
         keys, value = parse_override(text)
         apply_override(data, keys, value)

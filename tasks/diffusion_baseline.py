@@ -16,7 +16,7 @@ from collabot.episode import PlannedMotion
 from collabot.scene import Scene
 from tasks.store import StageCache, load, pass_failure, run_stage, write_blob
 
-STAGE_VERSIONS = {"demonstration": "1", "dp_policy": "1", "dp_episode": "1"}
+STAGE_VERSIONS = {"demonstration": "1", "dp_policy": "1", "dp_episode": "2"}
 
 
 def _stage_task(stage: str, name: str):

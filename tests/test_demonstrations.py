@@ -24,7 +24,7 @@ from collabot.baselines.demonstrations import (
     training_arrays,
     write_demonstrations,
 )
-from collabot.baselines.policy_rollout import policy_rollout
+from collabot.baselines.policy_rollout import judged_record, policy_rollout
 from collabot.baselines.task_policy import policy_function, train_on_demonstrations
 from collabot.config import (
     DiffusionPolicyOptions,
@@ -33,6 +33,7 @@ from collabot.config import (
     StageOptions,
     TaskConfig,
 )
+from collabot.episode import judge
 from collabot.errors import ArtifactError
 from collabot.planning.kinematics import RobotKinematics
 from collabot.planning.trajectory import SAMPLE_RATE_HZ, JointTrajectory
@@ -99,6 +100,15 @@ def test_recorded_actions_are_the_commands_at_the_control_rate(short_demo):
     np.testing.assert_allclose(demo.state[0, -9:-6], scene.T_w_end[:3, 3])
 
 
+def test_a_rollout_stopped_by_a_collision_is_judged_a_collision(short_demo):
+    """Stopped early, an episode never lifted: its verdict is the check that stopped it."""
+    scene, task, stages, _, _, record, _ = short_demo
+    crashed = replace(record, max_contact_force_n=5000.0, contact_pair="wall_north–mobilebase0_base")
+    assert judge(scene, task, stages, judged_record(crashed, stopped_early=False)).category == "slip_or_drop"
+    verdict = judge(scene, task, stages, judged_record(crashed, stopped_early=True))
+    assert verdict.category == "collision" and "wall_north" in verdict.reason
+
+
 def test_actions_split_back_into_joint_targets_and_grips():
     q, grip = np.arange(18.0).reshape(2, 9), np.array([0.25, 1.0])
     q_back, grip_back = split_action(action_vector(q, grip), 2)
@@ -159,7 +169,8 @@ def test_a_policy_overfit_on_one_short_demonstration_replays_it_in_simulation(sh
         states.append(history[-1])
         return act(observation(history, demo.placement))
 
-    policy_rollout(env, logged, short_demo[0].T_w_end, SCRIPT_S, options.obs_horizon)
+    _, stopped = policy_rollout(env, logged, short_demo[0].T_w_end, SCRIPT_S, options.obs_horizon)
+    assert not stopped
     num, n = trajectory.q.shape[1:]
     joints = [i * (n + 1) + j for i in range(num) for j in range(n)]
     final = np.concatenate([RobotKinematics(env.mj_model, index).get(env.mj_data) for index in env.robot_indices])

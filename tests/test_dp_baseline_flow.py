@@ -39,6 +39,11 @@ def test_a_bad_field_is_one_error_that_names_it(tmp_path):
         load_run_config(tiny_config(tmp_path, demonstrations="{demos_per_task: 0}"))
     config = load_run_config(tiny_config(tmp_path), ["training.epochs=3"])
     assert config.training.epochs == 3 and config.experiment.tasks[0].episodes == 1
+    with pytest.raises(ConfigError, match="collabot_episodes"):
+        load_run_config(tiny_config(tmp_path, collabot_episodes="no/such/episodes.csv"))
+    # CollaBot's episodes, like the experiment, are found relative to the config file
+    shipped = load_run_config(ROOT / "configs/baselines/dp_cpu.yaml")
+    assert Path(shipped.collabot_episodes).is_file()
 
 
 def collabot_run(tmp_path: Path, config: Path) -> str:

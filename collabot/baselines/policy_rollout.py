@@ -18,8 +18,10 @@ The same checks then judge the record (``collabot.sim.outcome``).
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
+from dataclasses import replace
 
 import mujoco
 import numpy as np
@@ -41,13 +43,17 @@ Policy = Callable[[np.ndarray], np.ndarray]
 
 def policy_rollout(env: CollaborativeCarryEnv, policy: Policy, T_w_goal: np.ndarray, duration_s: float,
                    obs_horizon: int, slip_limit_m: float = float("inf"),
-                   control_hz: float = CONTROL_HZ) -> RolloutRecord:
+                   control_hz: float = CONTROL_HZ) -> tuple[RolloutRecord, bool]:
     """Run ``policy`` in closed loop for ``duration_s`` simulated seconds from the reset state.
 
     The rollout stops early once a check is certain to fail whatever comes next (a slip beyond
     ``slip_limit_m``, the object on the floor while carried, closed-chain drift or a collision
-    beyond its limit): the verdict is the same, and a policy that has lost the object does not
-    burn minutes of physics.
+    beyond its limit), so a policy that has driven into a wall does not burn minutes of physics.
+    Such an episode is judged by the check that stopped it (``judged_record``), not by the lift
+    it never had the time to make.
+
+    Returns:
+        The record and whether a certain failure stopped the rollout early.
 
     Args:
         env: a freshly reset environment of the episode's scene.
@@ -107,12 +113,17 @@ def policy_rollout(env: CollaborativeCarryEnv, policy: Policy, T_w_goal: np.ndar
             if (step // MONITOR_EVERY) % CONTACT_EVERY == 0:
                 monitor.observe_contacts(model, data, owners, carried)
             if _certain_failure(monitor, slip_limit_m):
-                step += 1
-                break
+                return monitor.record(env, (step + 1) * dt, started), True
         tracker.apply(q_des, velocity, grip, dt)
         mujoco.mj_step(model, data)
         step += 1
-    return monitor.record(env, step * dt, started)
+    return monitor.record(env, step * dt, started), False
+
+
+def judged_record(record: RolloutRecord, stopped_early: bool) -> RolloutRecord:
+    """What the success checks read: a rollout stopped early counts as lifted, so that its first
+    failing check is the one that stopped it rather than the lift check PROTOCOL.md puts first."""
+    return replace(record, lift_height_m=math.inf) if stopped_early else record
 
 
 def _certain_failure(monitor: Monitor, slip_limit_m: float) -> bool:

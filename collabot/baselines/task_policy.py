@@ -23,7 +23,7 @@ from collabot.baselines.diffusion_policy import (
     SequenceDataset,
     train,
 )
-from collabot.baselines.policy_rollout import Policy, policy_rollout
+from collabot.baselines.policy_rollout import Policy, judged_record, policy_rollout
 from collabot.config import DiffusionPolicyOptions, DiffusionTrainingOptions, StageOptions, TaskConfig
 from collabot.devices import select_device
 from collabot.episode import judge, make_env
@@ -122,9 +122,10 @@ def evaluate_policy(policy: DiffusionPolicy, scene: Scene, task: TaskConfig, sta
         return out
 
     env = make_env(scene, task.robot, stages.sim)
-    record = policy_rollout(env, timed, scene.T_w_end, duration_s, policy.config.obs_horizon,
-                            stages.success.slip_limit_m, control_hz)
-    verdict = judge(scene, task, stages, record)
-    return PolicyEpisode(task.name, episode, scene.seed, verdict.success, verdict.category, verdict.reason,
+    record, stopped = policy_rollout(env, timed, scene.T_w_end, duration_s, policy.config.obs_horizon,
+                                     stages.success.slip_limit_m, control_hz)
+    verdict = judge(scene, task, stages, judged_record(record, stopped))
+    reason = f"stopped at {record.sim_time_s:.1f} s: {verdict.reason}" if stopped else verdict.reason
+    return PolicyEpisode(task.name, episode, scene.seed, verdict.success, verdict.category, reason,
                          verdict.position_error_m, verdict.angle_error_deg, record.lift_height_m, record.max_slip_m,
                          record.sim_time_s, record.wall_time_s, calls["queries"], calls["seconds"])
