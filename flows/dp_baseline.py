@@ -21,7 +21,7 @@ from collections import Counter
 from dataclasses import dataclass, replace
 
 import numpy as np
-from prefect import flow, get_run_logger, task
+from prefect import Task, flow, get_run_logger, task
 from prefect.cache_policies import NO_CACHE
 
 from collabot.baselines.demonstrations import DemoAttempt, demonstration_bytes, read_demonstrations
@@ -105,6 +105,15 @@ evaluate_task = task(_evaluate, name="policy-episode", cache_policy=NO_CACHE, pe
                      task_run_name="policy-episode-{task_index}-{episode}")
 
 
+def _run_all(step: Task, parallel: bool, calls: list[tuple]) -> list:
+    """``step`` on every argument tuple, in order: all submitted before the first is waited for on a
+    parallel runner, called one after another (no task run of its own) on a sequential one."""
+    if not parallel:
+        return [step.fn(*args) for args in calls]
+    futures = [step.submit(*args) for args in calls]
+    return [future.result() for future in futures]
+
+
 @flow(name="dp-baseline", flow_run_name="dp-baseline-{config.name}", log_prints=True)
 def dp_baseline_flow(config: DiffusionBaselineConfig) -> BaselineOutcome:
     """Demonstrations, one policy per task, closed-loop evaluation, report."""
@@ -120,11 +129,7 @@ def dp_baseline_flow(config: DiffusionBaselineConfig) -> BaselineOutcome:
         name, made, kept = entry.task.name, [], []
         while len(kept) < options.demos_per_task and len(made) < options.max_attempts_per_task:
             indices = range(len(made), min(len(made) + batch, options.max_attempts_per_task))
-            if parallel:
-                futures = [attempt_task.submit(config, t, a, store) for a in indices]
-                outputs = [future.result() for future in futures]
-            else:
-                outputs = [_attempt(config, t, a, store) for a in indices]
+            outputs = _run_all(attempt_task, parallel, [(config, t, a, store) for a in indices])
             for path, attempt_states, scene_path in outputs:
                 states.update(attempt_states)
                 made.append(load_attempt(path))
@@ -141,11 +146,7 @@ def dp_baseline_flow(config: DiffusionBaselineConfig) -> BaselineOutcome:
         longest[name] = max(demo.steps for demo in demos) / options.control_hz
         demo_files[name] = write_blob("demonstrations", demonstration_bytes(demos, options.control_hz), ".h5")
     names = list(demo_files)
-    if parallel:
-        futures = [train_task.submit(config, demo_files[name], store) for name in names]
-        outputs = [future.result() for future in futures]
-    else:
-        outputs = [_train(config, demo_files[name], store) for name in names]
+    outputs = _run_all(train_task, parallel, [(config, demo_files[name], store) for name in names])
     trained: dict[str, TrainedPolicy] = {}
     policy_paths: dict[str, str] = {}  # the training stages' artifacts, what evaluation is keyed on
     for name, (policy_path, train_states) in zip(names, outputs, strict=True):
@@ -160,11 +161,7 @@ def dp_baseline_flow(config: DiffusionBaselineConfig) -> BaselineOutcome:
             continue
         limit = config.evaluation.time_limit_factor * longest[entry.task.name]
         keys += [(t, e, policy_paths[entry.task.name], limit) for e in range(entry.episodes)]
-    if parallel:
-        futures = [evaluate_task.submit(config, t, e, path, limit, store) for t, e, path, limit in keys]
-        outputs = [future.result() for future in futures]
-    else:
-        outputs = [_evaluate(config, t, e, path, limit, store) for t, e, path, limit in keys]
+    outputs = _run_all(evaluate_task, parallel, [(config, t, e, path, limit, store) for t, e, path, limit in keys])
     episodes = []
     for path, episode_states in outputs:
         states.update(episode_states)
