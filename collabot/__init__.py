@@ -5,3 +5,8 @@ import os
 # Headless rendering must be chosen before mujoco is first imported, by any submodule.
 os.environ.setdefault("MUJOCO_GL", "egl")
 os.environ.setdefault("PYOPENGL_PLATFORM", os.environ["MUJOCO_GL"])
+
+# after the rendering backend is chosen
+from collabot.third_party import quiet_robosuite
+
+quiet_robosuite()

@@ -32,107 +32,119 @@ def _prepare_prefect() -> None:
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from collabot.config import (
-        DatasetConfig,
-        DiffusionBaselineConfig,
-        GraspSelectionConfig,
-        NightlyConfig,
-        PaperConfig,
-        PromptAblationConfig,
-        TrainingConfig,
-        load_run_config,
-    )
+    from collabot.config import load_run_config
 
     config = load_run_config(Path(args.experiment), args.set)
     _prepare_prefect()
-    if isinstance(config, DatasetConfig):
-        return _run_dataset(config)
-    if isinstance(config, TrainingConfig):
-        return _run_training(config)
-    if isinstance(config, GraspSelectionConfig):
-        return _run_grasp_selection(config)
-    if isinstance(config, PromptAblationConfig):
-        return _run_prompt_ablation(config)
-    if isinstance(config, NightlyConfig):
-        return _run_nightly(config)
-    if isinstance(config, PaperConfig):
-        return _run_paper(config)
-    if isinstance(config, DiffusionBaselineConfig):
-        return _run_dp_baseline(config)
-    from collabot.report import success_table
-    from flows.experiment import run_experiment
-    from flows.grasp_selection import load_providers
+    from flows.console import configure_logging, send_exit_output_to  # before Prefect is imported
 
-    load_providers([config.stages.selection.provider] if config.stages.selection.provider else [])
-    outcome = run_experiment(config)
+    log = configure_logging(_state_dir(), args.verbose)
+    send_exit_output_to(log)
+    run, summarize = _kinds()[type(config).__name__]
+    from flows.progress import reporting
+
+    with _progress_display() as reporter, reporting(reporter):
+        outcome = run(config)
+    code = summarize(config, outcome)
+    print(f"full log: {log}")
+    return code
+
+
+def _progress_display():
+    """Bars with an ETA on a terminal; one plain line per finished unit in a log or CI."""
+    from contextlib import nullcontext
+
+    from flows.progress import PlainProgress, RichProgress
+
+    if sys.stdout.isatty():
+        from rich.console import Console
+
+        return RichProgress(Console())
+    return nullcontext(PlainProgress(sys.stdout))
+
+
+def _kinds() -> dict[str, tuple]:
+    """Per config class: the flow that runs it and what is printed of its outcome."""
+    from flows.dataset import run_dataset
+    from flows.dp_baseline import run_dp_baseline
+    from flows.experiment import run_experiment
+    from flows.grasp_selection import grasp_selection_flow, load_providers
+    from flows.nightly_benchmark import nightly_benchmark
+    from flows.paper_tables import paper_tables
+    from flows.prompt_ablation import prompt_ablation_flow
+    from flows.train_lognet import train_lognet_flow
+
+    def experiment(config):
+        load_providers([config.stages.selection.provider] if config.stages.selection.provider else [])
+        return run_experiment(config)
+
+    def grasp_selection(config):
+        load_providers(config.providers)  # a missing key or SDK is a one-line error before any flow starts
+        return grasp_selection_flow(config)
+
+    def prompt_ablation(config):
+        load_providers(config.providers)
+        return prompt_ablation_flow(config)
+
+    return {
+        "ExperimentConfig": (experiment, _print_experiment),
+        "DatasetConfig": (run_dataset, _print_dataset),
+        "TrainingConfig": (train_lognet_flow, _print_training),
+        "GraspSelectionConfig": (grasp_selection, _print_grasp_selection),
+        "PromptAblationConfig": (prompt_ablation, _print_report_file),
+        "NightlyConfig": (nightly_benchmark, _print_nightly),
+        "PaperConfig": (paper_tables, _print_paper),
+        "DiffusionBaselineConfig": (run_dp_baseline, _print_dp_baseline),
+    }
+
+
+def _print_experiment(config, outcome) -> int:
+    from collabot.report import success_table
+
     print(success_table(outcome.results).to_markdown(index=False, floatfmt=".2f"))
-    states = ", ".join(f"{count} {name.lower()}" for name, count in sorted(outcome.task_states.items()))
-    print(f"task runs: {states}")
-    if outcome.computed == 0:
-        print("nothing recomputed: every task result came from the cache")
+    _print_states(outcome.task_states, outcome.computed)
     print("report: " + ", ".join(outcome.report_files))
     return 0
 
 
-def _run_dataset(config) -> int:
-    from flows.dataset import run_dataset
-
-    outcome = run_dataset(config)
+def _print_dataset(config, outcome) -> int:
     counts = outcome.counts
     print(f"dataset {config.name}: {counts['objects']} objects ({counts['skipped']} skipped), "
           f"{counts['samples']} samples ({counts['train_samples']} train / {counts['test_samples']} test)")
-    states = ", ".join(f"{count} {name.lower()}" for name, count in sorted(outcome.task_states.items()))
-    print(f"task runs: {states}")
-    if outcome.computed == 0:
-        print("nothing recomputed: every task result came from the cache")
+    _print_states(outcome.task_states, outcome.computed)
     print(f"manifest: {outcome.manifest}")
     return 0
 
 
-def _run_grasp_selection(config) -> int:
-    from flows.grasp_selection import grasp_selection_flow, load_providers
-
-    load_providers(config.providers)  # a missing key or SDK is a one-line error before any flow starts
-    outcome = grasp_selection_flow(config)
-    print(Path(outcome.report_files[0]).read_text())
-    _print_states(outcome.task_states, outcome.computed)
+def _print_grasp_selection(config, outcome) -> int:
+    _print_report_file(config, outcome)
     return 1 if outcome.violations else 0
 
 
-def _run_prompt_ablation(config) -> int:
-    from flows.grasp_selection import load_providers
-    from flows.prompt_ablation import prompt_ablation_flow
-
-    load_providers(config.providers)
-    outcome = prompt_ablation_flow(config)
+def _print_report_file(config, outcome) -> int:
     print(Path(outcome.report_files[0]).read_text())
     _print_states(outcome.task_states, outcome.computed)
     return 0
 
 
-def _run_nightly(config) -> int:
-    from flows.nightly_benchmark import nightly_benchmark
-
-    outcome = nightly_benchmark(config)
+def _print_nightly(config, outcome) -> int:
     print(Path(outcome.run_dir, "comparison.md").read_text())
     print(f"run folder: {outcome.run_dir}")
     return 1 if outcome.regressions else 0
 
 
-def _run_paper(config) -> int:
-    from flows.paper_tables import paper_tables
-
-    outcome = paper_tables(config)
-    print(Path(config.report_path, "index.md").read_text())
+def _print_paper(config, outcome) -> int:
+    """Table III and where everything is: the whole index (70+ lines) is a file to open, not to scroll."""
+    folder = config.report_path
+    print(Path(folder, "table3.md").read_text().split("\n\n")[1])
+    tables = ", ".join(path.stem for path in sorted(folder.glob("*.md")) if path.stem != "index")
+    print(f"every table ({tables}): {folder / 'index.md'}")
     _print_states(outcome.task_states, outcome.computed)
-    print(f"report: {config.report_path} ({outcome.seconds:.0f} s)")
+    print(f"report: {folder} ({outcome.seconds:.0f} s)")
     return 0
 
 
-def _run_dp_baseline(config) -> int:
-    from flows.dp_baseline import run_dp_baseline
-
-    outcome = run_dp_baseline(config)
+def _print_dp_baseline(config, outcome) -> int:
     print(Path(config.report_path, "table3.md").read_text())
     print(Path(config.report_path, "training.md").read_text())
     _print_states(outcome.task_states, outcome.computed)
@@ -146,10 +158,7 @@ def _print_states(states: dict[str, int], computed: int) -> None:
         print("nothing recomputed: every task result came from the cache")
 
 
-def _run_training(config) -> int:
-    from flows.train_lognet import train_lognet_flow
-
-    outcome = train_lognet_flow(config)
+def _print_training(config, outcome) -> int:
     print(Path(outcome.report).read_text())
     for variant, folder in outcome.models.items():
         print(f"{variant} model: {folder}/best.pt")
@@ -181,8 +190,9 @@ def cmd_episode(args: argparse.Namespace) -> int:
     with console.status("starting") as status:
         result = run_episode(task, stages, seed, episode=args.episode, video=video, object_seed=object_seed,
                              progress=lambda stage: status.update(f"{task.name} seed {seed}: {stage}"))
-    for key, value in result.as_row().items():
-        print(f"{key}: {value}")
+    from collabot.report.episode_summary import episode_json, episode_summary
+
+    print(episode_json(result) if args.json else episode_summary(result, video))
     return 0 if result.success else 1
 
 
@@ -200,6 +210,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("experiment")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="override a config value, e.g. tasks.0.episodes=1 (repeatable)")
+    run.add_argument("--verbose", action="store_true",
+                     help="print Prefect's per-task log lines too (they always go to the run's log file)")
     run.set_defaults(handler=cmd_run)
     episode = commands.add_parser("episode", help="run one episode of a task YAML without Prefect")
     episode.add_argument("task", help="a task YAML, or with --experiment the name of one of its tasks")
@@ -209,6 +221,7 @@ def build_parser() -> argparse.ArgumentParser:
     episode.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                          help="override an experiment field (with --experiment)")
     episode.add_argument("--video", help="write an .mp4 or .gif of the rollout")
+    episode.add_argument("--json", action="store_true", help="print the episode's full row as JSON")
     episode.set_defaults(handler=cmd_episode)
     doctor = commands.add_parser("doctor", help="rendering backend, package versions, configured providers")
     doctor.set_defaults(handler=cmd_doctor)

@@ -21,6 +21,7 @@ from collabot.config import DatasetConfig
 from collabot.data.shards import read_manifest
 from collabot.objects import family_ranges
 from collabot.objects.shapenet import find_meshes
+from flows.progress import CACHED, Tracker
 from tasks.dataset import annotate_object, assemble_dataset, import_mesh, make_object, sample_object_view
 
 
@@ -62,7 +63,9 @@ def build_dataset(config: DatasetConfig) -> DatasetOutcome:
     every = objects + grasps + [future for row in views for future in row]
     progress = create_progress_artifact(0.0, key=f"dataset-{config.name.lower().replace('_', '-')}",
                                         description=f"dataset {config.name}: object and view tasks done")
-    for done, _ in enumerate(as_completed(every), start=1):
+    tracker = Tracker(f"dataset {config.name}", len(every), "object and view task runs")
+    for done, future in enumerate(as_completed(every), start=1):
+        tracker.tick(future.state.name == CACHED)
         if done % max(1, len(every) // 20) == 0 or done == len(every):
             update_progress_artifact(progress, 100.0 * done / len(every))
             logger.info("%d / %d object and view tasks done", done, len(every))

@@ -18,6 +18,7 @@ reuses the attempts already made.
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -31,6 +32,7 @@ from collabot.provenance import write_provenance
 from collabot.report.dp_baseline import write_dp_report
 from collabot.scene import Scene, experiment_seeds
 from flows.experiment import plan_episode, use_store
+from flows.progress import Tracker, all_cached, results_in_order
 from flows.runners import run_flow
 from flows.states import StateCounter
 from tasks.diffusion_baseline import (
@@ -105,13 +107,17 @@ evaluate_task = task(_evaluate, name="policy-episode", cache_policy=NO_CACHE, pe
                      task_run_name="policy-episode-{task_index}-{episode}")
 
 
-def _run_all(step: Task, parallel: bool, calls: list[tuple]) -> list:
+def _run_all(step: Task, parallel: bool, calls: list[tuple], finished: Callable[[int, tuple], None]) -> list:
     """``step`` on every argument tuple, in order: all submitted before the first is waited for on a
-    parallel runner, called one after another (no task run of its own) on a sequential one."""
+    parallel runner, called one after another (no task run of its own) on a sequential one.
+    ``finished`` sees each output (its second item: the stages' states) as soon as it is done."""
     if not parallel:
-        return [step.fn(*args) for args in calls]
-    futures = [step.submit(*args) for args in calls]
-    return [future.result() for future in futures]
+        outputs = []
+        for index, args in enumerate(calls):
+            outputs.append(step.fn(*args))
+            finished(index, outputs[-1])
+        return outputs
+    return results_in_order([step.submit(*args) for args in calls], finished)
 
 
 @flow(name="dp-baseline", flow_run_name="dp-baseline-{config.name}", log_prints=True)
@@ -127,14 +133,17 @@ def dp_baseline_flow(config: DiffusionBaselineConfig) -> BaselineOutcome:
     longest: dict[str, float] = {}  # the task's longest kept demonstration [s]
     for t, entry in enumerate(config.experiment.tasks):
         name, made, kept = entry.task.name, [], []
+        tracker = Tracker(f"{config.name} {name} expert attempts", options.max_attempts_per_task, "attempts")
         while len(kept) < options.demos_per_task and len(made) < options.max_attempts_per_task:
             indices = range(len(made), min(len(made) + batch, options.max_attempts_per_task))
-            outputs = _run_all(attempt_task, parallel, [(config, t, a, store) for a in indices])
+            outputs = _run_all(attempt_task, parallel, [(config, t, a, store) for a in indices],
+                               lambda _, output, tick=tracker.tick: tick(all_cached(output[1])))
             for path, attempt_states, scene_path in outputs:
                 states.update(attempt_states)
                 made.append(load_attempt(path))
                 if made[-1].success and len(kept) < options.demos_per_task:
                     kept.append((made[-1].file, scene_path))
+        tracker.close()
         attempts[name] = made
         logger.info("%s: %d demonstrations from %d expert attempts", name, len(kept), len(made))
         if not kept:
@@ -146,7 +155,9 @@ def dp_baseline_flow(config: DiffusionBaselineConfig) -> BaselineOutcome:
         longest[name] = max(demo.steps for demo in demos) / options.control_hz
         demo_files[name] = write_blob("demonstrations", demonstration_bytes(demos, options.control_hz), ".h5")
     names = list(demo_files)
-    outputs = _run_all(train_task, parallel, [(config, demo_files[name], store) for name in names])
+    tracker = Tracker(f"{config.name} policies", len(names), "trainings")
+    outputs = _run_all(train_task, parallel, [(config, demo_files[name], store) for name in names],
+                       lambda i, output: tracker.tick(all_cached(output[1]), names[i]))
     trained: dict[str, TrainedPolicy] = {}
     policy_paths: dict[str, str] = {}  # the training stages' artifacts, what evaluation is keyed on
     for name, (policy_path, train_states) in zip(names, outputs, strict=True):
@@ -161,7 +172,9 @@ def dp_baseline_flow(config: DiffusionBaselineConfig) -> BaselineOutcome:
             continue
         limit = config.evaluation.time_limit_factor * longest[entry.task.name]
         keys += [(t, e, policy_paths[entry.task.name], limit) for e in range(entry.episodes)]
-    outputs = _run_all(evaluate_task, parallel, [(config, t, e, path, limit, store) for t, e, path, limit in keys])
+    tracker = Tracker(f"{config.name} policy episodes", len(keys), "episodes")
+    outputs = _run_all(evaluate_task, parallel, [(config, t, e, path, limit, store) for t, e, path, limit in keys],
+                       lambda _, output: tracker.tick(all_cached(output[1])))
     episodes = []
     for path, episode_states in outputs:
         states.update(episode_states)

@@ -24,6 +24,7 @@ from collabot.report import write_episode_report
 from collabot.result import EpisodeResult
 from collabot.scene import experiment_seeds
 from collabot.vlm.providers import load_provider_config, provider_from_config
+from flows.progress import Tracker, all_cached, results_in_order
 from flows.runners import run_flow
 from flows.states import StateCounter
 from tasks.episode import (
@@ -106,18 +107,27 @@ def experiment_flow(config: ExperimentConfig) -> ExperimentOutcome:
         provider_from_config(load_provider_config(Path(config.stages.selection.provider)))
     store = str(store_root())
     keys = [(t, e) for t, entry in enumerate(config.tasks) for e in range(entry.episodes)]
-    if config.runner.kind == "sequential":  # lazily, so that each episode is logged as it ends
-        outputs = (_run_episode(config, t, e, store) for t, e in keys)
-    else:  # every episode is submitted before the first is waited for
-        futures = [episode_task.submit(config, t, e, store) for t, e in keys]
-        outputs = (future.result() for future in futures)
+    trackers = [Tracker(f"{config.name} {entry.task.name}", entry.episodes, "episodes") for entry in config.tasks]
     results, states = [], Counter()
-    for result_path, episode_states in outputs:
+
+    def finished(key: int, output: tuple[str, Counter[str]]) -> None:
+        result_path, episode_states = output
         result = load_result(result_path)
-        results.append(result)
-        states.update(episode_states)
         verdict = "success" if result.success else f"failed: {result.failure_category} ({result.failure_reason})"
         logger.info("%s episode %d (seed %d): %s", result.task, result.episode, result.seed, verdict)
+        trackers[keys[key][0]].tick(all_cached(episode_states), f"episode {result.episode}: "
+                             + ("success" if result.success else result.failure_category))
+
+    if config.runner.kind == "sequential":  # each episode's stages in turn, reported as it ends
+        outputs = []
+        for key, (t, e) in enumerate(keys):
+            outputs.append(_run_episode(config, t, e, store))
+            finished(key, outputs[-1])
+    else:  # every episode is submitted before the first is waited for
+        outputs = results_in_order([episode_task.submit(config, t, e, store) for t, e in keys], finished)
+    for result_path, episode_states in outputs:
+        results.append(load_result(result_path))
+        states.update(episode_states)
     files = write_episode_report(results, config.report_path, config.name, config.layout)
     files.append(write_provenance(config.report_path, {"experiment": config}))
     logger.info("task runs: %s", dict(states))

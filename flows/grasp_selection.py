@@ -22,6 +22,7 @@ from collabot.provenance import write_provenance
 from collabot.report.grasp_selection import SceneSelections, optimal_violations, write_table1
 from collabot.scene import Scene
 from collabot.vlm.providers import ProviderConfig, load_provider_config, provider_from_config
+from flows.progress import Tracker, all_cached
 from flows.states import StateCounter
 from tasks.episode import build_scene, generate_grasp_candidates, numbered_image_path, perceive_object
 from tasks.grasp_selection import ask_vlm, score_selector
@@ -101,9 +102,12 @@ def grasp_selection_flow(config: GraspSelectionConfig) -> GraspSelectionOutcome:
     if not config.scenes:
         raise ConfigError("at least one scene is needed", field="scenes")
     providers = load_providers(config.providers)
-    call = StateCounter()
-    scenes = [_scene_selections(call, entry, config, providers, config.report_path / "images")
-              for entry in config.scenes]
+    call, scenes = StateCounter(), []
+    tracker = Tracker(f"{config.name} scenes", len(config.scenes), "scenes")
+    for entry in config.scenes:
+        before = call.states.copy()
+        scenes.append(_scene_selections(call, entry, config, providers, config.report_path / "images"))
+        tracker.tick(all_cached(call.states - before), entry.label)
     for scene in scenes:
         for s in scene.selections:
             logger.info("%s %s: labels %s, f_max %.4g (%s)", scene.label, s.selector, s.labels, s.f_max, s.status)

@@ -42,6 +42,7 @@ from collabot.report.table3 import FAILURE_FOOTER, SUCCESS_FOOTER, failure_layou
 from flows.dp_baseline import run_dp_baseline
 from flows.experiment import ExperimentOutcome, run_experiment
 from flows.grasp_selection import GraspSelectionOutcome, grasp_selection_flow, load_providers
+from flows.progress import Tracker
 from flows.prompt_ablation import PromptAblationOutcome, prompt_ablation_flow
 from flows.train_lognet import train_lognet_flow
 
@@ -70,28 +71,33 @@ def sections(config: PaperConfig) -> PaperConfig:
     return config.model_copy(update=update)
 
 
-def paper_table_list(config: PaperConfig, table1: GraspSelectionOutcome, table2: PromptAblationOutcome,
-                     table3: ExperimentOutcome, lognet: pd.DataFrame,
-                     dp_episodes: pd.DataFrame | None = None) -> list[PaperTable]:
-    """The report's tables in the paper's order, each with the cells it sets in bold (Table III with
-    the Diffusion Policy's measured row when ``dp_episodes`` are given)."""
+def table1_tables(table1: GraspSelectionOutcome) -> list[PaperTable]:
+    """Table I, with the lowest f_max of each row in bold."""
     t1 = table1_frame(table1.scenes)
     ours1 = [c for c in t1.columns if c not in ("scene", "N / K", "failure") and not c.startswith("paper ")]
-    vlm_used = bool(config.table2.providers)
-    t2 = table2_frame(table2.outcomes, vlm_used)
+    return [PaperTable("table1", "Table I: grasp selection, ω / MSV / f_max", t1,
+                       "Lowest f_max of a row in bold. Definitions and the check on `optimal`: `table1/table1.md`; "
+                       "long format: `table1/selections.csv`.", best_in_rows(t1, ours1, higher=False))]
+
+
+def table2_tables(config: PaperConfig, table2: PromptAblationOutcome) -> list[PaperTable]:
+    """Table II, with the lowest mean f_max of each column in bold."""
+    t2 = table2_frame(table2.outcomes, bool(config.table2.providers))
     ours2 = [c for c in t2.columns[1:] if not c.startswith("paper ")]
+    return [PaperTable("table2", "Table II: prompt ablation, f_max mean ± std (successes)", t2,
+                       "Lowest mean f_max of a column in bold. Definitions: `table2/table2.md`; per view: "
+                       "`table2/ablation.csv`.", best_in_columns(t2, ours2, higher=False))]
+
+
+def table3_tables(table3: ExperimentOutcome, dp_episodes: pd.DataFrame | None = None) -> list[PaperTable]:
+    """Table III (with the Diffusion Policy's measured row when ``dp_episodes`` are given), the
+    failure analysis and the component timings."""
     measured = [("CollaBot (ours)", episodes_frame(table3.results))]
     if dp_episodes is not None:
         measured.append((DP_METHOD, dp_episodes))
     success = measured_success_layout(measured)
     timings = timing_table(table3.results)
     return [
-        PaperTable("table1", "Table I: grasp selection, ω / MSV / f_max", t1,
-                   "Lowest f_max of a row in bold. Definitions and the check on `optimal`: `table1/table1.md`; "
-                   "long format: `table1/selections.csv`.", best_in_rows(t1, ours1, higher=False)),
-        PaperTable("table2", "Table II: prompt ablation, f_max mean ± std (successes)", t2,
-                   "Lowest mean f_max of a column in bold. Definitions: `table2/table2.md`; per view: "
-                   "`table2/ablation.csv`.", best_in_columns(t2, ours2, higher=False)),
         PaperTable("table3", "Table III: success per task", success, SUCCESS_FOOTER + (
             f" *{DP_METHOD}*: measured on the same episodes (`dp_baseline/`; demonstrations and training "
             "budget: `dp_baseline/training.md`)." if dp_episodes is not None else ""),
@@ -99,10 +105,23 @@ def paper_table_list(config: PaperConfig, table1: GraspSelectionOutcome, table2:
         PaperTable("failures", "Failure analysis", failure_layout(table3.results), FAILURE_FOOTER),
         PaperTable("timings", "Component timings [s]", timings, TIMING_FOOTER,
                    best_in_columns(timings.iloc[:-1], list(timings.columns[2:]), higher=False)),
-        PaperTable("lognet", "LoGNet against the whole-view and analytic baselines", lognet,
-                   "Highest valid % in bold. Definitions and the training budget: `lognet/eval.md`; curves: "
-                   "`lognet/training.csv`.", best_in_columns(lognet, ["valid %"], higher=True)),
     ]
+
+
+def lognet_tables(lognet: pd.DataFrame) -> list[PaperTable]:
+    """The LoGNet comparison, with the highest valid % in bold."""
+    return [PaperTable("lognet", "LoGNet against the whole-view and analytic baselines", lognet,
+                       "Highest valid % in bold. Definitions and the training budget: `lognet/eval.md`; curves: "
+                       "`lognet/training.csv`.", best_in_columns(lognet, ["valid %"], higher=True))]
+
+
+def paper_table_list(config: PaperConfig, table1: GraspSelectionOutcome, table2: PromptAblationOutcome,
+                     table3: ExperimentOutcome, lognet: pd.DataFrame,
+                     dp_episodes: pd.DataFrame | None = None) -> list[PaperTable]:
+    """The report's tables in the paper's order, each with the cells it sets in bold (Table III with
+    the Diffusion Policy's measured row when ``dp_episodes`` are given)."""
+    return (table1_tables(table1) + table2_tables(config, table2) + table3_tables(table3, dp_episodes)
+            + lognet_tables(lognet))
 
 
 def artifact_key(name: str, table: str) -> str:
@@ -139,20 +158,7 @@ def paper_tables(config: PaperConfig | str) -> PaperOutcome:
     # a missing key or SDK stops the run before any section computes
     load_providers(config.table1.providers + config.table2.providers
                    + ([config.table3.stages.selection.provider] if config.table3.stages.selection.provider else []))
-    table1 = grasp_selection_flow(config.table1)
-    table2 = prompt_ablation_flow(config.table2)
-    table3 = run_experiment(config.table3)
-    lognet = train_lognet_flow(config.lognet)
-    baseline = run_dp_baseline(config.dp_baseline) if config.dp_baseline is not None else None
-    states = Counter(table1.task_states) + Counter(table2.task_states) + Counter(table3.task_states) \
-        + Counter(lognet.task_states) + Counter(baseline.task_states if baseline else {})
-    outcome_files = table1.report_files + table2.report_files + table3.report_files + [lognet.report] \
-        + (baseline.report_files if baseline else [])
-    dp_episodes = pd.DataFrame([dataclasses.asdict(e) for e in baseline.episodes]) if baseline else None
-
     folder = config.report_path
-    tables = paper_table_list(config, table1, table2, table3, pd.read_csv(config.lognet.report_path / "eval.csv"),
-                              dp_episodes)
     episodes = sum(entry.episodes for entry in config.table3.tasks)
     preamble = (f"Config `{config.name}`: {len(config.table1.scenes)} Table I scenes, {len(config.table2.views)} "
                 f"Table II views, {episodes} Table III episodes over {len(config.table3.tasks)} tasks, LoGNet "
@@ -162,7 +168,39 @@ def paper_tables(config: PaperConfig | str) -> PaperOutcome:
                    "`dp_baseline/training.md`). " if config.dp_baseline else "")
                 + f"VLM providers: {', '.join(config.table1.providers + config.table2.providers) or 'none'}. "
                 f"Code {code_version()}; machine, packages and this run's time: `provenance.json`.")
-    files = write_paper_tables(tables, folder, f"{config.name}: the paper's tables", preamble)
+    title = f"{config.name}: the paper's tables"
+    names = ["table1", "table2", "table3", "lognet"] + (["dp_baseline"] if config.dp_baseline else [])
+    tracker = Tracker(f"{config.name} sections", len(names), "sections")
+    done: dict[str, list[PaperTable]] = {}
+
+    def finished(name: str, tables: list[PaperTable], cached: bool) -> None:
+        """Rewrite the index with the sections done so far, so a long or stopped run shows them."""
+        done[name] = tables
+        pending = [n for n in names if n not in done]
+        if pending:
+            write_paper_tables([t for n in names for t in done.get(n, [])], folder, title,
+                               preamble + f"\n\n*Partial report: still running {', '.join(pending)}.*")
+        tracker.tick(cached, name)
+
+    table1 = grasp_selection_flow(config.table1)
+    finished("table1", table1_tables(table1), table1.computed == 0)
+    table2 = prompt_ablation_flow(config.table2)
+    finished("table2", table2_tables(config, table2), table2.computed == 0)
+    table3 = run_experiment(config.table3)
+    finished("table3", table3_tables(table3), table3.computed == 0)
+    lognet = train_lognet_flow(config.lognet)
+    finished("lognet", lognet_tables(pd.read_csv(config.lognet.report_path / "eval.csv")), lognet.computed == 0)
+    baseline = run_dp_baseline(config.dp_baseline) if config.dp_baseline is not None else None
+    dp_episodes = pd.DataFrame([dataclasses.asdict(e) for e in baseline.episodes]) if baseline else None
+    states = Counter(table1.task_states) + Counter(table2.task_states) + Counter(table3.task_states) \
+        + Counter(lognet.task_states) + Counter(baseline.task_states if baseline else {})
+    outcome_files = table1.report_files + table2.report_files + table3.report_files + [lognet.report] \
+        + (baseline.report_files if baseline else [])
+    tables = paper_table_list(config, table1, table2, table3, pd.read_csv(config.lognet.report_path / "eval.csv"),
+                              dp_episodes)
+    files = write_paper_tables(tables, folder, title, preamble)
+    if baseline is not None:
+        tracker.tick(baseline.computed == 0, "dp_baseline")
     files += [plot_success(episodes_frame(table3.results), folder / "success_per_task.png"),
               plot_timings(next(t.frame for t in tables if t.key == "timings"), folder / "timings.png"),
               plot_training(pd.read_csv(config.lognet.report_path / "training.csv"), folder / "lognet_training.png")]

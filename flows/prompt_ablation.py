@@ -17,6 +17,7 @@ from collabot.grasping.scoring import ScoredSelection
 from collabot.provenance import write_provenance
 from collabot.report.prompt_ablation import ViewOutcome, write_table2
 from flows.grasp_selection import copy_numbered_image, load_providers, scene_candidates, slug
+from flows.progress import Tracker, all_cached
 from flows.states import StateCounter
 from tasks.grasp_selection import ask_vlm, check_ik, score_selector
 from tasks.store import load
@@ -42,7 +43,9 @@ def prompt_ablation_flow(config: PromptAblationConfig) -> PromptAblationOutcome:
     providers = load_providers(config.providers)
     stages, call = config.stages, StateCounter()
     outcomes = []
+    tracker = Tracker(f"{config.name} views", len(config.views), "views")
     for entry in config.views:
+        before = call.states.copy()
         scene, perception, candidates = scene_candidates(call, entry, stages)
         copy_numbered_image(candidates, config.report_path / "images" / f"{slug(entry.label)}.png")
         asked = [(p.model, v, call(ask_vlm, scene, candidates, p, v, stages.selection.friction))
@@ -61,6 +64,7 @@ def prompt_ablation_flow(config: PromptAblationConfig) -> PromptAblationOutcome:
             outcomes.append(ViewOutcome(entry.label, answerer, variant, scored.value, check))
             logger.info("%s %s %s: f_max %.4g, IK %s", entry.label, answerer, variant, scored.value.f_max,
                         check.feasible)
+        tracker.tick(all_cached(call.states - before), entry.label)
     files = write_table2(outcomes, config.report_path, config.name, vlm_used=bool(providers))
     files.append(write_provenance(config.report_path, {"prompt_ablation": config}))
     logger.info("task runs: %s", dict(call.states))

@@ -10,8 +10,10 @@ class StateCounter:
 
     def __init__(self) -> None:
         self.states: Counter[str] = Counter()
+        self.last = ""  # the state of the latest call
 
     def __call__(self, task, *args):
         state = task(*args, return_state=True)
         self.states[state.name] += 1
+        self.last = state.name
         return state.result()

@@ -18,6 +18,7 @@ from collabot.config import DatasetConfig, TrainingConfig, load_run_config
 from collabot.data.shards import read_manifest
 from collabot.errors import ConfigError
 from flows.dataset import run_dataset
+from flows.progress import CACHED, Tracker
 from flows.states import StateCounter
 from tasks.training import evaluate_models, train_model
 
@@ -63,6 +64,7 @@ def train_lognet_flow(config: TrainingConfig) -> TrainingOutcome:
     if config.whole_view_baseline:
         datasets["whole"] = whole_view_twin(datasets["local"])
     runs, call = {}, StateCounter()
+    tracker = Tracker(f"LoGNet {config.name}", len(datasets) + 1, "trainings and evaluation")
     for variant, data in datasets.items():
         call.states.update(run_dataset(data).task_states)
         folder = data.output_path.resolve()
@@ -74,9 +76,11 @@ def train_lognet_flow(config: TrainingConfig) -> TrainingOutcome:
         runs[variant] = {"dataset": str(folder), "model": model,
                          "digest": file_digest(Path(model) / "best.pt")}
         logger.info("%s model: %s", variant, model)
+        tracker.tick(call.last == CACHED, f"{variant} model")
     evaluate = evaluate_models
     if not (config.report_path / "eval.md").is_file():
         evaluate = evaluate_models.with_options(refresh_cache=True)  # the report was removed: write it again
     report = call(evaluate, config, runs["local"], runs.get("whole"))
+    tracker.tick(call.last == CACHED, "evaluation")
     logger.info("report: %s", report)
     return TrainingOutcome(report, {variant: run["model"] for variant, run in runs.items()}, dict(call.states))
