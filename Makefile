@@ -3,10 +3,14 @@ SHELL := /bin/bash
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+SETUP_LOG := .state/setup.log
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 # Debian packages: open3d needs libusb; MuJoCo's headless rendering needs EGL (Mesa) or OSMesa;
 # OpenCV (pulled in by robosuite) needs libGL and glib.
 APT_PACKAGES := libusb-1.0-0 libegl1 libegl-mesa0 libgl1 libosmesa6 libglib2.0-0
+
+# pip's chatter goes to the set-up log; on a failure its last lines are shown
+pip_install = $(PY) -m pip install -q $(1) >> $(SETUP_LOG) 2>&1 || { tail -n 40 $(SETUP_LOG); exit 1; }
 
 .PHONY: setup test reproduce smoke lint clean-state
 
@@ -20,13 +24,14 @@ $(STAMP): pyproject.toml Makefile
 	    apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing >/dev/null; \
 	  else echo "warning: missing Debian packages (install them as root): $$missing"; fi; \
 	fi
-	test -x $(PY) || $(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install -q --upgrade pip
-	# the CPU wheel of torch first: a bare requirement would pull a multi-GB CUDA build
-	$(PY) -m pip install -q torch==2.13.0
-	$(PY) -m pip install -q -e ".[dev]"
-	mkdir -p .state
-	touch $(STAMP)
+	@echo "setting up $(VENV) (pip's output: $(SETUP_LOG))"
+	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	@mkdir -p .state && : > $(SETUP_LOG)
+	@# the CPU wheel of torch first: a bare requirement would pull a multi-GB CUDA build
+	@$(call pip_install,--upgrade pip)
+	@$(call pip_install,torch==2.13.0)
+	@$(call pip_install,-e ".[dev]")
+	@touch $(STAMP)
 
 lint: setup
 	$(PY) -m ruff check .

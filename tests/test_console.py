@@ -163,3 +163,15 @@ def test_collabot_run_shows_progress_on_a_terminal_and_in_a_log_and_no_noise(tmp
     output = done.stdout + done.stderr
     assert not [line for line in output.splitlines() if any(noise in line for noise in NOISE)], output[-3000:]
     assert "nothing recomputed" in done.stdout
+
+
+@pytest.mark.slow
+def test_collabot_episode_prints_a_verdict_block_that_fits_a_screen(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "collabot.cli", "episode", "configs/tasks/table2.yaml", "--seed", "3"],
+                          cwd=ROOT, env=_env(tmp_path / "state"), capture_output=True, text=True, timeout=600)
+    lines = done.stdout.splitlines()
+    assert done.returncode in (0, 1), done.stderr[-3000:]
+    assert 5 <= len(lines) <= 25, done.stdout
+    assert lines[1].startswith("verdict: SUCCESS" if done.returncode == 0 else "verdict: FAILED (")
+    assert lines[-1].startswith("stage times [s]: scene ")
+    assert not [line for line in done.stderr.splitlines() if any(noise in line for noise in NOISE)], done.stderr

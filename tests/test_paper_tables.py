@@ -8,6 +8,7 @@ import math
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pandas as pd
@@ -208,7 +209,21 @@ def test_a_tiny_paper_run_writes_every_table_then_recomputes_nothing(tmp_path):
         assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
         return done.stdout
 
-    first = run()
+    # the first run, watched: the index is rewritten after each section, so a long run shows what is done
+    with open(tmp_path / "console.txt", "w") as console:
+        running = subprocess.Popen([sys.executable, "-m", "collabot.cli", "run", str(config)], cwd=ROOT,
+                                   env=_env(state), stdout=console, stderr=subprocess.STDOUT)
+        seen = set()
+        while running.poll() is None:
+            if (report / "index.md").is_file():
+                seen.add((report / "index.md").read_text())
+            time.sleep(0.2)
+    first = (tmp_path / "console.txt").read_text()
+    assert running.returncode == 0, first[-3000:]
+    partial = [text for text in seen if "*Partial report: still running table3, lognet.*" in text]
+    assert partial and all("## Table II:" in text and "## Table III" not in text for text in partial)
+    assert "[tiny_paper sections] 4/4 sections (0 cached)" in first and "[t3 table2] 1/1 episodes" in first
+    assert "Partial report" not in (report / "index.md").read_text()
     for key in ("table1", "table2", "table3", "failures", "timings", "lognet"):
         for suffix in ("md", "csv", "tex"):
             assert (report / f"{key}.{suffix}").stat().st_size > 0, f"{key}.{suffix}"

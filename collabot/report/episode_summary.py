@@ -38,7 +38,7 @@ def episode_summary(result: EpisodeResult, video: Path | None = None) -> str:
                  f"ω {_value(r.grasp_omega, '', digits=2)}, MSV {_value(r.grasp_msv, '', digits=3)}, "
                  f"f_max {_value(r.grasp_f_max, '', digits=2)}; grasp sets tried {r.grasp_sets_tried}")
     lines.append(f"forces: grip {_value(r.grip_force_n, ' N', digits=0)} per finger, "
-                 f"max contact {_value(r.max_contact_force_n, ' N', digits=0)}")
+                 f"strongest robot contact with the room or a robot {_value(r.max_contact_force_n, ' N', digits=0)}")
     times = {stage: r.timings[stage] for stage in STAGES if stage in r.timings}
     total = sum(seconds for stage, seconds in times.items() if stage not in _PARTS)
     lines.append("stage times [s]: " + ", ".join(f"{stage} {seconds:.1f}" for stage, seconds in times.items()
