@@ -65,8 +65,9 @@ class GraspValidator:
         # each finger must meet the surface before it passes the other finger's start
         touched = np.isfinite(distance).all(axis=0) & (distance.sum(axis=0) < self.gripper.stroke)
         outcome[finite & ~touched] = "no_contact"
-        contact_pos = center + (half - distance[0])[:, None] * y
-        contact_neg = center - (half - distance[1])[:, None] * y
+        reach = np.where(touched, distance, half)  # a finger that met nothing closes to the centre (no inf · 0)
+        contact_pos = center + (half - reach[0])[:, None] * y
+        contact_neg = center - (half - reach[1])[:, None] * y
         closed = np.linalg.norm(contact_pos - contact_neg, axis=1)
         width[touched] = closed[touched]
         pending = finite & touched
