@@ -1,6 +1,13 @@
 # The README's two commands: `make reproduce` and `make test`. Both set everything up first.
 SHELL := /bin/bash
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
+# `PYTHON=python3.12` where python3.12 is a pyenv shim of a version this shell has not selected:
+# the newest installed 3.12.x of pyenv's
+ifeq ($(shell $(PYTHON) --version >/dev/null 2>&1 && echo runs),)
+override PYTHON := $(shell v=$$(pyenv versions --bare 2>/dev/null \
+  | grep -E '^$(subst python,,$(notdir $(PYTHON)))\.[0-9]+$$' | sort -V | tail -1); \
+  [ -n "$$v" ] && echo "$$(pyenv root)/versions/$$v/bin/$(notdir $(PYTHON))" || echo $(PYTHON))
+endif
 PYVER := $(shell $(PYTHON) -c 'import sys; print("%d.%d" % sys.version_info[:2])' 2>/dev/null)
 ifeq ($(PYVER),)
 $(error PYTHON=$(PYTHON) does not run: name an interpreter of Python 3.11, 3.12 or 3.13, e.g. PYTHON=/usr/bin/python3.12)
