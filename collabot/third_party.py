@@ -6,7 +6,9 @@ wheel does not ship) cannot load. None of that concerns this project, which buil
 and controllers, and each warning was printed twice: by robosuite's own handler and again through
 the root logger. Here the private macros module is provided (empty: robosuite's defaults hold),
 the two optional-part warnings are dropped, and robosuite's records stop propagating, so a real
-robosuite warning still shows, once.
+robosuite warning still shows, once. Python 3.12 and newer also flag invalid escape sequences in
+robosuite's docstrings (a SyntaxWarning each time a file is first compiled): ignored for
+robosuite's files only.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import importlib.util
 import logging
 import sys
 import types
+import warnings
 from pathlib import Path
 
 ROBOSUITE_LOGGER = "robosuite_logs"
@@ -37,6 +40,8 @@ def quiet_robosuite() -> None:
     if not has_own and "robosuite.macros_private" not in sys.modules:
         sys.modules["robosuite.macros_private"] = types.ModuleType(
             "robosuite.macros_private", "robosuite's private macros for collabot: none changed (its defaults hold).")
+    # Python 3.12+ warns, once per compiled file, about invalid escapes in robosuite's docstrings
+    warnings.filterwarnings("ignore", category=SyntaxWarning, module=r".*[/\\]robosuite[/\\]")
     logger = logging.getLogger(ROBOSUITE_LOGGER)
     logger.propagate = False
     if not any(isinstance(f, OptionalPartsFilter) for f in logger.filters):

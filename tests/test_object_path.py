@@ -89,9 +89,12 @@ def test_no_path_names_the_budget(table):
 
 
 def test_seeded_paths_repeat(table):
+    """The iteration count ends the search, not the clock: a search here takes 0.6-1.1 s, so the
+    default 1 s cap would make the test depend on the machine's load (it failed on Python 3.12)."""
     problem = (table.object, _pose(-1.8, 0.0), _pose(1.8, np.pi / 6), (CRATE,))
-    first = plan_object_path_ompl(problem, 0.1, ObjectPathOptions(seed=7))
-    second = plan_object_path_ompl(problem, 0.1, ObjectPathOptions(seed=7))
+    options = ObjectPathOptions(seed=7, time_budget_s=60.0)
+    first = plan_object_path_ompl(problem, 0.1, options)
+    second = plan_object_path_ompl(problem, 0.1, options)
     np.testing.assert_array_equal(first.move, second.move)
 
 
