@@ -6,9 +6,7 @@ wheel does not ship) cannot load. None of that concerns this project, which buil
 and controllers, and each warning was printed twice: by robosuite's own handler and again through
 the root logger. Here the private macros module is provided (empty: robosuite's defaults hold),
 the two optional-part warnings are dropped, and robosuite's records stop propagating, so a real
-robosuite warning still shows, once. Python 3.12 and newer also flag invalid escape sequences in
-robosuite's docstrings (a SyntaxWarning each time a file is first compiled): ignored for
-robosuite's files only.
+robosuite warning still shows, once.
 """
 
 from __future__ import annotations
@@ -40,9 +38,14 @@ def quiet_robosuite() -> None:
     if not has_own and "robosuite.macros_private" not in sys.modules:
         sys.modules["robosuite.macros_private"] = types.ModuleType(
             "robosuite.macros_private", "robosuite's private macros for collabot: none changed (its defaults hold).")
-    # Python 3.12+ warns, once per compiled file, about invalid escapes in robosuite's docstrings
-    warnings.filterwarnings("ignore", category=SyntaxWarning, module=r".*[/\\]robosuite[/\\]")
     logger = logging.getLogger(ROBOSUITE_LOGGER)
     logger.propagate = False
     if not any(isinstance(f, OptionalPartsFilter) for f in logger.filters):
         logger.addFilter(OptionalPartsFilter())
+
+
+def ignore_installed_packages_syntax_warnings() -> None:
+    """Python 3.12 and newer flag invalid escape sequences (a SyntaxWarning as each file is first
+    compiled) in the docstrings of installed packages (robosuite, toppra): nothing a user of this
+    project can act on. Ignored for files under a ``site-packages`` folder only; ours still warn."""
+    warnings.filterwarnings("ignore", category=SyntaxWarning, module=r".*[/\\]site-packages[/\\]")

@@ -12,6 +12,7 @@ import re
 import select
 import subprocess
 import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -80,10 +81,13 @@ def test_only_robosuites_optional_part_warnings_are_dropped():
 
 
 def test_importing_the_simulator_prints_no_robosuite_noise():
-    done = subprocess.run([sys.executable, "-c", "import collabot.sim.env"], cwd=ROOT, capture_output=True,
+    """Python 3.12+ also warns as robosuite's and toppra's files are first compiled: those stay quiet."""
+    done = subprocess.run([sys.executable, "-X", "pycache_prefix=" + str(Path(tempfile.mkdtemp())), "-c",
+                           "import collabot.sim.env, collabot.planning.timing"], cwd=ROOT, capture_output=True,
                           text=True, timeout=300)
     assert done.returncode == 0, done.stderr
-    assert not [line for line in (done.stdout + done.stderr).splitlines() if "robosuite" in line], done.stderr
+    noise = [line for line in (done.stdout + done.stderr).splitlines() if "robosuite" in line or "Warning" in line]
+    assert not noise, done.stderr
 
 
 def _result(**changes) -> EpisodeResult:
