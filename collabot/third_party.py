@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import importlib.util
 import logging
+import os
 import sys
 import types
 import warnings
@@ -49,3 +50,13 @@ def ignore_installed_packages_syntax_warnings() -> None:
     compiled) in the docstrings of installed packages (robosuite, toppra): nothing a user of this
     project can act on. Ignored for files under a ``site-packages`` folder only; ours still warn."""
     warnings.filterwarnings("ignore", category=SyntaxWarning, module=r".*[/\\]site-packages[/\\]")
+
+
+def keep_triton_out() -> None:
+    """PyPI's Linux torch builds (Python 3.12 and 3.13 here) bring triton, which torch imports on
+    first use when present. After Mesa's llvmpipe has rendered (EGL on a CPU machine: every camera
+    episode), loading triton's LLVM crashes the process (SIGSEGV in LLVM's static initialisers,
+    two LLVMs in one process). Nothing here uses triton (no ``torch.compile``), so its import is
+    refused and torch runs without it. ``COLLABOT_ALLOW_TRITON=1`` lifts this."""
+    if os.environ.get("COLLABOT_ALLOW_TRITON") != "1":
+        sys.modules.setdefault("triton", None)

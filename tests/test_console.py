@@ -90,6 +90,21 @@ def test_importing_the_simulator_prints_no_robosuite_noise():
     assert not noise, done.stderr
 
 
+def test_torch_trains_after_a_camera_render_without_loading_triton():
+    """PyPI's torch on Python 3.12+ brings triton; loaded after Mesa's llvmpipe rendered, it crashed
+    the Diffusion Policy flow (SIGSEGV). With collabot imported, torch runs without it."""
+    script = ("import collabot, mujoco, torch\n"
+              "m = mujoco.MjModel.from_xml_string(\"<mujoco><worldbody><geom size='1 1 0.1' type='plane'/>"
+              "</worldbody></mujoco>\")\n"
+              "r = mujoco.Renderer(m, 32, 32); r.update_scene(mujoco.MjData(m)); r.render()\n"
+              "from torch.utils._triton import has_triton_package\n"
+              "net = torch.nn.Linear(4, 1); step = torch.optim.AdamW(net.parameters())\n"
+              "net(torch.ones(2, 4)).sum().backward(); step.step()\n"
+              "print('trained', has_triton_package())\n")
+    done = subprocess.run([sys.executable, "-c", script], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0 and done.stdout.split() == ["trained", "False"], done.stderr[-2000:]
+
+
 def _result(**changes) -> EpisodeResult:
     base = {"task": "tbl", "episode": 3, "seed": 7, "success": False, "failure_category": "slip_or_drop",
             "failure_reason": "the object slipped 4.1 cm in the grippers", "object_id": "table-01",
