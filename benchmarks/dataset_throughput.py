@@ -107,7 +107,7 @@ def flow_figures(per_family: int, workers: int, paper_objects: int, views: int) 
             times = []
             for _ in range(2):  # the second run finds every task cached: server start-up plus cache lookups
                 started = time.perf_counter()
-                subprocess.run([sys.executable, "-m", "collabot.cli", "run", str(path)], env=env, check=True,
+                subprocess.run([sys.executable, "-m", "flows.cli", "run", str(path)], env=env, check=True,
                                capture_output=True)
                 times.append(time.perf_counter() - started)
             samples = json.loads((root / "data" / "manifest.json").read_text())["counts"]["samples"]

@@ -84,7 +84,7 @@ def test_override_syntax_and_list_bounds():
 )
 def test_cli_config_errors_exit_2_with_one_line_and_touch_no_report(tmp_path, args):
     report_dir = tmp_path / "reports"
-    command = [sys.executable, "-m", "collabot.cli", *args]
+    command = [sys.executable, "-m", "flows.cli", *args]
     if "missing" not in args[1]:
         command += ["--set", f"report_dir={report_dir}"]
     done = subprocess.run(command, cwd=ROOT, capture_output=True, text=True, timeout=120,

@@ -161,7 +161,7 @@ def _run_in_terminal(command: list[str], env: dict[str, str], timeout_s: float) 
 @pytest.mark.slow
 def test_collabot_run_shows_progress_on_a_terminal_and_in_a_log_and_no_noise(tmp_path):
     state = tmp_path / "state"
-    command = [sys.executable, "-m", "collabot.cli", "run", "configs/experiments/smoke.yaml",
+    command = [sys.executable, "-m", "flows.cli", "run", "configs/experiments/smoke.yaml",
                "--set", "tasks.0.episodes=1", "--set", f"report_dir={tmp_path / 'report'}"]
 
     code, screen = _run_in_terminal(command, _env(state), timeout_s=600)
@@ -186,7 +186,7 @@ def test_collabot_run_shows_progress_on_a_terminal_and_in_a_log_and_no_noise(tmp
 
 @pytest.mark.slow
 def test_collabot_episode_prints_a_verdict_block_that_fits_a_screen(tmp_path):
-    done = subprocess.run([sys.executable, "-m", "collabot.cli", "episode", "configs/tasks/table2.yaml", "--seed", "3"],
+    done = subprocess.run([sys.executable, "-m", "flows.cli", "episode", "configs/tasks/table2.yaml", "--seed", "3"],
                           cwd=ROOT, env=_env(tmp_path / "state"), capture_output=True, text=True, timeout=600)
     lines = done.stdout.splitlines()
     assert done.returncode in (0, 1), done.stderr[-3000:]

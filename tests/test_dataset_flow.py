@@ -40,7 +40,7 @@ def collabot_run(tmp_path: Path, config: Path, *overrides: str) -> str:
     env = {**os.environ, "COLLABOT_STATE": str(state), "PREFECT_HOME": str(state / "prefect"),
            "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(state / "results"), "COLLABOT_ARTIFACTS": str(state / "artifacts")}
     env.pop("PREFECT_API_URL", None)
-    command = [sys.executable, "-m", "collabot.cli", "run", str(config), *overrides]
+    command = [sys.executable, "-m", "flows.cli", "run", str(config), *overrides]
     done = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     return done.stdout

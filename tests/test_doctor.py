@@ -13,7 +13,7 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_doctor_reports_and_never_prints_a_key():
     env = {**os.environ, "OPENAI_API_KEY": "sk-test-secret-value"}
     env.pop("ANTHROPIC_API_KEY", None)
-    done = subprocess.run([sys.executable, "-m", "collabot.cli", "doctor"], cwd=ROOT, env=env,
+    done = subprocess.run([sys.executable, "-m", "flows.cli", "doctor"], cwd=ROOT, env=env,
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     out = done.stdout

@@ -51,7 +51,7 @@ def collabot_run(tmp_path: Path, config: Path) -> str:
     env = {**os.environ, "COLLABOT_STATE": str(state), "PREFECT_HOME": str(state / "prefect"),
            "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(state / "results"), "COLLABOT_ARTIFACTS": str(state / "artifacts")}
     env.pop("PREFECT_API_URL", None)
-    done = subprocess.run([sys.executable, "-m", "collabot.cli", "run", str(config)], cwd=ROOT, env=env,
+    done = subprocess.run([sys.executable, "-m", "flows.cli", "run", str(config)], cwd=ROOT, env=env,
                           capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     return done.stdout

@@ -25,7 +25,7 @@ def collabot_run(tmp_path: Path, *overrides: str) -> str:
         "COLLABOT_ARTIFACTS": str(state / "artifacts"),
     }
     env.pop("PREFECT_API_URL", None)
-    command = [sys.executable, "-m", "collabot.cli", "run", "configs/experiments/smoke.yaml",
+    command = [sys.executable, "-m", "flows.cli", "run", "configs/experiments/smoke.yaml",
                "--set", "tasks.0.episodes=1", "--set", f"report_dir={tmp_path / 'report'}", *overrides]
     done = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]

@@ -41,7 +41,7 @@ def _run(tmp_path: Path, config: Path, state: str) -> subprocess.CompletedProces
            "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(folder / "results"),
            "COLLABOT_ARTIFACTS": str(folder / "artifacts")}
     env.pop("PREFECT_API_URL", None)
-    done = subprocess.run([sys.executable, "-m", "collabot.cli", "run", str(config)], cwd=ROOT, env=env,
+    done = subprocess.run([sys.executable, "-m", "flows.cli", "run", str(config)], cwd=ROOT, env=env,
                           capture_output=True, text=True, timeout=900)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     return done

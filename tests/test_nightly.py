@@ -88,7 +88,7 @@ def _run(tmp_path: Path, config: Path) -> subprocess.CompletedProcess:
     env = {**os.environ, "COLLABOT_STATE": str(state), "PREFECT_HOME": str(state / "prefect"),
            "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(state / "results"), "COLLABOT_ARTIFACTS": str(state / "artifacts")}
     env.pop("PREFECT_API_URL", None)
-    return subprocess.run([sys.executable, "-m", "collabot.cli", "run", str(config)], cwd=ROOT, env=env,
+    return subprocess.run([sys.executable, "-m", "flows.cli", "run", str(config)], cwd=ROOT, env=env,
                           capture_output=True, text=True, timeout=900)
 
 

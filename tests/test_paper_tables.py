@@ -204,14 +204,14 @@ def test_a_tiny_paper_run_writes_every_table_then_recomputes_nothing(tmp_path):
     config, state, report = _tiny_paper(tmp_path), tmp_path / "state", tmp_path / "report"
 
     def run() -> str:
-        done = subprocess.run([sys.executable, "-m", "collabot.cli", "run", str(config)], cwd=ROOT, env=_env(state),
+        done = subprocess.run([sys.executable, "-m", "flows.cli", "run", str(config)], cwd=ROOT, env=_env(state),
                               capture_output=True, text=True, timeout=1200)
         assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
         return done.stdout
 
     # the first run, watched: the index is rewritten after each section, so a long run shows what is done
     with open(tmp_path / "console.txt", "w") as console:
-        running = subprocess.Popen([sys.executable, "-m", "collabot.cli", "run", str(config)], cwd=ROOT,
+        running = subprocess.Popen([sys.executable, "-m", "flows.cli", "run", str(config)], cwd=ROOT,
                                    env=_env(state), stdout=console, stderr=subprocess.STDOUT)
         seen = set()
         while running.poll() is None:

@@ -32,7 +32,7 @@ def test_training_flow_writes_the_eval_table_and_caches(tmp_path):
     env.pop("PREFECT_API_URL", None)
 
     def run() -> str:
-        done = subprocess.run([sys.executable, "-m", "collabot.cli", "run", str(config)], cwd=ROOT, env=env,
+        done = subprocess.run([sys.executable, "-m", "flows.cli", "run", str(config)], cwd=ROOT, env=env,
                               capture_output=True, text=True, timeout=900)
         assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
         return done.stdout

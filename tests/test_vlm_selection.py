@@ -58,7 +58,7 @@ def test_a_vlm_without_an_image_is_a_vlm_error(scene, candidates):
 
 
 def test_a_missing_key_stops_the_run_with_one_line_before_anything_runs(monkeypatch, capsys):
-    from collabot.cli import main
+    from flows.cli import main
 
     monkeypatch.delenv("OPENAI_API_KEY", raising=False)
     code = main(["run", "configs/experiments/table1.yaml", "--set", "providers=[configs/vlm/gpt41.yaml]"])
