@@ -14,15 +14,16 @@ from pathlib import Path
 
 import numpy as np
 
-from collabot import episode
 from collabot.config import StageOptions, TaskConfig, load_task
 from collabot.errors import StageFailure
 from collabot.perception import sample_object_cloud
+from collabot.pipeline import steps
 from collabot.planning.carry import plan_object_path
 from collabot.planning.context import PlanningContext
-from collabot.planning.grasp_ik import GraspConfiguration, solve_grasp_configurations
+from collabot.planning.grasp_ik import GraspConfiguration, GraspIKRequest, solve_grasp_configurations
 from collabot.planning.neo import ClosedChainQP, NeoOptions, timed_object_poses, track_object_path
 from collabot.scene import sample_scene
+from collabot.sim.env import make_env
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -33,14 +34,12 @@ def grasped_scene(task: TaskConfig, seed: int) -> tuple[PlanningContext, list[Gr
     scene = sample_scene(task, seed)
     cloud = sample_object_cloud(scene.object, scene.T_w_init, 6000, 0.002, np.random.default_rng(0))
     com = scene.object.center_of_mass
-    candidates = episode.propose_candidates(scene, cloud, stages.grasping, task.num_candidates)
-    selection = episode.choose_grasps(scene, com, candidates, stages.selection)
-    grasps = episode.refine(scene, cloud, com, candidates, selection, stages.grasping)
-    ctx = PlanningContext.from_env(episode.make_env(scene, task.robot, stages.sim))
-    configs = solve_grasp_configurations(ctx, grasps, selection.labels, scene.T_w_init, task.robot.base_standoff_m,
-                                         stages.planning.pregrasp_offset_m, stages.planning.ik_restarts,
-                                         payload_n=scene.object.mass * 9.81 / scene.num_robots,
-                                         max_torque_fraction=task.robot.max_torque_fraction)
+    candidates = steps.propose_candidates(scene, cloud, stages.grasping, task.num_candidates)
+    selection = steps.choose_grasps(scene, com, candidates, stages.selection)
+    grasps = steps.refine(scene, cloud, com, candidates, selection.labels, stages.grasping)
+    ctx = PlanningContext.from_env(make_env(scene, task.robot, stages.sim))
+    configs = solve_grasp_configurations(ctx, GraspIKRequest.for_scene(scene, grasps, selection.labels, task.robot,
+                                                                    stages.planning))
     path = plan_object_path(scene.T_w_init, scene.T_w_end, scene.lift_m, 0.05)
     waypoints = np.concatenate([scene.T_w_init[None], path.lift, path.move, path.lower])
     return ctx, sorted(configs, key=lambda c: c.robot), waypoints

@@ -12,7 +12,7 @@ import statistics
 from pathlib import Path
 
 from collabot.config import load_experiment, load_task
-from collabot.episode import perceive
+from collabot.pipeline.steps import perceive
 from collabot.scene import episode_seed, sample_scene
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -16,15 +16,16 @@ from pathlib import Path
 
 import numpy as np
 
-from collabot import episode
 from collabot.config import PerceptionOptions, PlanningOptions, StageOptions, load_task
 from collabot.errors import StageFailure
+from collabot.pipeline import steps
 from collabot.planning.carry import plan_object_path
 from collabot.planning.context import PlanningContext
-from collabot.planning.grasp_ik import solve_grasp_configurations
+from collabot.planning.grasp_ik import GraspIKRequest, solve_grasp_configurations
 from collabot.planning.neo import track_object_path
 from collabot.planning.object_path import move_length
 from collabot.scene import sample_scene
+from collabot.sim.env import make_env
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = (("TABLE-2", "table2.yaml", None), ("TABLE-2 + box", "table2_obstacle.yaml", None),
@@ -56,21 +57,20 @@ def main() -> None:
 
 def _run(label: str, task, seed: int, stages: StageOptions) -> tuple[float, float, float] | None:
     scene = sample_scene(task, seed)
-    perception = episode.perceive(scene, task.robot, stages.perception, stages.sim)
-    candidates = episode.propose_candidates(scene, perception.cloud, stages.grasping, task.num_candidates)
+    perception = steps.perceive(scene, task.robot, stages.perception, stages.sim)
+    candidates = steps.propose_candidates(scene, perception.cloud, stages.grasping, task.num_candidates)
     prefix = f"{label:<15}{task.num_robots:>3}{seed:>6}"
     try:
-        selection = episode.choose_grasps(scene, perception.center_of_mass_o, candidates, stages.selection)
-        grasps = episode.refine(scene, perception.cloud, perception.center_of_mass_o, candidates, selection,
+        selection = steps.choose_grasps(scene, perception.center_of_mass_o, candidates, stages.selection)
+        grasps = steps.refine(scene, perception.cloud, perception.center_of_mass_o, candidates, selection.labels,
                                 stages.grasping)
-        ctx = PlanningContext.from_env(episode.make_env(scene, task.robot, stages.sim))
+        ctx = PlanningContext.from_env(make_env(scene, task.robot, stages.sim))
         started = time.perf_counter()
-        configs = solve_grasp_configurations(ctx, grasps, selection.labels, scene.T_w_init, task.robot.base_standoff_m,
-                                             stages.planning.pregrasp_offset_m, stages.planning.ik_restarts,
-                                             payload_n=scene.object.mass * 9.81 / scene.num_robots,
-                                             max_torque_fraction=task.robot.max_torque_fraction)
+        configs = solve_grasp_configurations(ctx, GraspIKRequest.for_scene(scene, grasps, selection.labels, task.robot,
+                                                                    stages.planning))
         ik_s = time.perf_counter() - started
-        motion = episode.plan(scene, grasps, selection, task.robot, stages.planning, stages.sim)
+        motion = steps.plan(scene, [steps.GraspSet(selection.labels, tuple(grasps))],
+                        task.robot, stages.planning, stages.sim)
     except StageFailure as failure:
         print(f"{prefix}  {failure.category}: {failure.reason[:70]}")
         return None

@@ -22,7 +22,6 @@ from pathlib import Path
 import numpy as np
 
 from collabot.config import PerceptionOptions, StageOptions, load_task
-from collabot.episode import make_env
 from collabot.errors import StageFailure
 from collabot.perception import sample_object_cloud
 from collabot.perception.capture import capture_robot_views
@@ -36,6 +35,7 @@ from collabot.perception.pose_estimation import (
 )
 from collabot.perception.segment import oracle_segmenter
 from collabot.scene import sample_scene
+from collabot.sim.env import make_env
 
 ROOT = Path(__file__).resolve().parents[1]
 STEPS = ("extract", "match", "pnp", "verify_refine")

@@ -15,9 +15,9 @@ import mujoco
 import numpy as np
 
 from collabot.config import Placement, Range, StageOptions, load_task
-from collabot.episode import make_env
 from collabot.planning.context import PlanningContext
 from collabot.scene import sample_scene
+from collabot.sim.env import make_env
 from collabot.sim.tracking import JointTracker
 
 ROOT = Path(__file__).resolve().parents[1]

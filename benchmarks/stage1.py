@@ -18,13 +18,13 @@ from pathlib import Path
 import numpy as np
 
 from collabot.config import StageOptions, load_task
-from collabot.episode import make_env
 from collabot.errors import StageFailure
 from collabot.planning.approach import OTHER_ROBOT_RADIUS, object_footprint, plan_base_route
 from collabot.planning.base_route import FloorObstacles
 from collabot.planning.context import PlanningContext
 from collabot.planning.stage1 import Stage1Options, plan_arm_path_ompl, plan_base_path_ompl
 from collabot.scene import sample_scene
+from collabot.sim.env import make_env
 
 ROOT = Path(__file__).resolve().parents[1]
 ARM_GOAL = np.array([1.67, 0.6, 0.05, -0.46, 0.82, 0.3])

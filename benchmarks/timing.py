@@ -15,7 +15,7 @@ import numpy as np
 
 from collabot.benchmarking import wall_times
 from collabot.planning.timing import JointLimits, ruckig_segment, time_shared_path
-from collabot.planning.trajectory import SAMPLE_RATE_HZ
+from collabot.robots.trajectory import SAMPLE_RATE_HZ
 
 JOINTS, WAYPOINTS = 9, 50
 

@@ -121,9 +121,9 @@ def rollout(repeats: int) -> Figure:
     ``mj_step``, payload feed-forward every 10 steps), no cameras; median over repeats."""
     import mujoco
 
-    from collabot.episode import make_env
     from collabot.planning.context import PlanningContext
     from collabot.scene import sample_scene
+    from collabot.sim.env import make_env
     from collabot.sim.tracking import JointTracker
 
     scene = sample_scene(_TASK, _SCENE_SEED)

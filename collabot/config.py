@@ -11,46 +11,21 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Literal
 
-import numpy as np
-import yaml
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, Tag, ValidationError, model_validator
+from pydantic import Discriminator, Field, Tag, model_validator
 
+from collabot.baselines.diffusion_policy.configuration import DiffusionPolicyConfig, PolicySection
 from collabot.errors import ConfigError
-
-PositiveFloat = Annotated[float, Field(gt=0)]
-NonNegativeFloat = Annotated[float, Field(ge=0)]
-
-
-class StrictModel(BaseModel):
-    """Base of all config models: unknown keys are errors, instances are immutable."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class Range(StrictModel):
-    """A closed interval ``[low, high]`` sampled uniformly; a single number ``v`` means ``[v, v]``."""
-
-    low: float
-    high: float
-
-    @model_validator(mode="before")
-    @classmethod
-    def _from_number(cls, value: object) -> object:
-        if isinstance(value, int | float) and not isinstance(value, bool):
-            return {"low": value, "high": value}
-        if isinstance(value, list | tuple) and len(value) == 2:
-            return {"low": value[0], "high": value[1]}
-        return value
-
-    @model_validator(mode="after")
-    def _ordered(self) -> Range:
-        if self.high < self.low:
-            raise ValueError(f"high ({self.high}) is below low ({self.low})")
-        return self
-
-    def draw(self, rng: np.random.Generator) -> float:
-        """A uniform draw; a fixed value draws nothing, so making a value fixed leaves later draws as they were."""
-        return self.low if self.low == self.high else float(rng.uniform(self.low, self.high))
+from collabot.lognet_config import LoGNetConfig, ModelSection
+from collabot.options import (
+    NonNegativeFloat,
+    PositiveFloat,
+    Range,
+    StrictModel,
+    apply_override,
+    parse_override,
+    read_yaml,
+    validate,
+)
 
 
 class TableFamily(StrictModel):
@@ -529,15 +504,6 @@ class DatasetConfig(StrictModel):
         return Path(self.output_dir or f"datasets/{self.name}")
 
 
-class LoGNetOptions(StrictModel):
-    """Network widths (``collabot.grasping.lognet_model.LoGNetConfig``)."""
-
-    point_dims: tuple[int, ...] = (64, 64, 64, 128, 1024)
-    head_dims: tuple[int, ...] = (256, 128)
-    point_norm: Literal["batch", "layer", "none"] = "batch"
-    head_norm: Literal["batch", "layer", "none"] = "layer"
-
-
 class TrainingConfig(StrictModel):
     """Root config of a LoGNet training run (``kind: training``).
 
@@ -558,7 +524,7 @@ class TrainingConfig(StrictModel):
     loss_weights: tuple[PositiveFloat, PositiveFloat, PositiveFloat] = (1.0, 1.0, 1.0)  # λ1 (v), λ2 (t), λ3 (α)
     device: Literal["auto", "cpu", "cuda"] = "auto"
     threads: Annotated[int, Field(ge=1)] | None = None  # torch CPU threads (default: torch's choice)
-    model: LoGNetOptions = LoGNetOptions()
+    model: ModelSection = LoGNetConfig()
     whole_view_baseline: bool = True
     output_dir: str = Field(default="", description="defaults to .state/models/<name>")
     report_dir: str = Field(default="", description="defaults to reports/lognet")
@@ -625,21 +591,6 @@ class DemonstrationOptions(StrictModel):
     control_hz: PositiveFloat = 10.0
 
 
-class DiffusionPolicyOptions(StrictModel):
-    """The Diffusion Policy's horizons, widths and sampler (its input and output widths follow from the task)."""
-
-    obs_horizon: Annotated[int, Field(ge=1)] = 2
-    pred_horizon: Annotated[int, Field(ge=1)] = 16
-    action_horizon: Annotated[int, Field(ge=1)] = 8
-    down_dims: list[Annotated[int, Field(ge=1)]] = [64, 128, 256]
-    kernel_size: Annotated[int, Field(ge=1)] = 5
-    num_groups: Annotated[int, Field(ge=1)] = 8
-    diffusion_step_embed_dim: Annotated[int, Field(ge=2)] = 128
-    num_train_timesteps: Annotated[int, Field(ge=2)] = 100
-    num_inference_steps: Annotated[int, Field(ge=1)] = 100
-    sampler: Literal["ddpm", "ddim"] = "ddpm"
-
-
 class DiffusionTrainingOptions(StrictModel):
     """Optimiser settings of one policy's training (``collabot.baselines.diffusion_policy.train``)."""
 
@@ -676,7 +627,7 @@ class DiffusionBaselineConfig(StrictModel):
     name: str
     experiment: ExperimentConfig
     demonstrations: DemonstrationOptions = DemonstrationOptions()
-    policy: DiffusionPolicyOptions = DiffusionPolicyOptions()
+    policy: PolicySection = DiffusionPolicyConfig()
     training: DiffusionTrainingOptions = DiffusionTrainingOptions()
     evaluation: PolicyEvaluationOptions = PolicyEvaluationOptions()
     runner: RunnerOptions = RunnerOptions()
@@ -726,69 +677,6 @@ class PaperConfig(StrictModel):
     @property
     def report_path(self) -> Path:
         return Path(self.report_dir or f"reports/{self.name}")
-
-
-def read_yaml(path: Path) -> dict:
-    """Read a YAML mapping, naming the file in every error."""
-    if not path.is_file():
-        raise ConfigError("file not found", file=str(path))
-    try:
-        data = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as error:
-        raise ConfigError(f"invalid YAML ({error.__class__.__name__})", file=str(path)) from None
-    if not isinstance(data, dict):
-        raise ConfigError("top level must be a mapping", file=str(path))
-    return data
-
-
-def parse_override(text: str) -> tuple[list[str], object]:
-    """Split ``path.to.key=value`` into its key path and a YAML-parsed value."""
-    key, sep, raw = text.partition("=")
-    if not sep or not key:
-        raise ConfigError(f"override {text!r} is not of the form path.to.key=value", field=key or None)
-    return key.split("."), yaml.safe_load(raw)
-
-
-def apply_override(data: dict, keys: list[str], value: object) -> None:
-    """Set ``data[k0][k1]...`` to ``value``; list items are addressed by index (``tasks.0.episodes``)."""
-    node: object = data
-    for depth, key in enumerate(keys[:-1]):
-        node = _child(node, key, keys[: depth + 1])
-    last = keys[-1]
-    if isinstance(node, list):
-        node[_index(node, last, keys)] = value
-    elif isinstance(node, dict):
-        node[last] = value
-    else:
-        raise ConfigError("cannot set a key below a scalar", field=".".join(keys))
-
-
-def _child(node: object, key: str, path: list[str]) -> object:
-    if isinstance(node, list):
-        return node[_index(node, key, path)]
-    if isinstance(node, dict):
-        return node.setdefault(key, {})
-    raise ConfigError("cannot set a key below a scalar", field=".".join(path))
-
-
-def _index(node: list, key: str, path: list[str]) -> int:
-    if not key.isdigit() or int(key) >= len(node):
-        raise ConfigError(f"list index {key!r} out of range (0..{len(node) - 1})", field=".".join(path))
-    return int(key)
-
-
-def _field_path(location: tuple) -> str:
-    return ".".join(str(part) for part in location)
-
-
-def validate(model: type[StrictModel], data: dict, file: str) -> StrictModel:
-    """Validate ``data`` against ``model``, raising a one-line ConfigError for the first problem."""
-    try:
-        return model.model_validate(data)
-    except ValidationError as error:
-        first = error.errors()[0]
-        message = "unknown key" if first["type"] == "extra_forbidden" else first["msg"]
-        raise ConfigError(message, file=file, field=_field_path(first["loc"]) or None) from None
 
 
 def load_task(path: Path) -> TaskConfig:

@@ -1,4 +1,5 @@
-"""The ``collabot`` command: ``run`` an experiment under Prefect, one ``episode``, or ``doctor``.
+"""The ``collabot`` command: ``run`` an experiment under Prefect, one ``episode``, the ``dag``, ``compare``
+two report folders, or ``doctor``.
 
 Config problems print one line naming the file and field and exit with code 2, before anything
 is computed or written.
@@ -29,7 +30,6 @@ def _prepare_prefect() -> None:
     os.environ.setdefault("PREFECT_SERVER_EPHEMERAL_STARTUP_TIMEOUT_SECONDS", "120")
     os.environ.setdefault("PREFECT_SERVER_ANALYTICS_ENABLED", "false")
     os.environ.setdefault("DO_NOT_TRACK", "1")  # the client's telemetry too (and its first-run notice)
-    os.environ.setdefault("COLLABOT_ARTIFACTS", str(state / "artifacts"))
 
 
 def cmd_run(args: argparse.Namespace) -> int:
@@ -168,8 +168,9 @@ def _print_training(config, outcome) -> int:
 
 def cmd_episode(args: argparse.Namespace) -> int:
     from collabot.config import StageOptions, load_experiment, load_task
-    from collabot.episode import run_episode
+    from collabot.pipeline import run_episode
     from collabot.scene import experiment_seeds
+    from flows.runners import artifact_store
 
     if args.experiment:  # episode k of a task of an experiment: its stages, seed and object instance
         config = load_experiment(Path(args.experiment), args.set)
@@ -182,6 +183,7 @@ def cmd_episode(args: argparse.Namespace) -> int:
         seed, object_seed = experiment_seeds(config.seed, index, args.episode, entry.instances)
     else:
         task, stages, seed, object_seed = load_task(Path(args.task)), StageOptions(), args.seed, None
+    store = artifact_store(config.runner if args.experiment else None)
     video = Path(args.video) if args.video else None
     if video is not None and video.suffix.lower() not in (".mp4", ".gif"):
         raise CollabotError(f"{video}: video must end in .mp4 or .gif")
@@ -189,12 +191,33 @@ def cmd_episode(args: argparse.Namespace) -> int:
 
     console = Console(stderr=True)
     with console.status("starting") as status:
-        result = run_episode(task, stages, seed, episode=args.episode, video=video, object_seed=object_seed,
+        result = run_episode(task, stages, seed, store, episode=args.episode, video=video, object_seed=object_seed,
                              progress=lambda stage: status.update(f"{task.name} seed {seed}: {stage}"))
     from collabot.report.episode_summary import episode_json, episode_summary
 
     print(episode_json(result) if args.json else episode_summary(result, video))
     return 0 if result.success else 1
+
+
+def cmd_dag(args: argparse.Namespace) -> int:
+    from collabot.pipeline.dag import mermaid
+
+    print(mermaid())
+    return 0
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from collabot.report.compare import compare_reports
+
+    for folder in (args.first, args.second):
+        if not Path(folder).is_dir():
+            raise CollabotError(f"{folder}: not a report folder")
+    problems, compared = compare_reports(Path(args.first), Path(args.second))
+    for line in problems:
+        print(line)
+    print(f"{compared} tables compared (timings aside): " + (f"{len(problems)} differences" if problems
+                                                              else "identical"))
+    return 1 if problems else 0
 
 
 def cmd_doctor(args: argparse.Namespace) -> int:
@@ -224,6 +247,12 @@ def build_parser() -> argparse.ArgumentParser:
     episode.add_argument("--video", help="write an .mp4 or .gif of the rollout")
     episode.add_argument("--json", action="store_true", help="print the episode's full row as JSON")
     episode.set_defaults(handler=cmd_episode)
+    dag = commands.add_parser("dag", help="print the episode pipeline's stages and their inputs (Mermaid text)")
+    dag.set_defaults(handler=cmd_dag)
+    compare = commands.add_parser("compare", help="compare two report folders' tables, timings aside")
+    compare.add_argument("first")
+    compare.add_argument("second")
+    compare.set_defaults(handler=cmd_compare)
     doctor = commands.add_parser("doctor", help="rendering backend, package versions, configured providers")
     doctor.set_defaults(handler=cmd_doctor)
     return parser

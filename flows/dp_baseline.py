@@ -28,12 +28,14 @@ from prefect.cache_policies import NO_CACHE
 from collabot.baselines.demonstrations import DemoAttempt, demonstration_bytes, read_demonstrations
 from collabot.baselines.task_policy import PolicyEpisode
 from collabot.config import DiffusionBaselineConfig
+from collabot.pipeline import episode_parameters, walk
 from collabot.provenance import write_provenance
 from collabot.report.dp_baseline import write_dp_report
 from collabot.scene import Scene, experiment_seeds
-from flows.experiment import plan_episode, use_store
+from collabot.store import ArtifactStore, load
+from flows.experiment import cached_stages
 from flows.progress import Tracker, all_cached, results_in_order
-from flows.runners import run_flow
+from flows.runners import artifact_store, run_flow
 from flows.states import StateCounter
 from tasks.diffusion_baseline import (
     TrainedPolicy,
@@ -43,8 +45,6 @@ from tasks.diffusion_baseline import (
     record_demonstration,
     train_diffusion_policy,
 )
-from tasks.episode import build_scene
-from tasks.store import load, store_root, write_blob
 
 
 @dataclass(frozen=True)
@@ -67,36 +67,38 @@ def demonstration_seed(seed: int, task_index: int, attempt: int) -> int:
     return int(np.random.SeedSequence([seed, task_index, attempt, 1]).generate_state(1)[0])
 
 
+PLANNED = ("scene", "perception", "candidates", "numbered", "selection", "refine", "motion")
+"""The pipeline's stages an expert attempt runs before its plan is recorded (no rollout of its own)."""
+
+
 def _attempt(config: DiffusionBaselineConfig, task_index: int, attempt: int,
-             store: str) -> tuple[str, Counter, str]:
+             store: ArtifactStore) -> tuple[str, Counter, str]:
     """Plan (cached experiment stages) and record one expert attempt: its artifact, the stages' states
     and the scene's artifact."""
-    use_store(store)
     experiment, call = config.experiment, StateCounter()
     entry = experiment.tasks[task_index]
-    paths = plan_episode(entry.task, experiment.stages, demonstration_seed(experiment.seed, task_index, attempt),
-                         None, call)
-    path = call(record_demonstration, entry.task, experiment.stages, paths["scene"], paths["motion"],
+    seed = demonstration_seed(experiment.seed, task_index, attempt)
+    paths = walk(PLANNED, episode_parameters(entry.task, experiment.stages, seed, None), cached_stages(store, call))
+    path = call(record_demonstration, store, entry.task, experiment.stages, paths["scene"], paths["motion"],
                 config.demonstrations.control_hz)
     return path, call.states, paths["scene"]
 
 
 def _evaluate(config: DiffusionBaselineConfig, task_index: int, episode: int, policy_path: str, duration_s: float,
-              store: str) -> tuple[str, Counter]:
-    use_store(store)
+              store: ArtifactStore) -> tuple[str, Counter]:
     experiment, call = config.experiment, StateCounter()
     entry = experiment.tasks[task_index]
     seed, object_seed = experiment_seeds(experiment.seed, task_index, episode, entry.instances)
-    scene_path = call(build_scene, entry.task, seed, object_seed)
-    path = call(evaluate_episode, policy_path, scene_path, entry.task, experiment.stages, episode, duration_s,
+    scene = walk(["scene"], episode_parameters(entry.task, experiment.stages, seed, object_seed, episode),
+                 cached_stages(store, call))["scene"]
+    path = call(evaluate_episode, store, policy_path, scene, entry.task, experiment.stages, episode, duration_s,
                 config.demonstrations.control_hz)
     return path, call.states
 
 
-def _train(config: DiffusionBaselineConfig, demonstrations_path: str, store: str) -> tuple[str, Counter]:
-    use_store(store)
+def _train(config: DiffusionBaselineConfig, demonstrations_path: str, store: ArtifactStore) -> tuple[str, Counter]:
     call = StateCounter()
-    return call(train_diffusion_policy, demonstrations_path, config.policy, config.training), call.states
+    return call(train_diffusion_policy, store, demonstrations_path, config.policy, config.training), call.states
 
 
 # Not cached themselves (their stages are), so a rerun asks every stage again.
@@ -124,7 +126,7 @@ def _run_all(step: Task, parallel: bool, calls: list[tuple], finished: Callable[
 def dp_baseline_flow(config: DiffusionBaselineConfig) -> BaselineOutcome:
     """Demonstrations, one policy per task, closed-loop evaluation, report."""
     logger = get_run_logger()
-    store, states = str(store_root()), Counter()
+    store, states = artifact_store(config.runner), Counter()
     parallel = config.runner.kind != "sequential"
     batch = (config.runner.workers or 2) if parallel else 1
     options = config.demonstrations
@@ -153,7 +155,7 @@ def dp_baseline_flow(config: DiffusionBaselineConfig) -> BaselineOutcome:
         demos = [replace(demo, placement=load(scene_path, Scene).value.base_poses)
                  for file, scene_path in kept for demo in read_demonstrations(file)]
         longest[name] = max(demo.steps for demo in demos) / options.control_hz
-        demo_files[name] = write_blob("demonstrations", demonstration_bytes(demos, options.control_hz), ".h5")
+        demo_files[name] = store.write_blob("demonstrations", demonstration_bytes(demos, options.control_hz), ".h5")
     names = list(demo_files)
     tracker = Tracker(f"{config.name} policies", len(names), "trainings")
     outputs = _run_all(train_task, parallel, [(config, demo_files[name], store) for name in names],

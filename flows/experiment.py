@@ -9,37 +9,26 @@ either way, so the report does not depend on the runner.
 
 from __future__ import annotations
 
-import os
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from prefect import flow, get_run_logger, task
 from prefect.cache_policies import NO_CACHE
 
-from collabot.artifacts import file_digest
-from collabot.config import ExperimentConfig, StageOptions, TaskConfig
+from collabot.config import ExperimentConfig
+from collabot.pipeline import EPISODE, Stage, episode_parameters, walk
 from collabot.provenance import write_provenance
 from collabot.report import write_episode_report
 from collabot.result import EpisodeResult
 from collabot.scene import experiment_seeds
+from collabot.store import ArtifactStore
 from collabot.vlm.providers import load_provider_config, provider_from_config
 from flows.progress import Tracker, all_cached, results_in_order
-from flows.runners import run_flow
+from flows.runners import artifact_store, run_flow
 from flows.states import StateCounter
-from tasks.episode import (
-    build_scene,
-    generate_grasp_candidates,
-    load_result,
-    perceive_object,
-    plan_motion,
-    record_visuals,
-    refine_grasps,
-    rollout_episode,
-    select_grasps,
-    summarize_episode,
-)
-from tasks.store import store_root
+from tasks.episode import STAGE_TASKS, load_result
 
 
 @dataclass(frozen=True)
@@ -55,43 +44,27 @@ class ExperimentOutcome:
         return self.task_states.get("Completed", 0)
 
 
-def plan_episode(task_config: TaskConfig, stages: StageOptions, seed: int, object_seed: int | None,
-                 call: StateCounter) -> dict[str, str]:
-    """The cached stage tasks of one episode from its scene to its planned motion: their artifacts by stage."""
-    paths = {"scene": call(build_scene, task_config, seed, object_seed)}
-    paths["perception"] = call(perceive_object, paths["scene"], task_config.robot, stages.perception, stages.sim)
-    checkpoint = file_digest(Path(stages.grasping.checkpoint)) if stages.grasping.source == "lognet" else ""
-    paths["candidates"] = call(generate_grasp_candidates, paths["scene"], paths["perception"], stages.grasping,
-                               task_config.num_candidates, checkpoint)
-    provider = load_provider_config(Path(stages.selection.provider)) if stages.selection.provider else None
-    paths["selection"] = call(select_grasps, paths["scene"], paths["perception"], paths["candidates"],
-                              stages.selection, provider)
-    paths["refine"] = call(refine_grasps, paths["scene"], paths["perception"], paths["candidates"],
-                           paths["selection"], stages.grasping)
-    paths["motion"] = call(plan_motion, paths["scene"], paths["refine"], paths["selection"], task_config.robot,
-                           stages.planning, stages.sim, paths["perception"], paths["candidates"], stages.grasping)
-    return paths
+def cached_stages(store: ArtifactStore, call: StateCounter):
+    """The walker's ``execute`` that runs each stage as its cached task on ``store``, counting states."""
 
+    def execute(stage: Stage, inputs: dict[str, Any]) -> str:
+        return call(STAGE_TASKS[stage.name], store, inputs)
 
-def use_store(store: str) -> None:
-    """Point this process's stages at the flow's artifact store ``store``: a worker of a remote
-    cluster does not share the flow's environment, and its stages must read and write the same files."""
-    if store_root() != Path(store):
-        os.environ["COLLABOT_ARTIFACTS"] = store
+    return execute
 
 
 def _run_episode(config: ExperimentConfig, task_index: int, episode_index: int,
-                 store: str) -> tuple[str, Counter[str]]:
+                 store: ArtifactStore) -> tuple[str, Counter[str]]:
     """Every stage task of one episode (and its visuals): the result's artifact and the stages' states."""
-    use_store(store)
-    entry, stages, call = config.tasks[task_index], config.stages, StateCounter()
+    entry, call = config.tasks[task_index], StateCounter()
     seed, object_seed = experiment_seeds(config.seed, task_index, episode_index, entry.instances)
-    paths = plan_episode(entry.task, stages, seed, object_seed, call)
-    paths["rollout"] = call(rollout_episode, paths["scene"], paths["motion"], entry.task.robot, stages.sim)
-    result_path = call(summarize_episode, entry.task, stages, episode_index, paths)
+    parameters = episode_parameters(entry.task, config.stages, seed, object_seed, episode_index)
+    parameters["folder"] = str(config.report_path / "episodes")
+    execute = cached_stages(store, call)
+    paths = walk(EPISODE, parameters, execute)
     if episode_index < config.videos:
-        call(record_visuals, entry.task, stages, paths, result_path, str(config.report_path / "episodes"))
-    return result_path, call.states
+        walk(["visuals"], parameters, execute, paths)
+    return paths["result"], call.states
 
 
 # Not cached itself (its stages are) and not persisted: a rerun asks every stage again.
@@ -105,7 +78,7 @@ def experiment_flow(config: ExperimentConfig) -> ExperimentOutcome:
     logger = get_run_logger()
     if config.stages.selection.provider:  # a missing key or SDK stops the run before anything is computed
         provider_from_config(load_provider_config(Path(config.stages.selection.provider)))
-    store = str(store_root())
+    store = artifact_store(config.runner)
     keys = [(t, e) for t, entry in enumerate(config.tasks) for e in range(entry.episodes)]
     trackers = [Tracker(f"{config.name} {entry.task.name}", entry.episodes, "episodes") for entry in config.tasks]
     results, states = [], Counter()

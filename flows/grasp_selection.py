@@ -14,19 +14,22 @@ from pathlib import Path
 
 from prefect import flow, get_run_logger
 
-from collabot.artifacts import atomic_path, file_digest
+from collabot.artifacts import atomic_path
 from collabot.config import GraspSelectionConfig, SceneEntry, StageOptions
 from collabot.errors import ConfigError
+from collabot.grasping.numbered_image import NumberedCandidates
 from collabot.grasping.scoring import ScoredSelection
+from collabot.pipeline import episode_parameters, walk
 from collabot.provenance import write_provenance
 from collabot.report.grasp_selection import SceneSelections, optimal_violations, write_table1
 from collabot.scene import Scene
+from collabot.store import ArtifactStore, load
 from collabot.vlm.providers import ProviderConfig, load_provider_config, provider_from_config
+from flows.experiment import cached_stages
 from flows.progress import Tracker, all_cached
+from flows.runners import artifact_store
 from flows.states import StateCounter
-from tasks.episode import build_scene, generate_grasp_candidates, numbered_image_path, perceive_object
 from tasks.grasp_selection import ask_vlm, score_selector
-from tasks.store import load
 
 
 @dataclass(frozen=True)
@@ -54,36 +57,37 @@ def load_providers(names: list[str]) -> list[ProviderConfig]:
     return providers
 
 
-def scene_candidates(call: StateCounter, entry: SceneEntry, stages: StageOptions) -> tuple[str, str, str]:
-    """The cached scene, perception and candidate artifacts of one scene entry."""
-    scene_path = call(build_scene, entry.task, entry.seed)
-    perception = call(perceive_object, scene_path, entry.task.robot, stages.perception, stages.sim)
-    checkpoint = file_digest(Path(stages.grasping.checkpoint)) if stages.grasping.source == "lognet" else ""
-    candidates = call(generate_grasp_candidates, scene_path, perception, stages.grasping, entry.task.num_candidates,
-                      checkpoint)
-    return scene_path, perception, candidates
+SCENE_STAGES = ("scene", "perception", "candidates", "numbered")
+"""The pipeline's stages a selection table needs: a scene's numbered candidates, nothing planned."""
 
 
-def copy_numbered_image(candidates: str, target: Path) -> None:
+def scene_candidates(store: ArtifactStore, call: StateCounter, entry: SceneEntry,
+                     stages: StageOptions) -> dict[str, str]:
+    """The cached scene, perception, candidate and numbered-image artifacts of one scene entry."""
+    parameters = episode_parameters(entry.task, stages, entry.seed, None)
+    return walk(SCENE_STAGES, parameters, cached_stages(store, call))
+
+
+def copy_numbered_image(numbered: str, target: Path) -> None:
     """Put the numbered candidate image (if the run had cameras) beside the report."""
-    numbered = numbered_image_path(candidates)
-    if numbered.is_file():
+    image = load(numbered, NumberedCandidates | None).value
+    if image is not None:
         with atomic_path(target) as path:
-            shutil.copyfile(numbered, path)
+            shutil.copyfile(image.png_file, path)
 
 
-def _scene_selections(call: StateCounter, entry: SceneEntry, config: GraspSelectionConfig,
+def _scene_selections(store: ArtifactStore, call: StateCounter, entry: SceneEntry, config: GraspSelectionConfig,
                       providers: list[ProviderConfig], images: Path) -> SceneSelections:
-    stages = config.stages
-    scene_path, perception, candidates = scene_candidates(call, entry, stages)
-    scored = [call(score_selector, scene_path, perception, candidates, name, stages.selection.friction)
+    stages, friction = config.stages, config.stages.selection.friction
+    paths = scene_candidates(store, call, entry, stages)
+    scored = [call(score_selector, store, paths["scene"], paths["perception"], paths["candidates"], name, friction)
               for name in config.selectors]
-    scored += [call(ask_vlm, scene_path, candidates, provider, config.prompt_variant, stages.selection.friction)
-               for provider in providers]
-    scene = load(scene_path, Scene).value
+    scored += [call(ask_vlm, store, paths["scene"], paths["candidates"], paths["numbered"], provider,
+                    config.prompt_variant, friction) for provider in providers]
+    scene = load(paths["scene"], Scene).value
     results = [load(path, ScoredSelection) for path in scored]
     failure = next((r.failure for r in results if r.failure is not None), None)
-    copy_numbered_image(candidates, images / f"{slug(entry.label)}.png")
+    copy_numbered_image(paths["numbered"], images / f"{slug(entry.label)}.png")
     return SceneSelections(
         entry.label, scene.num_robots, entry.task.num_candidates, scene.object.id, scene.object.mass,
         tuple(r.value for r in results if r.failure is None),
@@ -102,11 +106,11 @@ def grasp_selection_flow(config: GraspSelectionConfig) -> GraspSelectionOutcome:
     if not config.scenes:
         raise ConfigError("at least one scene is needed", field="scenes")
     providers = load_providers(config.providers)
-    call, scenes = StateCounter(), []
+    call, scenes, store = StateCounter(), [], artifact_store()
     tracker = Tracker(f"{config.name} scenes", len(config.scenes), "scenes")
     for entry in config.scenes:
         before = call.states.copy()
-        scenes.append(_scene_selections(call, entry, config, providers, config.report_path / "images"))
+        scenes.append(_scene_selections(store, call, entry, config, providers, config.report_path / "images"))
         tracker.tick(all_cached(call.states - before), entry.label)
     for scene in scenes:
         for s in scene.selections:

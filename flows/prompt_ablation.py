@@ -12,15 +12,16 @@ from dataclasses import dataclass
 from prefect import flow, get_run_logger
 
 from collabot.config import PromptAblationConfig
-from collabot.grasping.ik_check import IKCheck
 from collabot.grasping.scoring import ScoredSelection
+from collabot.pipeline.ik_check import IKCheck
 from collabot.provenance import write_provenance
 from collabot.report.prompt_ablation import ViewOutcome, write_table2
+from collabot.store import load
 from flows.grasp_selection import copy_numbered_image, load_providers, scene_candidates, slug
 from flows.progress import Tracker, all_cached
+from flows.runners import artifact_store
 from flows.states import StateCounter
 from tasks.grasp_selection import ask_vlm, check_ik, score_selector
-from tasks.store import load
 
 
 @dataclass(frozen=True)
@@ -41,25 +42,26 @@ def prompt_ablation_flow(config: PromptAblationConfig) -> PromptAblationOutcome:
     """Every view × provider × variant (or view × selector), scored and IK-checked; writes ``table2.md``."""
     logger = get_run_logger()
     providers = load_providers(config.providers)
-    stages, call = config.stages, StateCounter()
+    stages, call, store = config.stages, StateCounter(), artifact_store()
     outcomes = []
     tracker = Tracker(f"{config.name} views", len(config.views), "views")
     for entry in config.views:
         before = call.states.copy()
-        scene, perception, candidates = scene_candidates(call, entry, stages)
-        copy_numbered_image(candidates, config.report_path / "images" / f"{slug(entry.label)}.png")
-        asked = [(p.model, v, call(ask_vlm, scene, candidates, p, v, stages.selection.friction))
-                 for p in providers for v in config.variants]
+        paths = scene_candidates(store, call, entry, stages)
+        scene, perception, candidates = paths["scene"], paths["perception"], paths["candidates"]
+        copy_numbered_image(paths["numbered"], config.report_path / "images" / f"{slug(entry.label)}.png")
+        asked = [(p.model, v, call(ask_vlm, store, scene, candidates, paths["numbered"], p, v,
+                                   stages.selection.friction)) for p in providers for v in config.variants]
         if not providers:
-            asked = [(name, name, call(score_selector, scene, perception, candidates, name,
+            asked = [(name, name, call(score_selector, store, scene, perception, candidates, name,
                                        stages.selection.friction)) for name in config.selectors]
         for answerer, variant, scored_path in asked:
             scored = load(scored_path, ScoredSelection)
             if scored.failure is not None:
                 logger.warning("%s: %s", entry.label, scored.failure.reason)
                 continue
-            ik = load(call(check_ik, scene, perception, candidates, scored_path, entry.task.robot, stages.grasping,
-                           stages.planning, stages.sim), IKCheck)
+            ik = load(call(check_ik, store, scene, perception, candidates, scored_path, entry.task.robot,
+                           stages.grasping, stages.planning, stages.sim), IKCheck)
             check = ik.value if ik.failure is None else IKCheck(False, ik.failure.reason, 0.0)
             outcomes.append(ViewOutcome(entry.label, answerer, variant, scored.value, check))
             logger.info("%s %s %s: f_max %.4g, IK %s", entry.label, answerer, variant, scored.value.f_max,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import importlib
 import os
+from pathlib import Path
 from typing import Any, TypeVar
 
 from prefect import Flow
@@ -16,6 +17,7 @@ from prefect.task_runners import ProcessPoolTaskRunner, TaskRunner, ThreadPoolTa
 
 from collabot.config import RunnerOptions
 from collabot.errors import ConfigError
+from collabot.store import ArtifactStore
 
 R = TypeVar("R")
 INSTALL = {"dask": "prefect-dask and dask[distributed] (dependencies of collabot: pip install -e .)",
@@ -42,28 +44,30 @@ def task_runner_for(options: RunnerOptions) -> TaskRunner:
     return _runner_class("ray", "prefect_ray", "RayTaskRunner")(address=options.address)
 
 
+def artifact_store(options: RunnerOptions | None = None) -> ArtifactStore:
+    """The artifact store of a run: ``<storage_path>/artifacts`` when the runner names shared storage,
+    else ``COLLABOT_ARTIFACTS`` or ``<COLLABOT_STATE>/artifacts`` (default ``.state/artifacts``).
+
+    Built once by the flow and passed to every task it runs, so workers in other processes (or on
+    other machines) write where the flow reads; the environment is read here, never set.
+    """
+    if options is not None and options.storage_path is not None:
+        return ArtifactStore(options.storage_path / "artifacts")
+    state = Path(os.environ.get("COLLABOT_STATE", ".state"))
+    return ArtifactStore(Path(os.environ.get("COLLABOT_ARTIFACTS", state / "artifacts")))
+
+
 def run_flow(flow: Flow[..., R], options: RunnerOptions, *args: Any) -> R:
     """Call ``flow`` on the task runner ``options`` asks for.
 
-    With ``result_storage`` the flow keeps Prefect's results (the cache records) in
-    ``<folder>/results``, which Prefect passes to every worker with the flow's context, and this
-    process's ``COLLABOT_ARTIFACTS`` points at ``<folder>/artifacts`` until the flow returns.
-    Workers in other processes read the artifact store from the tasks the flow submits (see
-    ``flows/experiment.py``): their environment is not this one.
+    With ``storage_path`` the flow keeps Prefect's results (the cache records) in
+    ``<folder>/results``, which Prefect passes to every worker with the flow's context; the flow's
+    artifact store is ``<folder>/artifacts`` (``artifact_store``).
     """
     settings: dict[str, Any] = {"task_runner": task_runner_for(options)}
-    if options.storage_path is None:
-        return flow.with_options(**settings)(*args)
-    settings["result_storage"] = options.storage_path / "results"  # a Path: a local-file-system storage
-    previous = os.environ.get("COLLABOT_ARTIFACTS")
-    os.environ["COLLABOT_ARTIFACTS"] = str(options.storage_path / "artifacts")
-    try:
-        return flow.with_options(**settings)(*args)
-    finally:
-        if previous is None:
-            os.environ.pop("COLLABOT_ARTIFACTS")
-        else:
-            os.environ["COLLABOT_ARTIFACTS"] = previous
+    if options.storage_path is not None:
+        settings["result_storage"] = options.storage_path / "results"  # a Path: a local-file-system storage
+    return flow.with_options(**settings)(*args)
 
 
 def _runner_class(kind: str, module: str, name: str) -> type[TaskRunner]:

@@ -9,10 +9,10 @@ import torch
 from prefect import task
 
 from collabot.baselines.demonstrations import DemoAttempt, read_demonstrations, record_expert
-from collabot.baselines.diffusion_policy import load_policy, policy_bytes
+from collabot.baselines.diffusion_policy import DiffusionPolicyConfig, load_policy, policy_bytes
 from collabot.baselines.task_policy import PolicyEpisode, TrainingSummary, evaluate_policy, train_on_demonstrations
-from collabot.config import DiffusionPolicyOptions, DiffusionTrainingOptions, StageOptions, TaskConfig
-from collabot.episode import PlannedMotion
+from collabot.config import DiffusionTrainingOptions, StageOptions, TaskConfig
+from collabot.pipeline.steps import PlannedMotion
 from collabot.scene import Scene
 from tasks.store import StageCache, load, pass_failure, run_stage, write_blob
 
@@ -50,7 +50,7 @@ class TrainedPolicy:
 
 
 @_stage_task("dp_policy", "train-diffusion-policy")
-def train_diffusion_policy(demonstrations_path: str, policy: DiffusionPolicyOptions,
+def train_diffusion_policy(demonstrations_path: str, policy: DiffusionPolicyConfig,
                            training: DiffusionTrainingOptions) -> str:
     """One task's policy trained on its demonstrations file."""
     if training.threads:

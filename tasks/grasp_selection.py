@@ -7,50 +7,53 @@ from pathlib import Path
 import numpy as np
 from prefect import task
 
-from collabot import episode
 from collabot.config import GraspOptions, PlanningOptions, RobotSpecConfig, SimOptions
 from collabot.grasping import Candidate
-from collabot.grasping.ik_check import IKCheck, check_grasp_ik
+from collabot.grasping.numbered_image import NumberedCandidates
 from collabot.grasping.scoring import ScoredSelection, score_labels, select_and_score
+from collabot.pipeline.ik_check import IKCheck, check_grasp_ik
+from collabot.pipeline.steps import Perception
+from collabot.pipeline.steps import ask_vlm as ask_provider
 from collabot.scene import Scene
+from collabot.store import ArtifactStore, load
 from collabot.vlm.providers import ProviderConfig
-from tasks.episode import numbered_image_path
-from tasks.store import StageCache, load, pass_failure, run_stage
+from tasks.store import StageCache
 
-VERSIONS = {"score": "1", "vlm": "1", "ik": "1"}
+VERSIONS = {"score": "1", "vlm": "2", "ik": "2"}
 
 
 @task(name="score-selector", cache_policy=StageCache(stage="score", version=VERSIONS["score"]), persist_result=True,
       task_run_name="score-{selector}")
-def score_selector(scene_path: str, perception_path: str, candidates_path: str, selector: str,
+def score_selector(store: ArtifactStore, scene_path: str, perception_path: str, candidates_path: str, selector: str,
                    friction: float) -> str:
     """A model-free selector's labels and their ω, MSV, f_max (true mass and centre of mass)."""
-    scene, perception = load(scene_path, Scene), load(perception_path, episode.Perception)
+    scene, perception = load(scene_path, Scene), load(perception_path, Perception)
     candidates = load(candidates_path, list[Candidate])
-    return pass_failure("score", scene, perception, candidates) or run_stage(
+    return store.pass_failure("score", scene, perception, candidates) or store.run(
         "score", lambda: select_and_score(scene.value, perception.value.center_of_mass_o, candidates.value,
                                           selector, friction))
 
 
 @task(name="ask-vlm", cache_policy=StageCache(stage="vlm", version=VERSIONS["vlm"]), persist_result=True,
       task_run_name="ask-{provider.model}-{variant}")
-def ask_vlm(scene_path: str, candidates_path: str, provider: ProviderConfig, variant: str, friction: float) -> str:
+def ask_vlm(store: ArtifactStore, scene_path: str, candidates_path: str, numbered_path: str, provider: ProviderConfig,
+            variant: str, friction: float) -> str:
     """A VLM's choice among the numbered candidates (prompt ``variant``), scored like the selectors.
 
     No valid answer after the retries is a ``vlm_error`` result, not a crash; the provider's key
     never enters this task's inputs (only the name of its environment variable does).
     """
     scene, candidates = load(scene_path, Scene), load(candidates_path, list[Candidate])
-    image = numbered_image_path(candidates_path)
-    return pass_failure("vlm", scene, candidates) or run_stage(
-        "vlm", lambda: _ask(scene.value, candidates.value, image, provider, variant, friction))
+    numbered = load(numbered_path, NumberedCandidates | None)
+    return store.pass_failure("vlm", scene, candidates, numbered) or store.run(
+        "vlm", lambda: _ask(scene.value, candidates.value, numbered.value, provider, variant, friction))
 
 
-def _ask(scene: Scene, candidates: list[Candidate], image: Path, provider: ProviderConfig, variant: str,
-         friction: float) -> ScoredSelection:
-    if not image.is_file():
-        raise ValueError(f"{image}: no numbered image (the VLM needs camera perception)")
-    answer = episode.ask_vlm(scene, len(candidates), image.read_bytes(), provider, variant)
+def _ask(scene: Scene, candidates: list[Candidate], numbered: NumberedCandidates | None, provider: ProviderConfig,
+         variant: str, friction: float) -> ScoredSelection:
+    if numbered is None:
+        raise ValueError("no numbered image (the VLM needs camera perception)")
+    answer = ask_provider(scene, len(candidates), Path(numbered.png_file).read_bytes(), provider, variant)
     seconds = float(np.sum(answer.durations_s))
     label = provider.model
     if answer.labels is None:
@@ -60,12 +63,12 @@ def _ask(scene: Scene, candidates: list[Candidate], image: Path, provider: Provi
 
 
 @task(name="check-grasp-ik", cache_policy=StageCache(stage="ik", version=VERSIONS["ik"]), persist_result=True)
-def check_ik(scene_path: str, perception_path: str, candidates_path: str, scored_path: str, robot: RobotSpecConfig,
-             grasping: GraspOptions, planning: PlanningOptions, sim: SimOptions) -> str:
+def check_ik(store: ArtifactStore, scene_path: str, perception_path: str, candidates_path: str, scored_path: str,
+             robot: RobotSpecConfig, grasping: GraspOptions, planning: PlanningOptions, sim: SimOptions) -> str:
     """Whether the scored selection's grasp set is IK-feasible for the N robots (Table II's success)."""
-    scene, perception = load(scene_path, Scene), load(perception_path, episode.Perception)
+    scene, perception = load(scene_path, Scene), load(perception_path, Perception)
     candidates, scored = load(candidates_path, list[Candidate]), load(scored_path, ScoredSelection)
-    return pass_failure("ik", scene, perception, candidates, scored) or run_stage(
+    return store.pass_failure("ik", scene, perception, candidates, scored) or store.run(
         "ik", lambda: check_grasp_ik(scene.value, perception.value, candidates.value, scored.value.labels, robot,
                                      grasping, planning, sim) if scored.value.labels else IKCheck(False, "no selection",
                                                                                                   0.0))

@@ -23,6 +23,7 @@ from pydantic import BaseModel
 
 from collabot.artifacts import atomic_write_bytes, file_digest, from_jsonable, read_json, to_jsonable
 from collabot.errors import StageFailure
+from collabot.store import ArtifactStore
 
 T = TypeVar("T")
 
@@ -92,7 +93,9 @@ class StageCache(CachePolicy):
 
     Pydantic configs enter as their JSON dump, artifact paths as the digest of the file they name
     (not the path string, so a rebuilt store with equal content still hits), and plain values as
-    JSON. Nothing large is hashed: stages exchange paths, not arrays.
+    JSON. The artifact store itself (a task's ``store`` input) is not part of the key: where the
+    store lives does not change what a stage computes. Nothing large is hashed: stages exchange
+    paths, not arrays.
     """
 
     stage: str = ""
@@ -100,17 +103,20 @@ class StageCache(CachePolicy):
 
     def compute_key(self, task_ctx: TaskRunContext, inputs: dict[str, Any], flow_parameters: dict[str, Any],
                     **kwargs: Any) -> str | None:
-        canonical = {name: _canonical(value) for name, value in sorted(inputs.items())}
+        store = inputs.get("store")
+        store = store if isinstance(store, ArtifactStore) else ArtifactStore(store_root())
+        canonical = {name: _canonical(value, store) for name, value in sorted(inputs.items()) if name != "store"}
         text = json.dumps({"stage": self.stage, "version": self.version, "inputs": canonical}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
 
 
-def _canonical(value: Any) -> Any:
+def _canonical(value: Any, store: ArtifactStore) -> Any:
     if isinstance(value, BaseModel):
         return value.model_dump(mode="json")
-    if isinstance(value, str) and Path(value).is_absolute() and Path(value).is_file() and \
-            Path(value).resolve().is_relative_to(store_root()):
+    if isinstance(value, str) and store.holds(value):
         return {"artifact": file_digest(Path(value))}
+    if isinstance(value, dict):
+        return {str(key): _canonical(item, store) for key, item in sorted(value.items())}
     if isinstance(value, list | tuple):
-        return [_canonical(item) for item in value]
+        return [_canonical(item, store) for item in value]
     return value

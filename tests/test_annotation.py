@@ -10,8 +10,8 @@ from collabot.config import AnnotationOptions, TableFamily
 from collabot.data.annotate import GripperClearance, annotate_grasps, raycasting_scene, sample_surface
 from collabot.errors import StageFailure
 from collabot.geometry.grasp_frame import approach_angle_from_rotation, rotation_from_approach_angle
-from collabot.grasping.gripper import ROBOTIQ_2F85
 from collabot.objects import sample_table
+from collabot.robots.gripper import ROBOTIQ_2F85
 
 OPTIONS = AnnotationOptions(surface_samples=1500, max_grasps=120, pairs=12)
 

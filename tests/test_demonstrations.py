@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 import torch
 
-from collabot import episode
 from collabot.baselines.demonstrations import (
     CONTROL_HZ,
     Demonstration,
@@ -24,20 +23,21 @@ from collabot.baselines.demonstrations import (
     training_arrays,
     write_demonstrations,
 )
+from collabot.baselines.diffusion_policy import DiffusionPolicyConfig
 from collabot.baselines.policy_rollout import judged_record, policy_rollout
 from collabot.baselines.task_policy import policy_function, train_on_demonstrations
 from collabot.config import (
-    DiffusionPolicyOptions,
     DiffusionTrainingOptions,
     PerceptionOptions,
     StageOptions,
     TaskConfig,
 )
-from collabot.episode import judge
 from collabot.errors import ArtifactError
-from collabot.planning.kinematics import RobotKinematics
-from collabot.planning.trajectory import SAMPLE_RATE_HZ, JointTrajectory
+from collabot.pipeline.summary import judge
+from collabot.robots.kinematics import RobotKinematics
+from collabot.robots.trajectory import SAMPLE_RATE_HZ, JointTrajectory
 from collabot.scene import sample_scene
+from collabot.sim.env import make_env
 from collabot.sim.rollout import rollout
 
 SCRIPT_S = 4.0
@@ -65,7 +65,7 @@ def short_demo():
     scene = sample_scene(task, seed=3)
 
     def fresh_env():
-        return episode.make_env(scene, task.robot, stages.sim)
+        return make_env(scene, task.robot, stages.sim)
 
     env = fresh_env()
     q0 = np.array([RobotKinematics(env.mj_model, index).get(env.mj_data) for index in env.robot_indices])
@@ -153,8 +153,8 @@ def test_a_policy_overfit_on_one_short_demonstration_replays_it_in_simulation(sh
     """DDPM on one 4 s demonstration, then closed loop in a fresh environment: the robots retrace it."""
     _, _, _, fresh_env, trajectory, _, demo = short_demo
     torch.set_num_threads(1)
-    options = DiffusionPolicyOptions(down_dims=[32, 64], diffusion_step_embed_dim=32, num_inference_steps=100,
-                                     sampler="ddpm")
+    options = DiffusionPolicyConfig(down_dims=[32, 64], diffusion_step_embed_dim=32, num_inference_steps=100,
+                                    sampler="ddpm")
     # full batches of the 33 windows; ~1200 steps is where this network's samples become exact
     # (at 300 steps the loss is already low, 0.03, but the samples still miss by a third of the range)
     training = DiffusionTrainingOptions(epochs=1200, batch_size=64, lr=1e-2, warmup_steps=20, ema_decay=0.9,

@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 import torch
+from pydantic import ValidationError
 
 from collabot.baselines.diffusion_policy import (
     ConditionalUnet1D,
@@ -20,7 +21,9 @@ from collabot.baselines.diffusion_policy import (
     save_policy,
     train,
 )
+from collabot.baselines.diffusion_policy.configuration import PolicySection
 from collabot.errors import ArtifactError, ConfigError
+from collabot.options import StrictModel, validate
 
 DEMO_STEPS = 24
 
@@ -163,18 +166,63 @@ def test_unet_keeps_the_sequence_shape(horizon, dims):
     assert out.shape == sample.shape and torch.isfinite(out).all()
 
 
-def test_config_rejects_horizons_the_unet_cannot_halve_and_other_mistakes():
+def failed_field(error: pytest.ExceptionInfo[ValidationError]) -> str:
+    return ".".join(map(str, error.value.errors()[0]["loc"]))
+
+
+@pytest.mark.parametrize(("changes", "field", "message"), [
+    ({"pred_horizon": 10}, "pred_horizon", "multiple of 4"),
+    ({"pred_horizon": 8, "action_horizon": 8}, "action_horizon", "must not exceed pred_horizon"),
+    ({"sampler": "euler"}, "sampler", "ddpm"),
+    ({"lowdim_dim": 0}, "lowdim_dim", "observes nothing"),
+    ({"kernel_size": 4}, "kernel_size", "odd"),
+    ({"num_groups": 6}, "down_dims", "num_groups 6"),
+    ({"down_dims": (32, 64), "num_groups": 16, "image_channels": (16, 24)}, "image_channels", "num_groups 16"),
+    ({"diffusion_step_embed_dim": 33}, "diffusion_step_embed_dim", "even"),
+    ({"num_inference_steps": 101}, "num_inference_steps", "num_train_timesteps 100"),
+    ({"num_train_timesteps": 1}, "num_train_timesteps", "greater than or equal to 2"),
+    ({"down_dims": ()}, "down_dims", "at least 1"),
+    ({"image_size": (96, 96, 3)}, "image_size", "at most 2"),
+    ({"action_dim": True}, "action_dim", "valid integer"),
+    ({"cameras": -1}, "cameras", "greater than or equal to 0"),
+    ({"ddim_eta": 1.5}, "ddim_eta", "less than or equal to 1"),
+])
+def test_config_errors_name_the_field(changes, field, message):
+    with pytest.raises(ValidationError, match=message) as error:
+        DiffusionPolicyConfig(**{"action_dim": 20, "lowdim_dim": 3, **changes})
+    assert failed_field(error) == field
+
+
+def test_config_takes_a_checkpoints_lists_and_the_tasks_shapes():
     assert DiffusionPolicyConfig(action_dim=20, lowdim_dim=3, pred_horizon=12).obs_feature_dim == 6
-    with pytest.raises(ConfigError, match="pred_horizon"):
-        DiffusionPolicyConfig(action_dim=20, lowdim_dim=3, pred_horizon=10)
-    with pytest.raises(ConfigError, match="action_horizon"):
-        DiffusionPolicyConfig(action_dim=20, lowdim_dim=3, pred_horizon=8, action_horizon=8)
-    with pytest.raises(ConfigError, match="sampler"):
-        DiffusionPolicyConfig(action_dim=20, lowdim_dim=3, sampler="euler")
-    with pytest.raises(ConfigError, match="observes nothing"):
-        DiffusionPolicyConfig(action_dim=20, lowdim_dim=0)
     config = DiffusionPolicyConfig(action_dim=20, lowdim_dim=3, down_dims=[32, 64], image_size=[64, 48])
     assert config.down_dims == (32, 64) and config.image_size == (64, 48)  # a checkpoint's lists
+    assert DiffusionPolicyConfig(**config.to_dict()) == config
+    settings = DiffusionPolicyConfig(pred_horizon=8, action_horizon=4)  # a config file's section: no shapes
+    shaped = settings.with_shapes(action_dim=4, lowdim_dim=6)
+    assert (shaped.action_dim, shaped.lowdim_dim, shaped.pred_horizon, shaped.cameras) == (4, 6, 8, 0)
+    with pytest.raises(ValidationError, match="observes nothing"):
+        settings.with_shapes(action_dim=4, lowdim_dim=0)
+    with pytest.raises(TypeError, match="sampler"):
+        settings.with_shapes(sampler="ddim")
+    with pytest.raises(ConfigError, match="action_dim"):
+        DiffusionPolicy(settings)
+
+
+class Section(StrictModel):
+    policy: PolicySection = DiffusionPolicyConfig()
+
+
+def test_a_config_files_policy_section_sets_only_the_settings():
+    assert validate(Section, {}, "dp.yaml").policy == DiffusionPolicyConfig()
+    section = validate(Section, {"policy": {"down_dims": [32, 64], "sampler": "ddim"}}, "dp.yaml").policy
+    assert section.down_dims == (32, 64) and section.sampler == "ddim" and section.action_dim is None
+    with pytest.raises(ConfigError, match=r"^dp\.yaml: policy\.action_dim: unknown key$"):
+        validate(Section, {"policy": {"action_dim": 20}}, "dp.yaml")
+    with pytest.raises(ConfigError, match=r"^dp\.yaml: policy\.clip_sample: unknown key$"):
+        validate(Section, {"policy": {"clip_sample": False}}, "dp.yaml")
+    with pytest.raises(ConfigError, match=r"^dp\.yaml: policy\.pred_horizon: must be a multiple of 4"):
+        validate(Section, {"policy": {"pred_horizon": 10}}, "dp.yaml")
 
 
 def test_sequence_dataset_pads_windows_by_repeating_the_episode_edges():

@@ -39,6 +39,11 @@ def test_a_bad_field_is_one_error_that_names_it(tmp_path):
         load_run_config(tiny_config(tmp_path, demonstrations="{demos_per_task: 0}"))
     config = load_run_config(tiny_config(tmp_path), ["training.epochs=3"])
     assert config.training.epochs == 3 and config.experiment.tasks[0].episodes == 1
+    assert config.policy.down_dims == (16, 32) and config.policy.action_dim is None  # widths follow from the task
+    with pytest.raises(ConfigError, match=r"policy\.pred_horizon: must be a multiple of 2"):
+        load_run_config(tiny_config(tmp_path), ["policy.pred_horizon=9"])
+    with pytest.raises(ConfigError, match=r"policy\.action_dim: unknown key"):
+        load_run_config(tiny_config(tmp_path), ["policy.action_dim=20"])
     with pytest.raises(ConfigError, match="collabot_episodes"):
         load_run_config(tiny_config(tmp_path, collabot_episodes="no/such/episodes.csv"))
     # CollaBot's episodes, like the experiment, are found relative to the config file

@@ -5,9 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from collabot import episode
 from collabot.config import load_experiment
+from collabot.pipeline import run_episode, steps
 from collabot.scene import episode_seed, sample_scene
+from collabot.sim.env import make_env
+from collabot.store import ArtifactStore
 
 pytestmark = pytest.mark.slow
 
@@ -29,17 +31,17 @@ def test_scene_is_seeded_and_episode_seeds_do_not_depend_on_batch(smoke):
     np.testing.assert_allclose(np.linalg.norm(a.T_w_end[:2, 3]), 1.0)
 
 
-def test_episode_lifts_and_carries_the_table_by_friction(smoke):
+def test_episode_lifts_and_carries_the_table_by_friction(smoke, tmp_path):
     task, stages = smoke.tasks[0].task, smoke.stages
     seed = episode_seed(smoke.seed, 0, 0)
-    result = episode.run_episode(task, stages, seed)
+    result = run_episode(task, stages, seed, ArtifactStore(tmp_path))
     assert result.success, result.failure_reason
     assert result.lift_height_m > 0.06
     assert result.max_slip_m < 0.03 and result.max_tilt_deg < 10
     assert result.final_position_error_m < 0.05 and result.final_angle_error_deg < 10
     assert set(result.timings) >= {"perception", "candidates", "selection", "ik", "stage1", "stage2", "rollout"}
     # no weld or other equality ties the object to a gripper: the grasp is contact and friction only
-    env = episode.make_env(sample_scene(task, seed), task.robot, stages.sim)
+    env = make_env(sample_scene(task, seed), task.robot, stages.sim)
     model = env.mj_model
     object_bodies = {env.object_body_id}
     for k in range(model.neq):
@@ -49,11 +51,12 @@ def test_episode_lifts_and_carries_the_table_by_friction(smoke):
 def test_planning_is_deterministic(smoke):
     task, stages = smoke.tasks[0].task, smoke.stages
     scene = sample_scene(task, episode_seed(smoke.seed, 0, 2))
-    perception = episode.perceive(scene, task.robot, stages.perception, stages.sim)
+    perception = steps.perceive(scene, task.robot, stages.perception, stages.sim)
     cloud = perception.cloud
-    candidates = episode.propose_candidates(scene, cloud, stages.grasping, task.num_candidates)
-    selection = episode.choose_grasps(scene, perception.center_of_mass_o, candidates, stages.selection)
-    grasps = episode.refine(scene, cloud, perception.center_of_mass_o, candidates, selection, stages.grasping)
-    plans = [episode.plan(scene, grasps, selection, task.robot, stages.planning, stages.sim) for _ in range(2)]
+    candidates = steps.propose_candidates(scene, cloud, stages.grasping, task.num_candidates)
+    selection = steps.choose_grasps(scene, perception.center_of_mass_o, candidates, stages.selection)
+    grasps = steps.refine(scene, cloud, perception.center_of_mass_o, candidates, selection.labels, stages.grasping)
+    plans = [steps.plan(scene, [steps.GraspSet(selection.labels, tuple(grasps))],
+                        task.robot, stages.planning, stages.sim) for _ in range(2)]
     np.testing.assert_array_equal(plans[0].plan.trajectory.q, plans[1].plan.trajectory.q)
     assert plans[0].plan.closed_chain_position_error < 1e-3

@@ -6,9 +6,9 @@ import mujoco
 import numpy as np
 import pytest
 
-from collabot.episode import make_env
 from collabot.planning.context import PlanningContext
 from collabot.planning.ik import pose_error, solve_ik
+from collabot.sim.env import make_env
 
 pytestmark = pytest.mark.slow
 

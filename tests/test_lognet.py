@@ -8,8 +8,10 @@ import math
 import numpy as np
 import pytest
 import torch
+from pydantic import ValidationError
 from scipy.spatial.transform import Rotation
 
+from collabot.config import TrainingConfig
 from collabot.errors import ArtifactError, ConfigError
 from collabot.geometry.grasp_frame import approach_angle_from_rotation, rotation_from_approach_angle
 from collabot.grasping.lognet import (
@@ -23,6 +25,7 @@ from collabot.grasping.lognet import (
     predict_world_grasps,
     save_checkpoint,
 )
+from collabot.options import validate
 
 TINY = LoGNetConfig(point_dims=(32, 32, 64, 128), head_dims=(64, 32), num_points=256)
 
@@ -144,13 +147,27 @@ def test_training_path_matches_the_reference_in_values_gradients_and_running_sta
         torch.testing.assert_close(a, b, atol=1e-5, rtol=1e-4)
 
 
-def test_config_validation_names_the_field():
-    with pytest.raises(ConfigError, match="point_norm"):
-        LoGNetConfig(point_norm="group")
-    with pytest.raises(ConfigError, match="point_dims"):
-        LoGNetConfig(point_dims=())
-    with pytest.raises(ConfigError, match="point_scale_m"):
-        LoGNetConfig(point_scale_m=0.0)
+@pytest.mark.parametrize(("changes", "field"), [
+    ({"point_norm": "group"}, "point_norm"), ({"head_norm": "batchnorm"}, "head_norm"),
+    ({"point_dims": ()}, "point_dims"), ({"head_dims": (16, 0)}, "head_dims.1"), ({"num_points": 0}, "num_points"),
+    ({"point_scale_m": 0.0}, "point_scale_m"), ({"point_scale_m": math.inf}, "point_scale_m"),
+])
+def test_config_validation_names_the_field(changes, field):
+    with pytest.raises(ValidationError) as error:
+        LoGNetConfig(**changes)
+    assert ".".join(map(str, error.value.errors()[0]["loc"])) == field
+
+
+def test_a_training_configs_model_section_sets_the_widths_and_norms_only():
+    base = {"kind": "training", "name": "t", "dataset": "d"}
+    assert validate(TrainingConfig, base, "t.yaml").model == LoGNetConfig()
+    model = validate(TrainingConfig, {**base, "model": {"point_dims": [32, 64], "head_norm": "none"}}, "t.yaml").model
+    assert model == LoGNetConfig(point_dims=(32, 64), head_norm="none")
+    for key, value in (("num_points", 512), ("point_scale_m", 0.2)):
+        with pytest.raises(ConfigError, match=rf"^t\.yaml: model\.{key}: unknown key$"):
+            validate(TrainingConfig, {**base, "model": {key: value}}, "t.yaml")
+    with pytest.raises(ConfigError, match=r"^t\.yaml: model\.point_norm: "):
+        validate(TrainingConfig, {**base, "model": {"point_norm": "group"}}, "t.yaml")
 
 
 # --------------------------------------------------------------------------------------------- loss

@@ -108,7 +108,7 @@ def test_analytic_baseline_grasps_a_seen_slab_from_its_rim():
 
 def _constant_lognet(approach: np.ndarray, angle: float):
     """A real LoGNet whose last head layers are zero but for their biases: every crop gets the same grasp."""
-    from collabot.grasping.lognet_model import LoGNet, LoGNetConfig
+    from collabot.grasping.lognet import LoGNet, LoGNetConfig
 
     model = LoGNet(LoGNetConfig(point_dims=(16, 32), head_dims=(16,), num_points=128)).eval()
     with torch.no_grad():
@@ -121,8 +121,8 @@ def _constant_lognet(approach: np.ndarray, angle: float):
 
 def test_lognet_candidates_keep_only_grasps_that_close_on_the_cloud(scene, cloud):
     """Approach +x, closing vertical at every reference point: only rim points facing −x survive."""
-    from collabot.grasping.gripper import ROBOTIQ_2F85
     from collabot.grasping.lognet_candidates import generate_lognet_candidates
+    from collabot.robots.gripper import ROBOTIQ_2F85
 
     model = _constant_lognet(np.array([1.0, 0.0, 0.0]), np.pi / 2)
     candidates = generate_lognet_candidates(cloud, scene.T_w_init, model, ROBOTIQ_2F85, 6, 0.05, 0.1, 0.5,

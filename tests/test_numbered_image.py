@@ -8,8 +8,9 @@ import json
 import numpy as np
 from PIL import Image
 
+from collabot.artifacts import from_jsonable, to_jsonable
 from collabot.grasping import ROBOTIQ_2F85, generate_edge_candidates
-from collabot.grasping.numbered_image import draw_numbered_candidates, write_numbered_image
+from collabot.grasping.numbered_image import NumberedCandidates, draw_numbered_candidates, png_bytes
 from collabot.perception.camera import CameraIntrinsics, look_at, project
 
 
@@ -27,6 +28,9 @@ def test_labels_are_legible_and_pixels_match_the_projection(tmp_path, scene, clo
     expected, _ = project(np.array([(scene.T_w_init @ c.grasp.T_o_g)[:3, 3] for c in candidates]), T_w_c, K)
     np.testing.assert_allclose([numbered.pixels[c.label] for c in candidates], expected)
     assert np.any(numbered.image != rgb)
-    png, sidecar = write_numbered_image(numbered, tmp_path / "view0.png")
-    assert Image.open(png).size == (320, 240)
-    assert json.loads(sidecar.read_text())["1"]["pixel"] == list(numbered.pixels[1])
+    png = tmp_path / "view0.png"
+    png.write_bytes(png_bytes(numbered.image))
+    stored = from_jsonable(NumberedCandidates, json.loads(json.dumps(to_jsonable(NumberedCandidates.of(numbered,
+                                                                                                       str(png))))))
+    assert Image.open(stored.png_file).size == (320, 240)
+    assert stored.pixels["1"] == tuple(numbered.pixels[1]) and stored.boxes["1"] == tuple(numbered.boxes[1])

@@ -12,12 +12,13 @@ import mujoco
 import numpy as np
 import pytest
 
-from collabot import episode
 from collabot.config import Motion, PerceptionOptions, StageOptions, TaskConfig
 from collabot.geometry import invert_transform
 from collabot.grasping import ROBOTIQ_2F85, GraspPose
-from collabot.planning.trajectory import SAMPLE_RATE_HZ, JointTrajectory
+from collabot.pipeline import steps
+from collabot.robots.trajectory import SAMPLE_RATE_HZ, JointTrajectory
 from collabot.scene import sample_scene
+from collabot.sim.env import make_env
 from collabot.sim.outcome import judge_rollout
 from collabot.sim.rollout import rollout
 
@@ -32,10 +33,10 @@ def lift_in_place():
     task = TaskConfig(name="hold", instruction="Lift the table.", motion=Motion(translate_m=0.0, yaw_deg=0.0))
     stages = StageOptions(perception=PerceptionOptions(source="mesh"))
     scene = sample_scene(task, seed=3)
-    perception = episode.perceive(scene, task.robot, stages.perception, stages.sim)
-    candidates = episode.propose_candidates(scene, perception.cloud, stages.grasping, task.num_candidates)
-    selection = episode.choose_grasps(scene, perception.center_of_mass_o, candidates, stages.selection)
-    grasps = episode.refine(scene, perception.cloud, perception.center_of_mass_o, candidates, selection,
+    perception = steps.perceive(scene, task.robot, stages.perception, stages.sim)
+    candidates = steps.propose_candidates(scene, perception.cloud, stages.grasping, task.num_candidates)
+    selection = steps.choose_grasps(scene, perception.center_of_mass_o, candidates, stages.selection)
+    grasps = steps.refine(scene, perception.cloud, perception.center_of_mass_o, candidates, selection.labels,
                             stages.grasping)
     return task, stages, scene, selection, grasps
 
@@ -58,9 +59,10 @@ def held_in_the_air(trajectory: JointTrajectory, seconds: float) -> JointTraject
 
 def _hold(task, stages, scene, selection, grasps):
     """Roll out lift-and-hold; also return each gripper's position in the object frame over time."""
-    motion = episode.plan(scene, grasps, selection, task.robot, stages.planning, stages.sim)
+    motion = steps.plan(scene, [steps.GraspSet(selection.labels, tuple(grasps))],
+                        task.robot, stages.planning, stages.sim)
     trajectory = held_in_the_air(motion.plan.trajectory, HOLD_S)
-    env = episode.make_env(scene, task.robot, stages.sim)
+    env = make_env(scene, task.robot, stages.sim)
     sites = [mujoco.mj_name2id(env.mj_model, mujoco.mjtObj.mjOBJ_SITE, r.grip_site) for r in env.robot_indices]
     samples: list[tuple[float, np.ndarray]] = []
 

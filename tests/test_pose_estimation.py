@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from collabot.config import StageOptions, load_task
-from collabot.episode import make_env
 from collabot.errors import ConfigError, StageFailure
 from collabot.geometry import rotation_about_z
 from collabot.perception.camera import SceneRenderer, look_at
@@ -20,6 +19,7 @@ from collabot.perception.extra_views import localize_robot_views, sweep_plan
 from collabot.perception.open_vocab import clipseg_segmenter
 from collabot.perception.pose_estimation import apply_estimated_poses, estimate_camera_poses, pose_errors
 from collabot.scene import sample_scene
+from collabot.sim.env import make_env
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -154,7 +154,7 @@ def test_the_pipeline_fuses_with_estimated_camera_poses():
     """``perception.camera_poses: colmap``: robot 1's pose comes from the images (robot 0's known),
     its error is recorded, and the fused cloud is as accurate as with the simulator's poses."""
     from collabot.config import PerceptionOptions, StageOptions, load_task
-    from collabot.episode import perceive
+    from collabot.pipeline.steps import perceive
     from collabot.scene import sample_scene
 
     task = load_task(Path(__file__).resolve().parents[1] / "configs/tasks/table2.yaml")

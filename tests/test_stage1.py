@@ -9,12 +9,12 @@ import numpy as np
 import pytest
 
 from collabot.config import StageOptions, load_task
-from collabot.episode import make_env
 from collabot.errors import StageFailure
 from collabot.planning.base_route import CLEARANCE, FOOTPRINT_RADIUS, FloorObstacles
 from collabot.planning.context import PlanningContext
 from collabot.planning.stage1 import Stage1Options, plan_arm_path_ompl, plan_base_path_ompl
 from collabot.scene import sample_scene
+from collabot.sim.env import make_env
 
 TABLE = FloorObstacles(np.array([[0.0, 0.0, 0.6, 0.4, 0.0]]), np.zeros((0, 3)))
 START, GOAL = np.array([-2.0, 0.0, 0.0]), np.array([2.0, 0.1, 0.5])

@@ -9,14 +9,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from collabot import episode
 from collabot.config import PerceptionOptions, StageOptions, load_task
 from collabot.errors import StageFailure
 from collabot.geometry import invert_transform, yaw_of
+from collabot.pipeline import steps
 from collabot.planning.carry import closed_chain_error
 from collabot.planning.context import PlanningContext
 from collabot.planning.footprint import outline, overlap, place, rectangle
 from collabot.scene import sample_scene
+from collabot.sim.env import make_env
 
 pytestmark = pytest.mark.slow
 ROOT = Path(__file__).resolve().parents[1]
@@ -24,10 +25,10 @@ STAGES = StageOptions(perception=PerceptionOptions(source="mesh", num_points=200
 
 
 def _grasps(task, scene):
-    perception = episode.perceive(scene, task.robot, STAGES.perception, STAGES.sim)
-    candidates = episode.propose_candidates(scene, perception.cloud, STAGES.grasping, task.num_candidates)
-    selection = episode.choose_grasps(scene, perception.center_of_mass_o, candidates, STAGES.selection)
-    return episode.refine(scene, perception.cloud, perception.center_of_mass_o, candidates, selection,
+    perception = steps.perceive(scene, task.robot, STAGES.perception, STAGES.sim)
+    candidates = steps.propose_candidates(scene, perception.cloud, STAGES.grasping, task.num_candidates)
+    selection = steps.choose_grasps(scene, perception.center_of_mass_o, candidates, STAGES.selection)
+    return steps.refine(scene, perception.cloud, perception.center_of_mass_o, candidates, selection.labels,
                           STAGES.grasping), selection
 
 
@@ -35,10 +36,11 @@ def test_the_carry_goes_round_the_box_with_the_chain_closed():
     task = load_task(ROOT / "configs/tasks/table2_obstacle.yaml")
     scene = sample_scene(task, 1)
     grasps, selection = _grasps(task, scene)
-    motion = episode.plan(scene, grasps, selection, task.robot, STAGES.planning, STAGES.sim)
+    motion = steps.plan(scene, [steps.GraspSet(selection.labels, tuple(grasps))],
+                        task.robot, STAGES.planning, STAGES.sim)
     trajectory = motion.plan.trajectory
     carry = np.isin(trajectory.phase, [trajectory.phase_names.index(n) for n in ("lift", "move", "lower")])
-    ctx = PlanningContext.from_env(episode.make_env(scene, task.robot, STAGES.sim))
+    ctx = PlanningContext.from_env(make_env(scene, task.robot, STAGES.sim))
     config = motion.configs[0]
     box = next(b for b in scene.obstacles if b.name == "obstacle0")
     box_outline = rectangle(box.center[0], box.center[1], box.half_size[0], box.half_size[1])
@@ -61,5 +63,6 @@ def test_a_goal_inside_the_box_is_a_clear_stage2_failure():
     scene = sample_scene(task, 1)
     grasps, selection = _grasps(task, scene)
     with pytest.raises(StageFailure, match="goal pose collides with obstacle obstacle0") as failure:
-        episode.plan(scene, grasps, selection, task.robot, STAGES.planning, STAGES.sim)
+        steps.plan(scene, [steps.GraspSet(selection.labels, tuple(grasps))],
+                        task.robot, STAGES.planning, STAGES.sim)
     assert failure.value.category == "planning_stage2"

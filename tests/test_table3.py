@@ -9,14 +9,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from collabot import episode
 from collabot.config import Placement, SimOptions, TaskConfig, load_experiment, load_task
 from collabot.geometry import angle_between_rotations
+from collabot.pipeline.episode_sheet import draw_episode_sheet
 from collabot.planning.carry import plan_turnover_path
-from collabot.report.episode_sheet import draw_episode_sheet
 from collabot.report.table3 import failure_layout, success_layout, write_table3
 from collabot.result import EpisodeResult
 from collabot.scene import episode_seed, instance_seed, sample_scene
+from collabot.sim.env import make_env
 from collabot.sim.tracking import JointTracker
 
 ROOT = Path(__file__).parents[1]
@@ -33,7 +33,7 @@ def _planning_joints(env, tracker: JointTracker) -> np.ndarray:
 def test_each_task_config_loads_and_its_first_episode_starts(path):
     task = load_task(path)
     scene = sample_scene(task, episode_seed(0, 0, 0), instance_seed(0, 0, 0))
-    env = episode.make_env(scene, task.robot, SimOptions())
+    env = make_env(scene, task.robot, SimOptions())
     start = env.object_pose()
     tracker = JointTracker(env)
     q_home = _planning_joints(env, tracker)
@@ -53,7 +53,7 @@ def test_six_robots_can_be_placed_and_stepped():
     bases = scene.base_poses[:, :2]
     gaps = np.linalg.norm(bases[:, None] - bases[None], axis=2)[np.triu_indices(6, 1)]
     assert gaps.min() >= 0.8
-    env = episode.make_env(scene, task.robot, SimOptions())
+    env = make_env(scene, task.robot, SimOptions())
     assert len(env.robots) == 6
     tracker = JointTracker(env)
     q = _planning_joints(env, tracker)

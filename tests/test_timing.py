@@ -16,7 +16,7 @@ from collabot.planning.timing import (
     ruckig_segment,
     time_shared_path,
 )
-from collabot.planning.trajectory import SAMPLE_RATE_HZ, TrajectoryBuilder
+from collabot.robots.trajectory import SAMPLE_RATE_HZ, TrajectoryBuilder
 
 ROBOTS, JOINTS, WAYPOINTS = 2, 9, 20
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from collabot.planning.trajectory import ARM_SPEED_LIMIT, BASE_SPEED_LIMITS, TrajectoryBuilder
+from collabot.robots.trajectory import ARM_SPEED_LIMIT, BASE_SPEED_LIMITS, TrajectoryBuilder
 
 
 def test_phases_start_and_end_at_rest_within_speed_limits():

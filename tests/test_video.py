@@ -6,7 +6,7 @@ import imageio.v2 as imageio
 import mujoco
 import pytest
 
-from collabot.episode import make_env
+from collabot.sim.env import make_env
 from collabot.sim.video import VideoRecorder
 
 pytestmark = pytest.mark.slow

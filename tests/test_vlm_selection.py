@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 from vlm_server import ScriptedLLMServer
 
-from collabot import episode
 from collabot.config import GraspOptions, SelectionOptions
 from collabot.errors import StageFailure
 from collabot.grasping.numbered_image import png_bytes
+from collabot.pipeline import steps
 from collabot.vlm.providers import ProviderConfig
 
 KEY_ENV = "COLLABOT_TEST_SELECTION_KEY"
@@ -18,7 +18,7 @@ KEY_ENV = "COLLABOT_TEST_SELECTION_KEY"
 
 @pytest.fixture
 def candidates(scene, cloud):
-    return episode.propose_candidates(scene, cloud, GraspOptions(), 10)
+    return steps.propose_candidates(scene, cloud, GraspOptions(), 10)
 
 
 @pytest.fixture
@@ -34,7 +34,7 @@ def _provider(server: ScriptedLLMServer) -> ProviderConfig:
 def test_the_vlm_answer_becomes_the_selection(scene, candidates, image, monkeypatch):
     monkeypatch.setenv(KEY_ENV, "sk-local")
     with ScriptedLLMServer(default="ANSWER: [3, 8]") as server:
-        selection = episode.choose_grasps(scene, np.zeros(3), candidates, SelectionOptions(provider="x"), image,
+        selection = steps.choose_grasps(scene, np.zeros(3), candidates, SelectionOptions(provider="x"), image,
                                           _provider(server))
         assert server.received[0].images() == [image]
     assert selection.labels == (3, 8) and selection.selector == "vlm:local-vlm"
@@ -44,7 +44,7 @@ def test_no_valid_answer_is_a_vlm_error_failure(scene, candidates, image, monkey
     monkeypatch.setenv(KEY_ENV, "sk-local")
     with ScriptedLLMServer(default="I would rather not choose.") as server:
         with pytest.raises(StageFailure) as failure:
-            episode.choose_grasps(scene, np.zeros(3), candidates, SelectionOptions(provider="x"), image,
+            steps.choose_grasps(scene, np.zeros(3), candidates, SelectionOptions(provider="x"), image,
                                   _provider(server))
         assert len(server.received) == 3  # the first answer and two retries with the parser's reason
     assert failure.value.category == "vlm_error"
@@ -52,7 +52,7 @@ def test_no_valid_answer_is_a_vlm_error_failure(scene, candidates, image, monkey
 
 def test_a_vlm_without_an_image_is_a_vlm_error(scene, candidates):
     with pytest.raises(StageFailure, match="no numbered image") as failure:
-        episode.choose_grasps(scene, np.zeros(3), candidates, SelectionOptions(provider="x"), None,
+        steps.choose_grasps(scene, np.zeros(3), candidates, SelectionOptions(provider="x"), None,
                               ProviderConfig(kind="openai", model="m", api_key_env=KEY_ENV))
     assert failure.value.category == "vlm_error"
 

@@ -36,9 +36,10 @@ import numpy as np
 
 from collabot.artifacts import atomic_write_bytes
 from collabot.config import StageOptions, TaskConfig
-from collabot.episode import PlannedMotion, judge, simulate
 from collabot.errors import ArtifactError
-from collabot.planning.kinematics import RobotKinematics
+from collabot.pipeline.steps import PlannedMotion, simulate
+from collabot.pipeline.summary import judge
+from collabot.robots.kinematics import RobotKinematics
 from collabot.scene import Scene
 from collabot.sim.env import CollaborativeCarryEnv
 from collabot.sim.tracking import ROBOTIQ_CLOSED

@@ -27,8 +27,9 @@ import mujoco
 import numpy as np
 
 from collabot.baselines.demonstrations import CONTROL_HZ, StateReader, split_action
-from collabot.planning.collision import GeomOwners
-from collabot.sim.env import GRIPPER_KP, GRIPPER_RELEASE_KP, CollaborativeCarryEnv
+from collabot.robots.assembly import GRIPPER_KP, GRIPPER_RELEASE_KP
+from collabot.robots.geoms import GeomOwners
+from collabot.sim.env import CollaborativeCarryEnv
 from collabot.sim.outcome import CLOSED_CHAIN_LIMIT_DEG, CLOSED_CHAIN_LIMIT_M, COLLISION_FORCE_LIMIT_N
 from collabot.sim.rollout import CONTACT_EVERY, MONITOR_EVERY, Monitor, PlannedSites, RolloutRecord, site_pose
 from collabot.sim.tracking import JointTracker

@@ -24,10 +24,11 @@ from collabot.baselines.diffusion_policy import (
     train,
 )
 from collabot.baselines.policy_rollout import Policy, judged_record, policy_rollout
-from collabot.config import DiffusionPolicyOptions, DiffusionTrainingOptions, StageOptions, TaskConfig
+from collabot.config import DiffusionTrainingOptions, StageOptions, TaskConfig
 from collabot.devices import select_device
-from collabot.episode import judge, make_env
+from collabot.pipeline.summary import judge
 from collabot.scene import Scene
+from collabot.sim.env import make_env
 
 
 @dataclass(frozen=True)
@@ -46,18 +47,16 @@ class TrainingSummary:
     losses: tuple[float, ...]  # mean loss of each epoch
 
 
-def policy_config(options: DiffusionPolicyOptions, action_dim: int, lowdim_dim: int) -> DiffusionPolicyConfig:
-    """The network's config for a task whose actions and states have these widths."""
-    return DiffusionPolicyConfig(action_dim=action_dim, lowdim_dim=lowdim_dim, **options.model_dump())
-
-
-def train_on_demonstrations(demos: Sequence[Demonstration], options: DiffusionPolicyOptions,
+def train_on_demonstrations(demos: Sequence[Demonstration], options: DiffusionPolicyConfig,
                             training: DiffusionTrainingOptions,
                             progress: Callable[[dict[str, float]], None] | None = None,
                             ) -> tuple[DiffusionPolicy, TrainingSummary]:
-    """Train a fresh policy (weights seeded by ``training.seed``) on ``demos``; returns it with its EMA weights."""
+    """Train a fresh policy (weights seeded by ``training.seed``) on ``demos``; returns it with its EMA weights.
+
+    ``options`` are a config file's settings; the action and state widths come from the demonstrations.
+    """
     arrays, ends = training_arrays(demos)
-    config = policy_config(options, arrays["action"].shape[1], arrays["state"].shape[1])
+    config = options.with_shapes(action_dim=arrays["action"].shape[1], lowdim_dim=arrays["state"].shape[1])
     torch.manual_seed(training.seed)
     policy = DiffusionPolicy(config)
     dataset = SequenceDataset.from_config(arrays, ends, config)

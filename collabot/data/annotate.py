@@ -23,8 +23,8 @@ from collabot.config import AnnotationOptions
 from collabot.data.grasp_set import GraspSet
 from collabot.errors import StageFailure
 from collabot.grasping.grasp import GraspPose
-from collabot.grasping.gripper import ROBOTIQ_2F85, GripperModel
 from collabot.grasping.metrics import evaluate_grasps
+from collabot.robots.gripper import ROBOTIQ_2F85, GripperModel
 
 _RAY_EPSILON = 1e-5
 _CHUNK = 256  # contact pairs per clearance check

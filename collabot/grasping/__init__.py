@@ -2,8 +2,8 @@
 
 from collabot.grasping.candidates import generate_edge_candidates
 from collabot.grasping.grasp import Candidate, GraspPose, Selection
-from collabot.grasping.gripper import ROBOTIQ_2F85, GripperModel
 from collabot.grasping.selectors import SELECTORS, select_grasps
+from collabot.robots.gripper import ROBOTIQ_2F85, GripperModel
 
 __all__ = [
     "ROBOTIQ_2F85",

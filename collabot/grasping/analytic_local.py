@@ -17,7 +17,7 @@ from scipy.spatial import cKDTree
 
 from collabot.config import AnnotationOptions
 from collabot.data.annotate import GripperClearance, grasp_frames
-from collabot.grasping.gripper import ROBOTIQ_2F85, GripperModel
+from collabot.robots.gripper import ROBOTIQ_2F85, GripperModel
 
 SEED_RADIUS = 0.03  # [m] first contacts are seen points this close to p
 LINE_RADIUS = 0.004  # [m] a partner lies this close to the closing line

@@ -18,9 +18,9 @@ from scipy.spatial import ConvexHull, cKDTree
 from collabot.errors import StageFailure
 from collabot.geometry import invert_transform, make_transform, rotation_from_approach_closing
 from collabot.grasping.grasp import Candidate, GraspPose
-from collabot.grasping.gripper import GripperModel
 from collabot.grasping.kmedoids import k_medoids
 from collabot.perception import PointCloud
+from collabot.robots.gripper import GripperModel
 
 CONTACT_SUPPORT_RADIUS = 0.012  # [m] cloud points within this radius support a contact
 MIN_EDGE_LENGTH = 0.05  # [m] outline edges shorter than this are corner chords

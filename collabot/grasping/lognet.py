@@ -1,7 +1,8 @@
 """LoGNet's loss (paper Eq. 4), checkpoints, and world-frame inference around reference points.
 
-The model itself lives in ``collabot.grasping.lognet_model``; its public names are re-exported here
-so callers import everything LoGNet from one module.
+The model itself lives in ``collabot.grasping.lognet_model`` and its config in
+``collabot.lognet_config``; their public names are re-exported here so callers import
+everything LoGNet from one module.
 """
 
 from __future__ import annotations
@@ -11,20 +12,16 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from pydantic import ValidationError
 from scipy.spatial import cKDTree
 
 from collabot.artifacts import atomic_path
 from collabot.checkpoints import read_payload
 from collabot.data.resampling import resample_indices
-from collabot.errors import ArtifactError, ConfigError
+from collabot.errors import ArtifactError
 from collabot.geometry.grasp_frame import rotation_from_approach_angle
-from collabot.grasping.lognet_model import (
-    LoGNet,
-    LoGNetConfig,
-    LoGNetOutput,
-    angle_from_vector,
-    angle_to_vector,
-)
+from collabot.grasping.lognet_model import LoGNet, LoGNetOutput, angle_from_vector, angle_to_vector
+from collabot.lognet_config import LoGNetConfig
 
 __all__ = [
     "CHECKPOINT_FORMAT",
@@ -146,10 +143,10 @@ def load_checkpoint(path: Path | str, device: str | torch.device = "cpu") -> tup
     path = Path(path)
     payload = read_payload(path, CHECKPOINT_FORMAT, "LoGNet", device)
     try:
-        config = LoGNetConfig(**payload["config"])
+        config = LoGNetConfig.model_validate(payload["config"])
         model = LoGNet(config)
         model.load_state_dict(payload["state_dict"])
-    except (KeyError, TypeError, ConfigError, RuntimeError) as error:
+    except (KeyError, TypeError, ValidationError, RuntimeError) as error:
         raise ArtifactError(f"{path}: checkpoint does not fit a LoGNet ({type(error).__name__}: {error})") from error
     return model.to(device).eval(), dict(payload.get("extra", {}))
 

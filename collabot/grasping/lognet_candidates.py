@@ -17,11 +17,11 @@ from scipy.spatial import cKDTree
 from collabot.data.annotate import GripperClearance
 from collabot.geometry import invert_transform
 from collabot.grasping.grasp import Candidate, GraspPose
-from collabot.grasping.gripper import GripperModel
 from collabot.grasping.kmedoids import k_medoids
 from collabot.grasping.lognet import predict_world_grasps
 from collabot.grasping.lognet_model import LoGNet
 from collabot.perception import PointCloud
+from collabot.robots.gripper import GripperModel
 
 PAD_HALF_DEPTH = 0.012  # [m] half the finger pad along the gripper z axis
 PAD_LENGTH = 0.02  # [m] pad extent along the approach on either side of the grasp centre

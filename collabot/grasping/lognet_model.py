@@ -32,62 +32,14 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import asdict, dataclass
-from typing import Literal
+from dataclasses import dataclass
 
 import torch
 import torch.nn.functional as F  # noqa: N812 (the torch convention)
 from torch import nn
 
 from collabot.errors import ConfigError
-
-Norm = Literal["batch", "layer", "none"]
-NORMS = ("batch", "layer", "none")
-
-
-@dataclass(frozen=True)
-class LoGNetConfig:
-    """Widths and input conventions of a LoGNet; saved with every checkpoint.
-
-    Attributes:
-        point_dims: output widths of the shared per-point MLP; the last is the global feature size.
-        head_dims: hidden widths of each of the three heads.
-        num_points: points per crop the network is trained on (the backbone itself accepts any N).
-        point_norm: normalisation after each shared layer: ``"batch"``, ``"layer"`` or ``"none"``.
-        head_norm: normalisation after each hidden head layer.
-        point_scale_m: length mapped to 1 inside the network [m]: points are divided by it and the
-            translation head's output multiplied by it, so activations are O(1) for a crop of
-            half-size ``point_scale_m`` (the dataset's r = 0.1 m by default).
-    """
-
-    point_dims: tuple[int, ...] = (64, 64, 64, 128, 1024)
-    head_dims: tuple[int, ...] = (256, 128)
-    num_points: int = 2048
-    point_norm: Norm = "batch"
-    head_norm: Norm = "layer"
-    point_scale_m: float = 0.1
-
-    def __post_init__(self) -> None:
-        for name in ("point_dims", "head_dims"):
-            dims = tuple(getattr(self, name))
-            object.__setattr__(self, name, dims)  # lists (e.g. from a checkpoint) become tuples
-            if not all(isinstance(d, int) and d > 0 for d in dims) or (name == "point_dims" and not dims):
-                raise ConfigError(f"must be a non-empty tuple of positive ints, got {dims!r}", field=name)
-        for name in ("point_norm", "head_norm"):
-            if getattr(self, name) not in NORMS:
-                raise ConfigError(f"must be one of {NORMS}, got {getattr(self, name)!r}", field=name)
-        if not (isinstance(self.num_points, int) and self.num_points > 0):
-            raise ConfigError(f"must be a positive int, got {self.num_points!r}", field="num_points")
-        if not (math.isfinite(self.point_scale_m) and self.point_scale_m > 0):
-            raise ConfigError(f"must be a positive length [m], got {self.point_scale_m!r}", field="point_scale_m")
-
-    @property
-    def feature_dim(self) -> int:
-        return self.point_dims[-1]
-
-    def to_dict(self) -> dict:
-        """Plain ``dict`` of primitives and tuples (what a checkpoint stores)."""
-        return asdict(self)
+from collabot.lognet_config import LoGNetConfig, Norm
 
 
 @dataclass(frozen=True)

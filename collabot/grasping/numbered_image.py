@@ -7,7 +7,6 @@ and stays inside the image, in white with a dark outline so they read on any bac
 
 from __future__ import annotations
 
-import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from io import BytesIO
@@ -16,7 +15,6 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw, ImageFont
 
-from collabot.artifacts import atomic_write_bytes, atomic_write_text
 from collabot.grasping.grasp import Candidate
 from collabot.perception.camera import CameraIntrinsics, project
 
@@ -34,6 +32,20 @@ class NumberedImage:
     image: np.ndarray
     pixels: dict[int, tuple[float, float]]
     boxes: dict[int, tuple[int, int, int, int]]
+
+
+@dataclass(frozen=True)
+class NumberedCandidates:
+    """A stored numbered image: the PNG's path and, per label (as text), its grasp pixel and label box."""
+
+    png_file: str
+    pixels: dict[str, tuple[float, float]]
+    boxes: dict[str, tuple[int, int, int, int]]
+
+    @classmethod
+    def of(cls, numbered: NumberedImage, png_file: str) -> NumberedCandidates:
+        return cls(png_file, {str(k): v for k, v in numbered.pixels.items()},
+                   {str(k): v for k, v in numbered.boxes.items()})
 
 
 def _overlaps(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> bool:
@@ -89,11 +101,3 @@ def read_png(path: Path) -> np.ndarray:
     """An (H, W, 3) uint8 image from a PNG file."""
     with Image.open(path) as image:
         return np.asarray(image.convert("RGB"))
-
-
-def write_numbered_image(numbered: NumberedImage, png: Path) -> tuple[Path, Path]:
-    """Write the PNG and, beside it, a JSON of each label's grasp pixel and label box (both atomically)."""
-    png_path = atomic_write_bytes(Path(png), png_bytes(numbered.image))
-    record = {str(k): {"pixel": numbered.pixels[k], "label_box": numbered.boxes[k]} for k in numbered.pixels}
-    json_path = atomic_write_text(Path(png).with_suffix(".json"), json.dumps(record, indent=1, sort_keys=True))
-    return png_path, json_path

@@ -16,9 +16,9 @@ import numpy as np
 
 from collabot.grasping.candidates import antipodal_pinch, top_slab
 from collabot.grasping.grasp import GraspPose
-from collabot.grasping.gripper import GripperModel
 from collabot.grasping.selectors import hull_distance
 from collabot.perception import PointCloud
+from collabot.robots.gripper import GripperModel
 
 
 def refine_for_balance(

@@ -29,7 +29,8 @@ from collabot.data.shards import read_split
 from collabot.devices import select_device
 from collabot.errors import ConfigError
 from collabot.grasping.lognet import load_checkpoint, lognet_loss, save_checkpoint
-from collabot.grasping.lognet_model import LoGNet, LoGNetConfig
+from collabot.grasping.lognet_model import LoGNet
+from collabot.lognet_config import SETTINGS, LoGNetConfig
 
 
 @dataclass(frozen=True)
@@ -63,9 +64,14 @@ class TrainingResult:
 
 
 def training_digest(config: TrainingConfig, dataset_folder: Path) -> str:
-    """What a checkpoint must match to be resumed: the optimisation settings and the dataset's manifest."""
+    """What a checkpoint must match to be resumed: the optimisation settings and the dataset's manifest.
+
+    Of the network, only the fields a config file sets (``SETTINGS``) count: ``num_points`` follows
+    from the manifest, and the digest stays what it was before the config held the derived fields.
+    """
     settings = config.model_dump(mode="json", exclude={"name", "output_dir", "report_dir", "device", "threads",
-                                                       "whole_view_baseline", "dataset"})
+                                                       "whole_view_baseline", "dataset", "model"})
+    settings["model"] = config.model.model_dump(mode="json", include=set(SETTINGS))
     settings["manifest"] = file_digest(Path(dataset_folder) / "manifest.json")
     return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:16]
 
@@ -127,7 +133,8 @@ def train_lognet(config: TrainingConfig, dataset_folder: Path, out_dir: Path,
     digest = training_digest(config, dataset_folder)
     train, test = read_split(dataset_folder, "train"), read_split(dataset_folder, "test")
     train_data, test_data = _tensors(train, device), _tensors(test, device)
-    net_config = LoGNetConfig(**config.model.model_dump(), num_points=int(train["points"].shape[1]))
+    num_points = int(train["points"].shape[1])
+    net_config = LoGNetConfig.model_validate({**config.model.model_dump(), "num_points": num_points})
     torch.manual_seed(config.seed)
     model = LoGNet(net_config).to(device)
     optimizer = torch.optim.Adam(model.parameters(), lr=config.learning_rate, weight_decay=config.weight_decay)

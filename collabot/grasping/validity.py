@@ -19,7 +19,7 @@ import trimesh
 
 from collabot.config import AnnotationOptions
 from collabot.data.annotate import GripperClearance, raycasting_scene
-from collabot.grasping.gripper import ROBOTIQ_2F85, GripperModel
+from collabot.robots.gripper import ROBOTIQ_2F85, GripperModel
 
 OUTCOMES = ("valid", "no_contact", "width", "friction_cone", "collision", "not_finite")
 

@@ -8,9 +8,9 @@ import mujoco
 import numpy as np
 
 from collabot.geometry import quat_wxyz_from_matrix
-from collabot.planning.collision import GeomOwners, find_collisions
-from collabot.planning.kinematics import RobotKinematics
-from collabot.sim.env import CollaborativeCarryEnv
+from collabot.robots.geoms import GeomOwners, find_collisions
+from collabot.robots.kinematics import RobotKinematics
+from collabot.robots.model import SimulatedScene
 
 
 @dataclass
@@ -38,7 +38,8 @@ class PlanningContext:
     arm: str
 
     @classmethod
-    def from_env(cls, env: CollaborativeCarryEnv) -> PlanningContext:
+    def from_env(cls, env: SimulatedScene) -> PlanningContext:
+        """The planner's view of ``env``'s model, with a scratch copy of its current state."""
         model = env.mj_model
         data = mujoco.MjData(model)
         data.qpos[:] = env.mj_data.qpos
@@ -47,7 +48,7 @@ class PlanningContext:
         joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, env.object_joint)
         owners = GeomOwners.from_model(model, len(robots), env.object_body_id)
         return cls(model, data, robots, q_home, env.base_poses.copy(), owners, int(model.jnt_qposadr[joint]),
-                   env.robots[0].name)
+                   env.arm_name)
 
     def set_object(self, T_w_o: np.ndarray) -> None:
         """Place the object at (4, 4) ``T_w_o`` in the scratch data."""

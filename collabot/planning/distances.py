@@ -13,8 +13,8 @@ from typing import NamedTuple
 import mujoco
 import numpy as np
 
-from collabot.planning.collision import ENVIRONMENT
 from collabot.planning.context import PlanningContext
+from collabot.robots.geoms import ENVIRONMENT
 
 
 class ClosestPoint(NamedTuple):

@@ -10,15 +10,18 @@ joint limits.
 from __future__ import annotations
 
 import itertools
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
+from collabot.config import PlanningOptions, RobotSpecConfig
 from collabot.errors import StageFailure
 from collabot.grasping import GraspPose
 from collabot.planning.context import PlanningContext
 from collabot.planning.ik import solve_ik
-from collabot.planning.kinematics import grasp_to_site
+from collabot.robots.kinematics import grasp_to_site
+from collabot.scene import Scene
 
 FLIP_ABOUT_APPROACH = np.diag([1.0, -1.0, -1.0, 1.0])
 # Arm seeds reaching forward with the wrist rolled either way, per arm model and reach height:
@@ -58,32 +61,59 @@ def assign_grasps(ctx: PlanningContext, grasps: list[GraspPose], T_w_o: np.ndarr
     )
 
 
-def solve_grasp_configurations(
-    ctx: PlanningContext,
-    grasps: list[GraspPose],
-    labels: tuple[int, ...],
-    T_w_o: np.ndarray,
-    standoff: float,
-    pregrasp_offset: float,
-    restarts: int,
-    payload_n: float = 0.0,
-    max_torque_fraction: float = 1.0,
-) -> list[GraspConfiguration]:
+GRAVITY_MPS2 = 9.81
+
+
+@dataclass(frozen=True)
+class GraspIKRequest:
+    """One joint grasp-IK problem: the N grasps (with their labels) on the object at ``T_w_o``,
+    where the bases stand, how the pre-grasp backs off, and the load the arms must hold.
+
+    Attributes:
+        object_mass_kg: the carried object's mass; each robot holds an equal share of its weight.
+        standoff_m: nominal distance of a base from its grip site along the approach.
+        pregrasp_offset_m: pre-grasp back-off along the approach.
+        restarts: seeded IK restarts per robot.
+        max_torque_fraction: restarts needing more than this share of a joint's torque limit are rejected.
+    """
+
+    grasps: tuple[GraspPose, ...]
+    labels: tuple[int, ...]
+    T_w_o: np.ndarray
+    object_mass_kg: float
+    standoff_m: float
+    pregrasp_offset_m: float
+    restarts: int
+    max_torque_fraction: float = 1.0
+
+    @property
+    def payload_n(self) -> float:
+        """Each robot's share [N] of the object's weight."""
+        return self.object_mass_kg * GRAVITY_MPS2 / len(self.grasps)
+
+    @classmethod
+    def for_scene(cls, scene: Scene, grasps: Sequence[GraspPose], labels: Sequence[int], robot: RobotSpecConfig,
+                  planning: PlanningOptions) -> GraspIKRequest:
+        """The request for ``grasps`` on the scene's object in its initial pose."""
+        return cls(tuple(grasps), tuple(labels), scene.T_w_init, scene.object.mass, robot.base_standoff_m,
+                   planning.pregrasp_offset_m, planning.ik_restarts, robot.max_torque_fraction)
+
+
+def solve_grasp_configurations(ctx: PlanningContext, request: GraspIKRequest) -> list[GraspConfiguration]:
     """IK for every robot's grasp, jointly collision-checked.
 
     Among valid restarts each robot keeps the one with the most headroom: the smaller of its
-    joint-limit margin and its torque headroom when holding ``payload_n`` [N] (its share of the
-    object's weight); restarts needing more than ``max_torque_fraction`` of a torque limit are rejected.
+    joint-limit margin and its torque headroom when holding its share of the object's weight.
 
     Raises:
         StageFailure: ``ik_infeasible`` naming the robot and grasp that had no valid solution.
     """
+    grasps, T_w_o = list(request.grasps), request.T_w_o
     order = assign_grasps(ctx, grasps, T_w_o)
     configs: list[GraspConfiguration] = []
     q_all = ctx.q_home.copy()
     for i, j in enumerate(order):
-        config = _solve_one(ctx, i, grasps[j], labels[j], T_w_o, q_all, standoff, pregrasp_offset, restarts,
-                            payload_n, max_torque_fraction)
+        config = _solve_one(ctx, i, grasps[j], request.labels[j], q_all, request)
         configs.append(config)
         q_all[i] = config.q_grasp
     hits = ctx.collisions(q_all, T_w_o, grasping=False)
@@ -92,19 +122,9 @@ def solve_grasp_configurations(
     return configs
 
 
-def _solve_one(
-    ctx: PlanningContext,
-    i: int,
-    grasp: GraspPose,
-    label: int,
-    T_w_o: np.ndarray,
-    q_all: np.ndarray,
-    standoff: float,
-    pregrasp_offset: float,
-    restarts: int,
-    payload_n: float,
-    max_torque_fraction: float,
-) -> GraspConfiguration:
+def _solve_one(ctx: PlanningContext, i: int, grasp: GraspPose, label: int, q_all: np.ndarray,
+               request: GraspIKRequest) -> GraspConfiguration:
+    T_w_o, standoff = request.T_w_o, request.standoff_m
     kin = ctx.robots[i]
     best: GraspConfiguration | None = None
     height = float(grasp_to_site(T_w_o @ grasp.T_o_g)[2, 3])
@@ -112,7 +132,7 @@ def _solve_one(
     arm_seeds = by_height["low" if height < LOW_REACH_BELOW_M else "table"] if by_height else (ctx.q_home[i][3:],)
     seeds = itertools.product((standoff, standoff - 0.07, standoff + 0.08), (0, 1), arm_seeds, (0.0, 0.3, -0.3))
     reasons: list[str] = []
-    for distance, flip, arm_seed, heading in itertools.islice(seeds, restarts):
+    for distance, flip, arm_seed, heading in itertools.islice(seeds, request.restarts):
         T_o_g = grasp.T_o_g @ (FLIP_ABOUT_APPROACH if flip else np.eye(4))
         T_w_site = grasp_to_site(T_w_o @ T_o_g)
         approach = T_w_o[:3, :3] @ grasp.approach
@@ -126,7 +146,7 @@ def _solve_one(
             reasons.append("no convergence")
             continue
         T_pre = T_w_site.copy()
-        T_pre[:3, 3] -= pregrasp_offset * approach
+        T_pre[:3, 3] -= request.pregrasp_offset_m * approach
         weights = kin.weights(5.0, 1.0)
         pre = solve_ik(kin, ctx.data, T_pre, result.q, q_posture=result.q, posture_weights=weights)
         if not pre.converged:
@@ -140,8 +160,8 @@ def _solve_one(
         if hits:
             reasons.append(f"collision {hits[0]}")
             continue
-        torque = kin.static_torque_fraction(ctx.data, result.q, payload_n)
-        if torque > max_torque_fraction:
+        torque = kin.static_torque_fraction(ctx.data, result.q, request.payload_n)
+        if torque > request.max_torque_fraction:
             reasons.append(f"needs {100 * torque:.0f}% of a joint's torque")
             continue
         margin = min(_limit_margin(kin.lower, kin.upper, result.q), 1.0 - torque)

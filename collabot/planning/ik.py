@@ -12,7 +12,7 @@ import mujoco
 import numpy as np
 
 from collabot.geometry import rotation_vector
-from collabot.planning.kinematics import RobotKinematics
+from collabot.robots.kinematics import RobotKinematics
 
 
 @dataclass(frozen=True)

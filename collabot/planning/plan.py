@@ -28,7 +28,7 @@ from collabot.planning.neo import timed_object_poses, track_object_path
 from collabot.planning.object_path import CarryProblem, ObjectPathOptions, move_length, plan_object_path_ompl
 from collabot.planning.stage1 import Stage1Options, plan_arm_path_ompl, plan_base_path_ompl
 from collabot.planning.timing import JointLimits, builder_phase, ruckig_segment, time_shared_path
-from collabot.planning.trajectory import MIN_JERK_PEAK, SAMPLE_RATE_HZ, JointTrajectory, TrajectoryBuilder
+from collabot.robots.trajectory import MIN_JERK_PEAK, SAMPLE_RATE_HZ, JointTrajectory, TrajectoryBuilder
 from collabot.scene import Scene, StaticBox
 
 BASE_FOOTPRINT_RADIUS_M = 0.45  # the mobile base's footprint, round its yaw pivot

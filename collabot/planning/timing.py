@@ -24,8 +24,8 @@ import toppra.algorithm
 import toppra.constraint
 from scipy.spatial.transform import Rotation, Slerp
 
-from collabot.planning.kinematics import RobotKinematics
-from collabot.planning.trajectory import SAMPLE_RATE_HZ
+from collabot.robots.kinematics import RobotKinematics
+from collabot.robots.trajectory import SAMPLE_RATE_HZ
 
 # Conservative carry limits, well inside the UR5e datasheet (every joint ±180°/s): arm joints
 # [rad/s, rad/s², rad/s³]; holonomic base x, y [m/s, m/s², m/s³] and yaw [rad/s, rad/s², rad/s³].

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from collabot.grasping.ik_check import IKCheck
 from collabot.grasping.scoring import ScoredSelection
+from collabot.pipeline.ik_check import IKCheck
 from collabot.report.markdown import write_csv, write_markdown_table
 
 # PROTOCOL.md, Table II: (mean, std, successes) per variant for Gemini 2.5 Pro and GPT-4.1

@@ -10,7 +10,6 @@ from __future__ import annotations
 import logging
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
-from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
@@ -19,66 +18,17 @@ from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
 from robosuite.models.arenas import Arena
 from robosuite.models.tasks import ManipulationTask
 
+from collabot.config import RobotSpecConfig, SimOptions
 from collabot.geometry import quat_wxyz_from_matrix
 from collabot.objects import ObjectModel
-from collabot.scene import StaticBox
+from collabot.robots.assembly import GRIPPER_KP, set_gripper_gain, tune_base_actuators
+from collabot.robots.index import RobotIndex
+from collabot.scene import Scene, StaticBox
 from collabot.sim.object_xml import make_robosuite_object
 
 ROOM_XML = Path(__file__).parent / "assets" / "room.xml"
 # robosuite logs every controller file it loads at INFO, once per robot per environment
 logging.getLogger("robosuite_logs").setLevel(logging.WARNING)
-# The Omron base's velocity actuators (gain 1000 against 250 N of joint friction) leave a
-# 0.25 m/s dead band; a stiffer velocity loop stands in for a wheel controller with integral action.
-BASE_VELOCITY_GAIN = 20000.0
-BASE_FORCE_LIMIT = 3000.0
-# robosuite's Robotiq 85 finger servos (kp 20) let a table edge sink about 1.3 cm in the grip;
-# kp 40 roughly doubles the pinch force (NOTES.md: 100 makes the fingers curl, 40 is fine). With
-# 20, two Tbl tables of three slipped out while carried and two chairs of three turned in the pinch
-# instead of being laid on their backs; with 40 those two tables were carried and one of the chairs flipped.
-GRIPPER_KP = 40.0
-# Opened from kp 40, a finger flicked a put-down Tbl table 30 cm up and over (kp 20: it stayed);
-# releasing is done at the stock stiffness, as a real gripper is set to a gentle force to let go.
-GRIPPER_RELEASE_KP = 20.0
-
-
-@dataclass(frozen=True)
-class RobotIndex:
-    """Names and MuJoCo indices of robot ``i``'s joints, actuators and grip site."""
-
-    index: int
-    base_joints: tuple[str, str, str]
-    torso_joint: str
-    arm_joints: tuple[str, ...]
-    base_actuators: tuple[str, str, str]
-    torso_actuator: str
-    arm_actuators: tuple[str, ...]
-    gripper_actuators: tuple[str, str]
-    grip_site: str
-    body_prefixes: tuple[str, ...]
-
-    @classmethod
-    def for_robot(cls, i: int, arm_joints: tuple[str, ...]) -> RobotIndex:
-        base = f"mobilebase{i}_"
-        return cls(
-            index=i,
-            base_joints=(f"{base}joint_mobile_forward", f"{base}joint_mobile_side", f"{base}joint_mobile_yaw"),
-            torso_joint=f"{base}joint_torso_height",
-            arm_joints=arm_joints,
-            base_actuators=(f"{base}actuator_mobile_forward", f"{base}actuator_mobile_side",
-                            f"{base}actuator_mobile_yaw"),
-            torso_actuator=f"{base}actuator_torso_height",
-            arm_actuators=tuple(f"robot{i}_torq_j{k}" for k in range(1, len(arm_joints) + 1)),
-            gripper_actuators=(f"gripper{i}_right_finger_1", f"gripper{i}_right_finger_2"),
-            grip_site=f"gripper{i}_right_grip_site",
-            body_prefixes=(base, f"robot{i}_", f"gripper{i}_"),
-        )
-
-    @property
-    def planning_joints(self) -> tuple[str, ...]:
-        """The joints the planner moves: base x, y, yaw and the arm joints (the torso is held)."""
-        return (*self.base_joints, *self.arm_joints)
-
-
 class RoomArena(Arena):
     """8 × 8 m room with walls (PROTOCOL.md) and the scene's fixed boxes (support blocks, obstacles)."""
 
@@ -148,6 +98,11 @@ class CollaborativeCarryEnv(ManipulationEnv):
         )
 
     @property
+    def arm_name(self) -> str:
+        """The arm model's name (it selects the planner's IK seeds)."""
+        return self.robots[0].name
+
+    @property
     def robot_indices(self) -> tuple[RobotIndex, ...]:
         return tuple(RobotIndex.for_robot(i, tuple(r.robot_joints)) for i, r in enumerate(self.robots))
 
@@ -178,13 +133,8 @@ class CollaborativeCarryEnv(ManipulationEnv):
         # The stiff base velocity loops are unstable under explicit Euler (kv·dt/I > 2 for yaw);
         # implicitfast integrates velocity-dependent actuator forces implicitly.
         model.opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+        tune_base_actuators(model, self.robot_indices)
         for index in self.robot_indices:
-            for name in index.base_actuators:
-                a = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
-                model.actuator_gainprm[a, 0] = BASE_VELOCITY_GAIN
-                model.actuator_biasprm[a, 2] = -BASE_VELOCITY_GAIN
-                model.actuator_forcerange[a] = (-BASE_FORCE_LIMIT, BASE_FORCE_LIMIT)
-                model.actuator_ctrlrange[a] = (-1.5, 1.5)
             self.sim.data.set_joint_qpos(index.torso_joint, self.torso_height)
         self.set_gripper_gain(GRIPPER_KP)
         pose = np.concatenate([self.T_w_o_init[:3, 3], quat_wxyz_from_matrix(self.T_w_o_init[:3, :3])])
@@ -193,12 +143,7 @@ class CollaborativeCarryEnv(ManipulationEnv):
 
     def set_gripper_gain(self, kp: float) -> None:
         """Stiffness of every finger servo (the gripper's force setting)."""
-        model = self.sim.model._model
-        for index in self.robot_indices:
-            for name in index.gripper_actuators:
-                a = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name)
-                model.actuator_gainprm[a, 0] = kp
-                model.actuator_biasprm[a, 1] = -kp
+        set_gripper_gain(self.sim.model._model, self.robot_indices, kp)
 
     def reward(self, action=None) -> float:
         """Unused: success is judged by collabot.sim.outcome, not by a reward."""
@@ -219,3 +164,13 @@ class CollaborativeCarryEnv(ManipulationEnv):
         T[:3, :3] = data.xmat[self.object_body_id].reshape(3, 3)
         T[:3, 3] = data.xpos[self.object_body_id]
         return T
+
+
+def make_env(scene: Scene, robot: RobotSpecConfig, sim: SimOptions) -> CollaborativeCarryEnv:
+    """A freshly reset environment of the scene (cameras and video render with their own
+    ``mujoco.Renderer``, so robosuite's offscreen renderer is never built)."""
+    env = CollaborativeCarryEnv(scene.object, scene.T_w_init, scene.base_poses, arm=robot.arm, base=robot.base,
+                                gripper=robot.gripper, torso_height=robot.torso_height_m, timestep=sim.timestep_s,
+                                noslip_iterations=sim.noslip_iterations, obstacles=scene.obstacles)
+    env.reset()
+    return env

@@ -13,10 +13,11 @@ import mujoco
 import numpy as np
 
 from collabot.geometry import angle_between_rotations, invert_transform, tilt_angle
-from collabot.planning.collision import OBJECT, GeomOwners
-from collabot.planning.kinematics import RobotKinematics
-from collabot.planning.trajectory import JointTrajectory
-from collabot.sim.env import GRIPPER_KP, GRIPPER_RELEASE_KP, CollaborativeCarryEnv
+from collabot.robots.assembly import GRIPPER_KP, GRIPPER_RELEASE_KP
+from collabot.robots.geoms import OBJECT, GeomOwners
+from collabot.robots.kinematics import RobotKinematics
+from collabot.robots.trajectory import JointTrajectory
+from collabot.sim.env import CollaborativeCarryEnv
 from collabot.sim.tracking import JointTracker
 
 MONITOR_EVERY = 10  # physics steps between monitoring samples (50 Hz at 2 ms)

@@ -13,7 +13,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
 
-from collabot.config import StrictModel, apply_override, parse_override, read_yaml, validate
+from collabot.options import StrictModel, apply_override, parse_override, read_yaml, validate
 
 ModelKind = Literal["openai", "gemini", "anthropic"]
 DEFAULT_KEY_ENV: dict[str, str] = {"openai": "OPENAI_API_KEY", "gemini": "GEMINI_API_KEY",

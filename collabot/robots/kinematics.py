@@ -9,7 +9,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from collabot.sim.env import RobotIndex
+from collabot.robots.index import RobotIndex
 
 # robosuite's grip site has z = approach and x = closing; ours (GraspNet) has x = approach,
 # y = closing. R_site = R_grasp @ SITE_FROM_GRASP.

@@ -1,0 +1,296 @@
+"""The stage functions of one episode: typed inputs in, a typed output out (no orchestrator).
+
+``collabot.pipeline.table`` declares each one as a stage (its inputs, output and version); the
+cached Prefect tasks and the in-process runner are both made from that table. A ``StageFailure``
+ends the episode with its failure category; it is a result, not a crash.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from collabot.config import (
+    GraspOptions,
+    PerceptionOptions,
+    PlanningOptions,
+    RobotSpecConfig,
+    SelectionOptions,
+    SimOptions,
+)
+from collabot.errors import StageFailure
+from collabot.geometry import invert_transform, rotation_vector
+from collabot.grasping import (
+    ROBOTIQ_2F85,
+    Candidate,
+    GraspPose,
+    Selection,
+    generate_edge_candidates,
+    select_grasps,
+)
+from collabot.grasping.candidates import estimate_center_of_mass
+from collabot.grasping.numbered_image import NumberedCandidates, draw_numbered_candidates, png_bytes, read_png
+from collabot.grasping.refine import align_with_turn_axis, refine_for_balance
+from collabot.perception import PointCloud, sample_object_cloud
+from collabot.perception.camera import CameraIntrinsics
+from collabot.perception.capture import PerceptionReport, perceive_from_cameras
+from collabot.planning.context import PlanningContext
+from collabot.planning.grasp_ik import GraspConfiguration, GraspIKRequest, solve_grasp_configurations
+from collabot.planning.plan import Plan, plan_motion
+from collabot.scene import Scene
+from collabot.sim.env import CollaborativeCarryEnv, make_env
+from collabot.sim.rollout import ControlObserver, RolloutRecord, rollout
+from collabot.vlm.prompt import grasp_selection_prompt
+from collabot.vlm.providers import ProviderConfig, provider_from_config
+from collabot.vlm.select import VLMSelection, select_with_provider
+
+BlobWriter = Callable[[bytes, str], str]
+"""Stores binary output (bytes, file suffix) in the stage's blob folder and returns its path."""
+
+PERCEPTION_TOLERANCE_M = 0.10
+# a dominant flat top (a table's top, a chair's seat) locates the centre of mass
+FLAT_TOP_CATEGORIES = frozenset({"table", "desk", "bench", "chair", "stool"})
+# a back behind the seat (on −y) moves the centre of mass off the seat's centre
+BACK_HEAVY_CATEGORIES = frozenset({"chair"})
+
+
+@dataclass(frozen=True)
+class PlannedMotion:
+    """IK and planning output: grasp configurations, the timed plan, wall times [s] of building the
+    planning model and of the IK, and the grasp set planned with (the selection's first, or the
+    next-best one that could be planned after ``grasp_sets_tried - 1`` failures)."""
+
+    configs: tuple[GraspConfiguration, ...]
+    plan: Plan
+    ik_s: float
+    model_s: float
+    labels: tuple[int, ...] = ()
+    grasps: tuple[GraspPose, ...] = ()
+    grasp_sets_tried: int = 1
+
+
+@dataclass(frozen=True)
+class CameraRecord:
+    """One robot camera's capture as later stages need it: pose, intrinsics and the stored RGB image."""
+
+    view_id: int
+    T_w_c: np.ndarray
+    intrinsics: CameraIntrinsics
+    image_file: str
+
+
+@dataclass(frozen=True)
+class Perception:
+    """The object cloud, the centre of mass estimated from it (object frame [m]; what every later
+    stage uses) and, for camera perception, its timings, quality figures and cameras."""
+
+    cloud: PointCloud
+    center_of_mass_o: np.ndarray
+    report: PerceptionReport | None
+    cameras: tuple[CameraRecord, ...] = ()
+
+
+def perceive(scene: Scene, robot: RobotSpecConfig, options: PerceptionOptions, sim: SimOptions,
+             store_image: BlobWriter | None = None) -> Perception:
+    """The object cloud P_obj; ``perception`` failure if it is empty or off the object.
+
+    ``store_image`` keeps each camera's RGB image as a PNG (returning where it went), for the
+    numbered candidate image drawn later; without it the cameras are recorded with no image.
+    """
+    rng = np.random.default_rng([scene.seed, 1])
+    report, cameras = None, ()
+    if options.source == "mesh":
+        cloud = sample_object_cloud(scene.object, scene.T_w_init, options.num_points, options.noise_std_m, rng)
+    else:
+        surface = sample_object_cloud(scene.object, scene.T_w_init, 20000, 0.0, rng).points
+        cloud, report, views = perceive_from_cameras(
+            make_env(scene, robot, sim), scene.T_w_init, scene.object.category, options, surface)
+        cameras = tuple(CameraRecord(view.view_id, view.T_w_c, view.intrinsics,
+                                     store_image(png_bytes(view.rgb), ".png") if store_image else "") for view in views)
+    if len(cloud.points) == 0:
+        raise StageFailure("perception", "the object cloud is empty")
+    # the check compares the object centre the later stages will use (the top outline's centroid)
+    # with the true one: a raw point centroid is biased wherever cameras saw one side only
+    try:
+        estimate = estimate_center_of_mass(cloud, scene.T_w_init,
+                                           flat_top=scene.object.category in FLAT_TOP_CATEGORIES,
+                                           depth_from_cloud=scene.object.category in BACK_HEAVY_CATEGORIES)
+    except StageFailure:
+        raise StageFailure("perception", "no object top found in the cloud") from None
+    if np.linalg.norm(estimate[:2] - scene.object.center_of_mass[:2]) > PERCEPTION_TOLERANCE_M:
+        raise StageFailure("perception", "the perceived object centre is more than 10 cm off the object's")
+    return Perception(cloud, estimate, report, cameras)
+
+
+def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, count: int) -> list[Candidate]:
+    """K numbered grasp candidates on the object, from the analytic rim sampler or from LoGNet."""
+    if options.source == "lognet":
+        # torch is imported only here: episodes with analytic candidates never pay its import time
+        from collabot.grasping.lognet import load_checkpoint
+        from collabot.grasping.lognet_candidates import generate_lognet_candidates
+
+        model, _ = load_checkpoint(Path(options.checkpoint))
+        return generate_lognet_candidates(cloud, scene.T_w_init, model, ROBOTIQ_2F85, count,
+                                          options.reference_spacing_m, options.crop_half_size_m, options.friction,
+                                          np.random.default_rng([scene.seed, 3]))
+    # the rim sampler works with the top horizontal: run it in the object frame (a tilted table's too)
+    return generate_edge_candidates(cloud.transformed(invert_transform(scene.T_w_init)), np.eye(4), ROBOTIQ_2F85,
+                                    count, options.edge_spacing_m, options.finger_depth_m, options.friction)
+
+
+def number_candidates(scene: Scene, perception: Perception, candidates: list[Candidate],
+                      store_image: BlobWriter) -> NumberedCandidates | None:
+    """The K labels drawn on the image of the view the candidates belong to (s_i), stored as a PNG
+    with each label's grasp pixel and label box; None when that view's image was not kept."""
+    if not candidates:
+        return None
+    camera = next((c for c in perception.cameras if c.view_id == candidates[0].view_id and c.image_file), None)
+    if camera is None:
+        return None
+    numbered = draw_numbered_candidates(read_png(Path(camera.image_file)), candidates, scene.T_w_init, camera.T_w_c,
+                                        camera.intrinsics)
+    return NumberedCandidates.of(numbered, store_image(png_bytes(numbered.image), ".png"))
+
+
+def choose_grasps(scene: Scene, com_o: np.ndarray, candidates: list[Candidate], options: SelectionOptions,
+                  numbered: NumberedCandidates | None = None, provider: ProviderConfig | None = None) -> Selection:
+    """N labels from the configured selector (with the perceived, not the simulator's, centre of mass),
+    or from the VLM ``provider`` looking at the ``numbered`` image.
+
+    Raises:
+        StageFailure: ``local_grasp`` with fewer than N candidates; ``vlm_error`` when the VLM gave no
+            valid answer after its retries, or has no image to look at.
+    """
+    if provider is None:
+        rng = np.random.default_rng([scene.seed, 2])
+        axis = turn_axis_o(scene)
+        if axis is not None:
+            # the model-free selectors do not read the instruction: to turn the object over, the
+            # grasps must face each other along the turn axis (the paper's VLM reasons this from
+            # the task), so they choose among those when there are enough
+            facing = [c for c in candidates if abs(c.grasp.approach @ axis) > 0.9]
+            candidates = facing if len(facing) >= scene.num_robots else candidates
+        return select_grasps(options.selector, candidates, scene.num_robots, com_o, rng, options.friction)
+    if len(candidates) < scene.num_robots:
+        raise StageFailure("local_grasp", f"{len(candidates)} collision-free candidates for {scene.num_robots} robots")
+    if numbered is None:
+        raise StageFailure("vlm_error", "no numbered image to show the VLM (it needs camera perception)")
+    answer = ask_vlm(scene, len(candidates), Path(numbered.png_file).read_bytes(), provider, options.prompt_variant)
+    if answer.labels is None:
+        raise StageFailure("vlm_error", f"{provider.model}: {answer.error}")
+    return Selection(labels=answer.labels, selector=f"vlm:{provider.model}", raw_response=answer.responses[-1],
+                     parse_status=f"ok after {answer.attempts} attempt(s)", score=float("nan"))
+
+
+def ask_vlm(scene: Scene, num_candidates: int, numbered_png: bytes, provider: ProviderConfig,
+            variant: str) -> VLMSelection:
+    """The VLM's labels for the scene's N robots among K numbered candidates (prompt ``variant``)."""
+    prompt = grasp_selection_prompt(variant, scene.instruction, scene.object.category, scene.num_robots,
+                                    num_candidates)
+    return select_with_provider(provider_from_config(provider), prompt, numbered_png, scene.num_robots,
+                                num_candidates)
+
+
+@dataclass(frozen=True)
+class GraspSet:
+    """One refined grasp set the planner may try: its labels and grasps, or why it could not be
+    refined (an alternative's refinement failing is the planner's business, not the stage's)."""
+
+    labels: tuple[int, ...]
+    grasps: tuple[GraspPose, ...] = ()
+    failure_category: str = ""
+    failure_reason: str = ""
+
+
+def refine_sets(scene: Scene, cloud: PointCloud, com_o: np.ndarray, candidates: list[Candidate],
+                selection: Selection, options: GraspOptions) -> list[GraspSet]:
+    """The ordered grasp sets for the planner: the selection's refined first, then each of its
+    next-best label sets refined the same way.
+
+    Raises:
+        StageFailure: when the selection itself cannot be refined.
+    """
+    sets = [GraspSet(selection.labels, tuple(refine(scene, cloud, com_o, candidates, selection.labels, options)))]
+    for labels in selection.alternatives:
+        try:
+            sets.append(GraspSet(labels, tuple(refine(scene, cloud, com_o, candidates, labels, options))))
+        except StageFailure as failure:
+            sets.append(GraspSet(labels, failure_category=failure.category, failure_reason=failure.reason))
+    return sets
+
+
+def refine(scene: Scene, cloud: PointCloud, com_o: np.ndarray, candidates: list[Candidate], labels: tuple[int, ...],
+           options: GraspOptions) -> list[GraspPose]:
+    """The labelled candidates' grasps, slid along their edges to balance the object (and, when
+    the task turns it over, to put the grasp line over its centre of mass across the turn axis)."""
+    by_label = {c.label: c for c in candidates}
+    grasps = [by_label[label].grasp for label in labels]
+    balanced = refine_for_balance(grasps, cloud, scene.T_w_init, com_o, ROBOTIQ_2F85, options.friction)
+    axis = turn_axis_o(scene)
+    if axis is None:
+        return balanced
+    return align_with_turn_axis(balanced, cloud, scene.T_w_init, com_o, axis, ROBOTIQ_2F85, options.friction)
+
+
+def turn_axis_o(scene: Scene) -> np.ndarray | None:
+    """Unit object-frame axis about which the task turns the object over (Flip Chr, Tilted TABLE),
+    None when it stays upright (turning about z only)."""
+    turn = rotation_vector(scene.T_w_init[:3, :3].T @ scene.T_w_end[:3, :3])
+    turn[2] = 0.0
+    return turn / np.linalg.norm(turn) if np.linalg.norm(turn) > np.deg2rad(10.0) else None
+
+
+def plan(scene: Scene, grasp_sets: list[GraspSet], robot: RobotSpecConfig, planning: PlanningOptions,
+         sim: SimOptions) -> PlannedMotion:
+    """Multi-robot IK, stage 1 and stage 2 on the simulated model, for the first of the refined
+    ``grasp_sets`` that can be planned.
+
+    A set with no IK solution or no carry passes to the next; the first failure is raised if none
+    can be planned, and any other failure (an alternative that could not be refined, say) at once.
+    """
+    started = time.perf_counter()
+    ctx = PlanningContext.from_env(make_env(scene, robot, sim))
+    model_s = time.perf_counter() - started
+    first: StageFailure | None = None
+    ik_s = 0.0
+    for tried, grasp_set in enumerate(grasp_sets, start=1):
+        try:
+            if grasp_set.failure_category:
+                raise StageFailure(grasp_set.failure_category, grasp_set.failure_reason)
+            started = time.perf_counter()
+            configs = solve_grasp_configurations(ctx, GraspIKRequest.for_scene(scene, grasp_set.grasps,
+                                                                               grasp_set.labels, robot, planning))
+            ik_s += time.perf_counter() - started
+            motion_plan = plan_motion(ctx, scene, configs, planning, sim.grip_close_s, sim.settle_s)
+        except StageFailure as failure:
+            if failure.category not in ("ik_infeasible", "planning_stage2"):
+                raise
+            first = first or failure
+            continue
+        return PlannedMotion(tuple(configs), motion_plan, ik_s, model_s, grasp_set.labels, grasp_set.grasps, tried)
+    raise first
+
+
+def simulate(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: SimOptions,
+             video: Path | None = None,
+             observer: Callable[[CollaborativeCarryEnv], ControlObserver] | None = None) -> RolloutRecord:
+    """robosuite physics rollout of the plan, optionally recording a video.
+
+    ``observer`` builds the rollout's ``on_control`` observer for the new environment (a
+    demonstration recorder: ``collabot.baselines.demonstrations``).
+    """
+    env = make_env(scene, robot, sim)
+    on_control = observer(env) if observer is not None else None
+    if video is None:
+        return rollout(env, motion.plan.trajectory, on_control=on_control)
+    from collabot.sim.video import VideoRecorder
+
+    with VideoRecorder(env, video) as recorder:
+        return rollout(env, motion.plan.trajectory, on_frame=recorder.capture, frame_every_s=1.0 / recorder.fps,
+                       on_control=on_control)
+
+

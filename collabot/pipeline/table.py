@@ -1,0 +1,180 @@
+"""The episode pipeline as data: one table of stages, each with its declared inputs and output.
+
+Everything that runs an episode is made from this table: the cached Prefect tasks (``tasks/``,
+keyed on the declared inputs' digests and the stage version), the flows (which compose stages by
+name) and the in-process runner behind ``collabot episode`` (``collabot.pipeline.walk``). Adding a
+stage is one ``Stage`` entry here plus its function.
+
+An input's source is either an earlier stage's name (its artifact, decoded as that stage's
+``output``) or a run parameter: ``task``, ``stages``, ``seed``, ``object_seed``, ``episode``,
+``provider``, ``checkpoint``, ``video``, ``folder``, or a field of one (``task.robot``,
+``stages.sim``). A stage whose artifact input holds a failure stores that failure again without
+running, unless it takes ``failures`` (the result row and the visuals report on failed episodes).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from collabot.config import GraspOptions, RobotSpecConfig, SelectionOptions, SimOptions, StageOptions, TaskConfig
+from collabot.grasping import Candidate, Selection
+from collabot.grasping.numbered_image import NumberedCandidates
+from collabot.pipeline.steps import (
+    BlobWriter,
+    GraspSet,
+    Perception,
+    PlannedMotion,
+    choose_grasps,
+    number_candidates,
+    perceive,
+    plan,
+    propose_candidates,
+    refine_sets,
+    simulate,
+)
+from collabot.pipeline.summary import summarize
+from collabot.pipeline.visuals import write_episode_visuals
+from collabot.result import EpisodeResult
+from collabot.scene import Scene, sample_scene
+from collabot.sim.rollout import RolloutRecord
+from collabot.store import Loaded
+from collabot.vlm.providers import ProviderConfig
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One step of the pipeline.
+
+    Attributes:
+        name: the stage's artifact folder, its cache-key name and the key other stages name it by.
+        task_name: the name of its Prefect task.
+        fn: the stage function, called with one keyword argument per input.
+        inputs: the function's parameter → the source of its value (a stage name or a run parameter).
+        output: the type its artifact decodes into.
+        version: bumped when the function's output changes for the same inputs (a new cache key).
+        images: folder of the PNG files it writes besides its artifact; the function gets a
+            ``store_image`` writer for them, so no stage writes a file the table does not name.
+        failures: the function takes its artifact inputs as ``Loaded`` (value or failure) and runs
+            even when an upstream stage failed.
+    """
+
+    name: str
+    task_name: str
+    fn: Callable[..., Any]
+    inputs: Mapping[str, str]
+    output: Any
+    version: str
+    images: str = ""
+    failures: bool = False
+
+
+def _scene(task: TaskConfig, seed: int, object_seed: int | None) -> Scene:
+    """The object (from ``object_seed`` when episodes share instances), its goal and the robots' start."""
+    return sample_scene(task, seed, object_seed)
+
+
+def _candidates(scene: Scene, perception: Perception, options: GraspOptions, count: int,
+                checkpoint: str) -> list[Candidate]:
+    """K numbered candidates (``checkpoint``, the LoGNet checkpoint's digest when one is used, is an
+    input so that a model retrained at the same path misses the cache)."""
+    return propose_candidates(scene, perception.cloud, options, count)
+
+
+def _selection(scene: Scene, perception: Perception, candidates: list[Candidate], numbered: NumberedCandidates | None,
+               options: SelectionOptions, provider: ProviderConfig | None) -> Selection:
+    """N of the K candidates, by the configured selector or by the VLM ``provider`` (whose config, not
+    only its file name, is part of the cache key; its key never is)."""
+    return choose_grasps(scene, perception.center_of_mass_o, candidates, options, numbered, provider)
+
+
+def _refine(scene: Scene, perception: Perception, candidates: list[Candidate], selection: Selection,
+            options: GraspOptions) -> list[GraspSet]:
+    """The selection's grasps and its next-best sets', slid along their edges to balance the object."""
+    return refine_sets(scene, perception.cloud, perception.center_of_mass_o, candidates, selection, options)
+
+
+def _result(task: TaskConfig, stages: StageOptions, episode: int, scene: Loaded, perception: Loaded,
+            candidates: Loaded, numbered: Loaded, selection: Loaded, refine: Loaded, motion: Loaded,
+            rollout: Loaded) -> EpisodeResult:
+    """The EpisodeResult row, with the failure category of the first stage that failed.
+
+    ``stages`` enters the key whole, but every stage before this one is already cached, so a change
+    of a success tolerance recomputes only this cheap step.
+    """
+    loaded = {"perception": perception, "candidates": candidates, "selection": selection, "refine": refine,
+              "motion": motion, "rollout": rollout}
+    timings = {"scene": scene.seconds}
+    timings.update({stage: item.seconds for stage, item in loaded.items() if item.failure is None})
+    timings.pop("motion", None)
+    failure = next((item.failure for item in loaded.values() if item.failure is not None), None)
+    sets = refine.value
+    return summarize(
+        scene.value, task, stages, episode, timings, motion=motion.value, record=rollout.value, failure=failure,
+        num_candidates=len(candidates.value) if candidates.value else 0,
+        selected_labels=" ".join(map(str, selection.value.labels)) if selection.value else "",
+        perception=perception.value, grasps=list(sets[0].grasps) if sets else None,
+        numbered_image=numbered.value.png_file if numbered.value else "",
+    )
+
+
+def _visuals(task: TaskConfig, stages: StageOptions, folder: str, scene: Loaded, motion: Loaded, candidates: Loaded,
+             numbered: Loaded, result: Loaded) -> list[str]:
+    """The episode's video and image sheet under ``folder`` (named ``<task>-<episode>``)."""
+    row: EpisodeResult = result.value
+    verdict = "success" if row.success else f"{row.failure_category}: {row.failure_reason}"
+    chosen = [int(label) for label in row.selected_labels.split()]
+    image = Path(numbered.value.png_file) if numbered.value else None
+    return [str(f) for f in write_episode_visuals(
+        scene.value, motion.value, task.robot, stages.sim, candidates.value or [], chosen, image, verdict,
+        Path(folder), f"{task.name}-{row.episode}")]
+
+
+def _rollout(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: SimOptions,
+             video: str | None) -> RolloutRecord:
+    """robosuite physics rollout of the plan (recording a video when ``video`` names a file)."""
+    return simulate(scene, motion, robot, sim, Path(video) if video else None)
+
+
+def _numbered(scene: Scene, perception: Perception, candidates: list[Candidate],
+              store_image: BlobWriter) -> NumberedCandidates | None:
+    """The candidates' labels drawn on the camera image they belong to (s_i), for the VLM and the report."""
+    return number_candidates(scene, perception, candidates, store_image)
+
+
+STAGES: tuple[Stage, ...] = (
+    Stage("scene", "build-scene", _scene, {"task": "task", "seed": "seed", "object_seed": "object_seed"}, Scene, "3"),
+    Stage("perception", "perceive-object", perceive,
+          {"scene": "scene", "robot": "task.robot", "options": "stages.perception", "sim": "stages.sim"},
+          Perception, "8", images="views"),
+    Stage("candidates", "generate-grasp-candidates", _candidates,
+          {"scene": "scene", "perception": "perception", "options": "stages.grasping", "count": "task.num_candidates",
+           "checkpoint": "checkpoint"}, list[Candidate], "4"),
+    Stage("numbered", "number-candidates", _numbered,
+          {"scene": "scene", "perception": "perception", "candidates": "candidates"},
+          NumberedCandidates | None, "1", images="numbered"),
+    Stage("selection", "select-grasps", _selection,
+          {"scene": "scene", "perception": "perception", "candidates": "candidates", "numbered": "numbered",
+           "options": "stages.selection", "provider": "provider"}, Selection, "5"),
+    Stage("refine", "refine-grasps", _refine,
+          {"scene": "scene", "perception": "perception", "candidates": "candidates", "selection": "selection",
+           "options": "stages.grasping"}, list[GraspSet], "5"),
+    Stage("motion", "plan-motion", plan,
+          {"scene": "scene", "grasp_sets": "refine", "robot": "task.robot", "planning": "stages.planning",
+           "sim": "stages.sim"}, PlannedMotion, "11"),
+    Stage("rollout", "rollout-episode", _rollout,
+          {"scene": "scene", "motion": "motion", "robot": "task.robot", "sim": "stages.sim", "video": "video"},
+          RolloutRecord, "4"),
+    Stage("result", "summarize-episode", _result,
+          {"task": "task", "stages": "stages", "episode": "episode", "scene": "scene", "perception": "perception",
+           "candidates": "candidates", "numbered": "numbered", "selection": "selection", "refine": "refine",
+           "motion": "motion", "rollout": "rollout"}, EpisodeResult, "7", failures=True),
+    Stage("visuals", "record-visuals", _visuals,
+          {"task": "task", "stages": "stages", "folder": "folder", "scene": "scene", "motion": "motion",
+           "candidates": "candidates", "numbered": "numbered", "result": "result"}, list[str], "3", failures=True),
+)
+STAGE = {stage.name: stage for stage in STAGES}
+EPISODE = ("scene", "perception", "candidates", "numbered", "selection", "refine", "motion", "rollout", "result")
+"""The stages of one episode, scene to result row (the visuals are asked for separately)."""
