@@ -26,9 +26,10 @@ from pathlib import Path
 import yaml
 
 from collabot.config import load_run_config
-from collabot.data.annotate import annotate_grasps, raycasting_scene
+from collabot.data.annotate import annotate_grasps
 from collabot.data.dataset_object import derived_rng
 from collabot.data.local_samples import random_rotations, sample_view
+from collabot.grasping.clearance import raycasting_scene
 from collabot.objects import FAMILIES, sample_family
 
 PAPER = Path(__file__).resolve().parents[1] / "configs" / "datasets" / "paper.yaml"

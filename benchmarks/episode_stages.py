@@ -10,8 +10,9 @@ import argparse
 import statistics
 from pathlib import Path
 
-from collabot.config import load_experiment
 from collabot.episode import run_episode
+
+from collabot.config import load_experiment
 from collabot.result import STAGES
 from collabot.scene import episode_seed
 

@@ -19,15 +19,15 @@ import numpy as np
 import torch
 
 from collabot.benchmarking import wall_times
-from collabot.config import TaskConfig
 from collabot.grasping import ROBOTIQ_2F85, generate_edge_candidates, select_grasps
-from collabot.grasping.lognet import LoGNet, load_checkpoint
-from collabot.grasping.lognet_candidates import generate_lognet_candidates
 from collabot.grasping.metrics import evaluate_grasps
 from collabot.grasping.numbered_image import draw_numbered_candidates
+from collabot.lognet.candidates import generate_lognet_candidates
+from collabot.lognet.runtime import LoGNet, load_checkpoint
 from collabot.perception import sample_object_cloud
 from collabot.perception.camera import CameraIntrinsics, look_at
 from collabot.scene import sample_scene
+from collabot.scene.options import TaskConfig
 
 
 def timed(label: str, run: Callable[[], object], repeat: int) -> object:

@@ -21,7 +21,7 @@ import numpy as np
 import torch
 
 from collabot.benchmarking import wall_times
-from collabot.grasping.lognet import LoGNet, lognet_loss, predict_world_grasps
+from collabot.lognet.runtime import LoGNet, lognet_loss, predict_world_grasps
 
 
 def timed(run: Callable[[], object], repeat: int) -> tuple[float, float]:

@@ -14,15 +14,17 @@ from pathlib import Path
 
 import numpy as np
 
-from collabot.config import StageOptions, TaskConfig, load_task
+from collabot.config import load_task
 from collabot.errors import StageFailure
 from collabot.perception import sample_object_cloud
 from collabot.pipeline import steps
+from collabot.pipeline.options import StageOptions
 from collabot.planning.carry import plan_object_path
 from collabot.planning.context import PlanningContext
 from collabot.planning.grasp_ik import GraspConfiguration, GraspIKRequest, solve_grasp_configurations
 from collabot.planning.neo import ClosedChainQP, NeoOptions, timed_object_poses, track_object_path
 from collabot.scene import sample_scene
+from collabot.scene.options import TaskConfig
 from collabot.sim.env import make_env
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -16,14 +16,17 @@ from pathlib import Path
 
 import numpy as np
 
-from collabot.config import PerceptionOptions, PlanningOptions, StageOptions, load_task
+from collabot.config import load_task
 from collabot.errors import StageFailure
+from collabot.perception.options import PerceptionOptions
 from collabot.pipeline import steps
+from collabot.pipeline.options import StageOptions
 from collabot.planning.carry import plan_object_path
 from collabot.planning.context import PlanningContext
 from collabot.planning.grasp_ik import GraspIKRequest, solve_grasp_configurations
 from collabot.planning.neo import track_object_path
 from collabot.planning.object_path import move_length
+from collabot.planning.options import PlanningOptions
 from collabot.scene import sample_scene
 from collabot.sim.env import make_env
 

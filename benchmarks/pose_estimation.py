@@ -21,12 +21,13 @@ from pathlib import Path
 
 import numpy as np
 
-from collabot.config import PerceptionOptions, StageOptions, load_task
+from collabot.config import load_task
 from collabot.errors import StageFailure
 from collabot.perception import sample_object_cloud
 from collabot.perception.capture import capture_robot_views
 from collabot.perception.extra_views import capture_sweep_views
 from collabot.perception.fuse import cloud_quality, fuse_views
+from collabot.perception.options import PerceptionOptions
 from collabot.perception.pose_estimation import (
     PoseEstimationOptions,
     apply_estimated_poses,
@@ -34,6 +35,7 @@ from collabot.perception.pose_estimation import (
     pose_errors,
 )
 from collabot.perception.segment import oracle_segmenter
+from collabot.pipeline.options import StageOptions
 from collabot.scene import sample_scene
 from collabot.sim.env import make_env
 

@@ -14,9 +14,12 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-from collabot.config import Placement, Range, StageOptions, load_task
+from collabot.config import load_task
+from collabot.options import Range
+from collabot.pipeline.options import StageOptions
 from collabot.planning.context import PlanningContext
 from collabot.scene import sample_scene
+from collabot.scene.options import Placement
 from collabot.sim.env import make_env
 from collabot.sim.tracking import JointTracker
 

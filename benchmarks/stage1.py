@@ -17,8 +17,9 @@ from pathlib import Path
 
 import numpy as np
 
-from collabot.config import StageOptions, load_task
+from collabot.config import load_task
 from collabot.errors import StageFailure
+from collabot.pipeline.options import StageOptions
 from collabot.planning.approach import OTHER_ROBOT_RADIUS, object_footprint, plan_base_route
 from collabot.planning.base_route import FloorObstacles
 from collabot.planning.context import PlanningContext

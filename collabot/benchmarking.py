@@ -19,7 +19,8 @@ from typing import Literal
 
 import numpy as np
 
-from collabot.config import StageOptions, TaskConfig
+from collabot.pipeline.options import StageOptions
+from collabot.scene.options import TaskConfig
 
 FigureKind = Literal["success", "seconds", "speed"]
 DIRECTIONS: dict[FigureKind, Literal["lower", "higher"]] = {"success": "higher", "seconds": "lower",

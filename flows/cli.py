@@ -167,8 +167,9 @@ def _print_training(config, outcome) -> int:
 
 
 def cmd_episode(args: argparse.Namespace) -> int:
-    from collabot.config import StageOptions, load_experiment, load_task
+    from collabot.config import load_experiment, load_task
     from collabot.pipeline import run_episode
+    from collabot.pipeline.options import StageOptions
     from collabot.scene import experiment_seeds
     from flows.runners import artifact_store
 

@@ -21,7 +21,9 @@ from collabot.config import DatasetConfig
 from collabot.data.shards import read_manifest
 from collabot.objects import family_ranges
 from collabot.objects.shapenet import find_meshes
+from collabot.store import ArtifactStore
 from flows.progress import CACHED, Tracker
+from flows.runners import artifact_store
 from tasks.dataset import annotate_object, assemble_dataset, import_mesh, make_object, sample_object_view
 
 
@@ -38,15 +40,16 @@ class DatasetOutcome:
         return self.task_states.get("Completed", 0)
 
 
-def _object_futures(config: DatasetConfig) -> list:
+def _object_futures(config: DatasetConfig, store: ArtifactStore) -> list:
     futures = []
     for family, entry in sorted(config.objects.families.items()):
         family_ranges(family, entry.ranges)  # unknown family or parameter: a ConfigError before any work
-        futures += [make_object.submit(family, index, dict(entry.ranges), config.seed) for index in range(entry.count)]
+        futures += [make_object.submit(store, family, index, dict(entry.ranges), config.seed)
+                    for index in range(entry.count)]
     if config.objects.shapenet is not None:
         sources = find_meshes(Path(config.objects.shapenet.root))[: config.objects.shapenet.limit]
-        futures += [import_mesh.submit(str(source.path), source.id, source.category, file_digest(source.path), index,
-                                       config.seed)
+        futures += [import_mesh.submit(store, str(source.path), source.id, source.category,
+                                       file_digest(source.path), index, config.seed)
                     for index, source in enumerate(sources)]
     return futures
 
@@ -56,9 +59,10 @@ def _object_futures(config: DatasetConfig) -> list:
 def build_dataset(config: DatasetConfig) -> DatasetOutcome:
     """Generate (or load from the cache) every part of the dataset and assemble it."""
     logger = get_run_logger()
-    objects = _object_futures(config)
-    grasps = [annotate_object.submit(obj, config.annotation, config.seed) for obj in objects]
-    views = [[sample_object_view.submit(obj, grasp, view, config.samples, config.seed)
+    store = artifact_store()
+    objects = _object_futures(config, store)
+    grasps = [annotate_object.submit(store, obj, config.annotation, config.seed) for obj in objects]
+    views = [[sample_object_view.submit(store, obj, grasp, view, config.samples, config.seed)
               for view in range(config.samples.views_per_object)] for obj, grasp in zip(objects, grasps, strict=True)]
     every = objects + grasps + [future for row in views for future in row]
     progress = create_progress_artifact(0.0, key=f"dataset-{config.name.lower().replace('_', '-')}",
@@ -72,7 +76,7 @@ def build_dataset(config: DatasetConfig) -> DatasetOutcome:
     manifest_task = assemble_dataset
     if not (config.output_path / "manifest.json").is_file():
         manifest_task = assemble_dataset.with_options(refresh_cache=True)  # the folder was removed: rewrite it
-    manifest = manifest_task.submit([f.result() for f in objects], [f.result() for f in grasps],
+    manifest = manifest_task.submit(store, [f.result() for f in objects], [f.result() for f in grasps],
                                     [[f.result() for f in row] for row in views], config)
     manifest_path = manifest.result()
     states = Counter(future.state.name for future in [*every, manifest])

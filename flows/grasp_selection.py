@@ -15,11 +15,12 @@ from pathlib import Path
 from prefect import flow, get_run_logger
 
 from collabot.artifacts import atomic_path
-from collabot.config import GraspSelectionConfig, SceneEntry, StageOptions
+from collabot.config import GraspSelectionConfig, SceneEntry
 from collabot.errors import ConfigError
 from collabot.grasping.numbered_image import NumberedCandidates
 from collabot.grasping.scoring import ScoredSelection
 from collabot.pipeline import episode_parameters, walk
+from collabot.pipeline.options import StageOptions
 from collabot.provenance import write_provenance
 from collabot.report.grasp_selection import SceneSelections, optimal_violations, write_table1
 from collabot.scene import Scene

@@ -14,9 +14,10 @@ from pathlib import Path
 from prefect import flow, get_run_logger
 
 from collabot.artifacts import file_digest
-from collabot.config import DatasetConfig, TrainingConfig, load_run_config
+from collabot.config import DatasetConfig, load_run_config
 from collabot.data.shards import read_manifest
 from collabot.errors import ConfigError
+from collabot.lognet.options import TrainingConfig
 from flows.dataset import run_dataset
 from flows.progress import CACHED, Tracker
 from flows.states import StateCounter

@@ -13,18 +13,22 @@ from pathlib import Path
 
 from prefect import task
 
-from collabot.config import AnnotationOptions, DatasetConfig, SampleOptions
-from collabot.data.annotate import annotate_grasps, raycasting_scene
+from collabot.config import DatasetConfig
+from collabot.data.annotate import annotate_grasps
 from collabot.data.da2 import da2_filename, read_da2, write_da2
 from collabot.data.dataset_object import DatasetObject, derived_rng, load_mesh_file, mesh_bytes
 from collabot.data.local_samples import random_rotations, sample_view
+from collabot.data.options import SampleOptions
 from collabot.data.shards import ObjectEntry, write_dataset
 from collabot.data.view_file import read_view_samples, view_samples_bytes
 from collabot.errors import StageFailure
+from collabot.grasping.clearance import raycasting_scene
+from collabot.grasping.options import AnnotationOptions
 from collabot.objects import sample_family
 from collabot.objects.shapenet import InvalidMeshError, load_mesh, normalize_like_da2
 from collabot.provenance import code_version, package_versions
-from tasks.store import StageCache, load, pass_failure, run_stage, write_blob
+from collabot.store import ArtifactStore, load
+from tasks.cache import StageCache
 
 STAGE_VERSIONS = {"dataset-object": "1", "dataset-grasps": "2", "dataset-view": "1", "dataset": "1"}
 
@@ -56,17 +60,19 @@ def _stage_task(stage: str, name: str, run_name: str):
 
 
 @_stage_task("dataset-object", "make-object", "make-object-{family}-{index}")
-def make_object(family: str, index: int, ranges: dict[str, tuple[float, float]], seed: int) -> str:
+def make_object(store: ArtifactStore, family: str, index: int, ranges: dict[str, tuple[float, float]],
+                seed: int) -> str:
     """Draw object ``index`` of a procedural family (its own seed stream) and store its union mesh."""
     def build() -> DatasetObject:
         model = sample_family(family, derived_rng(seed, "object", family, index), ranges)
-        mesh_file = write_blob("dataset-mesh", mesh_bytes(model.mesh()), ".ply")
+        mesh_file = store.write_blob("dataset-mesh", mesh_bytes(model.mesh()), ".ply")
         return DatasetObject(model.id, model.category, model.source, 1.0, model.mass, model.center_of_mass, mesh_file)
-    return run_stage("dataset-object", build)
+    return store.run("dataset-object", build)
 
 
 @_stage_task("dataset-object", "import-mesh", "import-mesh-{index}")
-def import_mesh(path: str, object_id: str, category: str, digest: str, index: int, seed: int) -> str:
+def import_mesh(store: ArtifactStore, path: str, object_id: str, category: str, digest: str, index: int,
+                seed: int) -> str:
     """Load, check and DA²-normalise one local mesh; a broken mesh is stored as a failure with its reason.
 
     ``digest`` (the file's SHA-256) is an input only so that an edited file misses the cache.
@@ -77,13 +83,13 @@ def import_mesh(path: str, object_id: str, category: str, digest: str, index: in
         except InvalidMeshError as error:
             raise StageFailure("mesh", error.reason) from None
         mesh, scale = normalize_like_da2(mesh, derived_rng(seed, "scale", object_id))
-        mesh_file = write_blob("dataset-mesh", mesh_bytes(mesh), ".ply")
+        mesh_file = store.write_blob("dataset-mesh", mesh_bytes(mesh), ".ply")
         return DatasetObject(object_id, category, path, scale, None, None, mesh_file)
-    return run_stage("dataset-object", build)
+    return store.run("dataset-object", build)
 
 
 @_stage_task("dataset-grasps", "annotate-grasps", "annotate-grasps")
-def annotate_object(object_path: str, options: AnnotationOptions, seed: int) -> str:
+def annotate_object(store: ArtifactStore, object_path: str, options: AnnotationOptions, seed: int) -> str:
     """Antipodal grasps and scored dual grasps of one object, as a DA²-layout h5 file."""
     obj = load(object_path, DatasetObject)
 
@@ -93,13 +99,14 @@ def annotate_object(object_path: str, options: AnnotationOptions, seed: int) -> 
                                  value.center_of_mass, value.mass_kg)
         with tempfile.TemporaryDirectory() as folder:
             path = write_da2(Path(folder) / "grasps.h5", grasps, f"meshes/{_file_stem(value.id)}.ply", value.scale)
-            da2_file = write_blob("dataset-da2", path.read_bytes(), ".h5")
+            da2_file = store.write_blob("dataset-da2", path.read_bytes(), ".h5")
         return GraspRecord(value.id, da2_file, len(grasps), len(grasps.pairs))
-    return pass_failure("dataset-grasps", obj) or run_stage("dataset-grasps", annotate)
+    return store.pass_failure("dataset-grasps", obj) or store.run("dataset-grasps", annotate)
 
 
 @_stage_task("dataset-view", "sample-view", "sample-view-{view}")
-def sample_object_view(object_path: str, grasps_path: str, view: int, options: SampleOptions, seed: int) -> str:
+def sample_object_view(store: ArtifactStore, object_path: str, grasps_path: str, view: int, options: SampleOptions,
+                       seed: int) -> str:
     """The local samples of view ``view`` of one object (its rotation drawn from the view's own stream)."""
     obj, grasps = load(object_path, DatasetObject), load(grasps_path, GraspRecord)
 
@@ -109,13 +116,13 @@ def sample_object_view(object_path: str, grasps_path: str, view: int, options: S
         rotation = random_rotations(1, rng)[0]
         samples = sample_view(raycasting_scene(mesh), mesh.vertices, read_da2(grasps.value.da2_file).grasps,
                               rotation, options, rng)
-        samples_file = write_blob("dataset-samples", view_samples_bytes(samples), ".npz")
+        samples_file = store.write_blob("dataset-samples", view_samples_bytes(samples), ".npz")
         return ViewRecord(obj.value.id, view, samples_file, len(samples), samples.visible_grasps)
-    return pass_failure("dataset-view", obj, grasps) or run_stage("dataset-view", sample)
+    return store.pass_failure("dataset-view", obj, grasps) or store.run("dataset-view", sample)
 
 
 @_stage_task("dataset", "write-dataset", "write-dataset")
-def assemble_dataset(object_paths: list[str], grasp_paths: list[str], view_paths: list[list[str]],
+def assemble_dataset(store: ArtifactStore, object_paths: list[str], grasp_paths: list[str], view_paths: list[list[str]],
                      config: DatasetConfig) -> str:
     """Shards, split, DA² files, meshes and the manifest under ``config.output_path``."""
     entries, files, skipped = [], {}, []

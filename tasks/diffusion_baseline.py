@@ -10,11 +10,14 @@ from prefect import task
 
 from collabot.baselines.demonstrations import DemoAttempt, read_demonstrations, record_expert
 from collabot.baselines.diffusion_policy import DiffusionPolicyConfig, load_policy, policy_bytes
+from collabot.baselines.options import DiffusionTrainingOptions
 from collabot.baselines.task_policy import PolicyEpisode, TrainingSummary, evaluate_policy, train_on_demonstrations
-from collabot.config import DiffusionTrainingOptions, StageOptions, TaskConfig
+from collabot.pipeline.options import StageOptions
 from collabot.pipeline.steps import PlannedMotion
 from collabot.scene import Scene
-from tasks.store import StageCache, load, pass_failure, run_stage, write_blob
+from collabot.scene.options import TaskConfig
+from collabot.store import ArtifactStore, load
+from tasks.cache import StageCache
 
 STAGE_VERSIONS = {"demonstration": "1", "dp_policy": "1", "dp_episode": "2"}
 
@@ -24,13 +27,14 @@ def _stage_task(stage: str, name: str):
 
 
 @_stage_task("demonstration", "record-demonstration")
-def record_demonstration(task_config: TaskConfig, stages: StageOptions, scene_path: str, motion_path: str,
-                         control_hz: float) -> str:
+def record_demonstration(store: ArtifactStore, task_config: TaskConfig, stages: StageOptions, scene_path: str,
+                         motion_path: str, control_hz: float) -> str:
     """CollaBot's plan rolled out with a recorder: the attempt's verdict and, on success, its HDF5 file."""
     scene, motion = load(scene_path, Scene), load(motion_path, PlannedMotion)
-    return pass_failure("demonstration", scene, motion) or run_stage(
+    return store.pass_failure("demonstration", scene, motion) or store.run(
         "demonstration", lambda: record_expert(scene.value, motion.value, task_config, stages,
-                                               lambda data: write_blob("demonstrations", data, ".h5"), control_hz))
+                                               lambda data: store.write_blob("demonstrations", data, ".h5"),
+                                               control_hz))
 
 
 def load_attempt(path: str) -> DemoAttempt:
@@ -50,7 +54,7 @@ class TrainedPolicy:
 
 
 @_stage_task("dp_policy", "train-diffusion-policy")
-def train_diffusion_policy(demonstrations_path: str, policy: DiffusionPolicyConfig,
+def train_diffusion_policy(store: ArtifactStore, demonstrations_path: str, policy: DiffusionPolicyConfig,
                            training: DiffusionTrainingOptions) -> str:
     """One task's policy trained on its demonstrations file."""
     if training.threads:
@@ -58,14 +62,14 @@ def train_diffusion_policy(demonstrations_path: str, policy: DiffusionPolicyConf
 
     def fit() -> TrainedPolicy:
         trained, summary = train_on_demonstrations(read_demonstrations(demonstrations_path), policy, training)
-        return TrainedPolicy(write_blob("dp_policies", policy_bytes(trained), ".pt"), summary)
+        return TrainedPolicy(store.write_blob("dp_policies", policy_bytes(trained), ".pt"), summary)
 
-    return run_stage("dp_policy", fit)
+    return store.run("dp_policy", fit)
 
 
 @_stage_task("dp_episode", "evaluate-diffusion-policy")
-def evaluate_episode(policy_path: str, scene_path: str, task_config: TaskConfig, stages: StageOptions,
-                     episode: int, duration_s: float, control_hz: float) -> str:
+def evaluate_episode(store: ArtifactStore, policy_path: str, scene_path: str, task_config: TaskConfig,
+                     stages: StageOptions, episode: int, duration_s: float, control_hz: float) -> str:
     """One closed-loop episode of the task's policy on an experiment episode's scene.
 
     One thread: evaluation episodes run side by side on the runner's workers, and a chunk's
@@ -74,7 +78,7 @@ def evaluate_episode(policy_path: str, scene_path: str, task_config: TaskConfig,
     torch.set_num_threads(1)
     trained = load(policy_path, TrainedPolicy).value
     scene = load(scene_path, Scene)
-    return pass_failure("dp_episode", scene) or run_stage(
+    return store.pass_failure("dp_episode", scene) or store.run(
         "dp_episode", lambda: evaluate_policy(load_policy(trained.checkpoint), scene.value, task_config, stages,
                                               episode, duration_s, control_hz))
 

@@ -14,7 +14,7 @@ from prefect import Task, task
 from collabot.pipeline import STAGES, Stage, run_stage
 from collabot.result import EpisodeResult
 from collabot.store import ArtifactStore, load
-from tasks.store import StageCache
+from tasks.cache import StageCache
 
 
 def _stage_task(stage: Stage) -> Task[[ArtifactStore, dict[str, Any]], str]:

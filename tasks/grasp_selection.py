@@ -7,17 +7,20 @@ from pathlib import Path
 import numpy as np
 from prefect import task
 
-from collabot.config import GraspOptions, PlanningOptions, RobotSpecConfig, SimOptions
 from collabot.grasping import Candidate
 from collabot.grasping.numbered_image import NumberedCandidates
+from collabot.grasping.options import GraspOptions
 from collabot.grasping.scoring import ScoredSelection, score_labels, select_and_score
 from collabot.pipeline.ik_check import IKCheck, check_grasp_ik
 from collabot.pipeline.steps import Perception
 from collabot.pipeline.steps import ask_vlm as ask_provider
+from collabot.planning.options import PlanningOptions
+from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
+from collabot.sim.options import SimOptions
 from collabot.store import ArtifactStore, load
 from collabot.vlm.providers import ProviderConfig
-from tasks.store import StageCache
+from tasks.cache import StageCache
 
 VERSIONS = {"score": "1", "vlm": "2", "ik": "2"}
 

@@ -11,20 +11,21 @@ from prefect import get_run_logger, task
 from prefect.artifacts import create_progress_artifact, create_table_artifact, update_progress_artifact
 
 from collabot.artifacts import atomic_write_text
-from collabot.config import AnnotationOptions, TrainingConfig
 from collabot.data.shards import read_manifest, read_split
-from collabot.grasping.lognet import load_checkpoint
-from collabot.grasping.lognet_eval import (
+from collabot.grasping.options import AnnotationOptions
+from collabot.lognet.evaluation import (
     check_validity,
     object_frame_poses,
     predict_analytic,
     predict_lognet,
     score,
 )
-from collabot.grasping.training import EpochRecord, read_metrics, train_lognet, training_digest
+from collabot.lognet.options import TrainingConfig
+from collabot.lognet.runtime import load_checkpoint
+from collabot.lognet.training import EpochRecord, read_metrics, train_lognet, training_digest
 from collabot.provenance import write_provenance
 from collabot.report.lognet import write_lognet_report
-from tasks.store import StageCache
+from tasks.cache import StageCache
 
 STAGE_VERSIONS = {"training": "1", "lognet-eval": "3"}
 

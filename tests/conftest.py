@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import tempfile
+from pathlib import Path
 
 # Isolate Prefect before any test module imports it: a throwaway home, no API server.
 os.environ.setdefault("PREFECT_HOME", tempfile.mkdtemp(prefix="collabot-prefect-"))
@@ -11,10 +12,12 @@ os.environ.pop("PREFECT_API_URL", None)
 
 import numpy as np
 import pytest
+from cli_runner import CliRunner
 
-from collabot.config import StageOptions, TaskConfig
 from collabot.perception import sample_object_cloud
+from collabot.pipeline.options import StageOptions
 from collabot.scene import sample_scene
+from collabot.scene.options import TaskConfig
 
 
 @pytest.fixture(scope="session")
@@ -35,3 +38,10 @@ def scene(task_config):
 @pytest.fixture(scope="session")
 def cloud(scene):
     return sample_object_cloud(scene.object, scene.T_w_init, 6000, 0.002, np.random.default_rng(0))
+
+
+@pytest.fixture
+def run_cli(tmp_path: Path) -> CliRunner:
+    """``run_cli(*args, state="state", env=None, check=True, timeout=900)`` runs ``collabot *args`` in the
+    repository root with the state folder ``tmp_path / state`` (see ``cli_runner.CliRunner``)."""
+    return CliRunner(tmp_path)

@@ -6,11 +6,13 @@ import numpy as np
 import pytest
 import trimesh
 
-from collabot.config import AnnotationOptions, TableFamily
-from collabot.data.annotate import GripperClearance, annotate_grasps, raycasting_scene, sample_surface
+from collabot.data.annotate import annotate_grasps
 from collabot.errors import StageFailure
 from collabot.geometry.grasp_frame import approach_angle_from_rotation, rotation_from_approach_angle
+from collabot.grasping.clearance import GripperClearance, raycasting_scene, sample_surface
+from collabot.grasping.options import AnnotationOptions
 from collabot.objects import sample_table
+from collabot.objects.options import TableFamily
 from collabot.robots.gripper import ROBOTIQ_2F85
 
 OPTIONS = AnnotationOptions(surface_samples=1500, max_grasps=120, pairs=12)
@@ -115,7 +117,7 @@ def test_approach_angle_round_trip():
 
 
 def test_most_open_angle_is_the_middle_of_the_widest_free_run():
-    from collabot.data.annotate import most_open_angle
+    from collabot.grasping.clearance import most_open_angle
 
     free = np.array([1, 1, 0, 0, 1, 1, 1, 1, 1, 0, 0, 1], dtype=bool)  # runs: {11, 0, 1} and {4..8}
     assert most_open_angle(free) == 6

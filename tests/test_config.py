@@ -8,8 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from collabot.config import ExperimentConfig, TaskConfig, apply_override, load_experiment, parse_override
+from collabot.config import ExperimentConfig, load_experiment
 from collabot.errors import ConfigError
+from collabot.options import apply_override, parse_override
+from collabot.scene.options import TaskConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 SMOKE = ROOT / "configs" / "experiments" / "smoke.yaml"

@@ -16,6 +16,7 @@ import tempfile
 from pathlib import Path
 
 import pytest
+from cli_runner import ROOT, CliRunner
 
 from collabot.report.episode_summary import episode_json, episode_summary
 from collabot.result import EpisodeResult
@@ -23,7 +24,6 @@ from collabot.third_party import OptionalPartsFilter
 from flows.console import ShutdownCancellationFilter
 from flows.progress import PlainProgress, Section, clock
 
-ROOT = Path(__file__).resolve().parents[1]
 # lines a successful run must not print: third-party start-up noise and Prefect's per-task chatter
 NOISE = ("No private macro file", "private macro file", "robosuite_models", "mink-based", "Finished in state",
          "Starting temporary server", "Traceback", "CancelledError", "leaked", "Error flushing")
@@ -127,12 +127,7 @@ def test_the_episode_verdict_is_short_and_says_why():
     assert row["lift_height_m"] is None and row["time_rollout_s"] == 20.0 and row["failure_category"] == "slip_or_drop"
 
 
-def _env(state: Path) -> dict[str, str]:
-    env = {**os.environ, "COLLABOT_STATE": str(state), "PREFECT_HOME": str(state / "prefect"),
-           "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(state / "results"),
-           "COLLABOT_ARTIFACTS": str(state / "artifacts"), "TERM": "xterm-256color", "COLUMNS": "160"}
-    env.pop("PREFECT_API_URL", None)
-    return env
+TERMINAL = {"TERM": "xterm-256color", "COLUMNS": "160"}  # what the runs below see of the terminal
 
 
 def _run_in_terminal(command: list[str], env: dict[str, str], timeout_s: float) -> tuple[int, str]:
@@ -159,12 +154,13 @@ def _run_in_terminal(command: list[str], env: dict[str, str], timeout_s: float) 
 
 
 @pytest.mark.slow
-def test_collabot_run_shows_progress_on_a_terminal_and_in_a_log_and_no_noise(tmp_path):
-    state = tmp_path / "state"
-    command = [sys.executable, "-m", "flows.cli", "run", "configs/experiments/smoke.yaml",
-               "--set", "tasks.0.episodes=1", "--set", f"report_dir={tmp_path / 'report'}"]
+def test_collabot_run_shows_progress_on_a_terminal_and_in_a_log_and_no_noise(tmp_path: Path,
+                                                                           run_cli: CliRunner) -> None:
+    state = run_cli.state()
+    args = ("run", "configs/experiments/smoke.yaml", "--set", "tasks.0.episodes=1",
+            "--set", f"report_dir={tmp_path / 'report'}")
 
-    code, screen = _run_in_terminal(command, _env(state), timeout_s=600)
+    code, screen = _run_in_terminal(run_cli.command(*args), run_cli.env(extra=TERMINAL), timeout_s=600)
     text = re.sub(r"\x1b\[[0-9;?]*[A-Za-z]", "", screen)  # the terminal's control sequences
     assert code == 0, text[-3000:]
     assert re.search(r"smoke table2 .*1/1 episodes, 0 cached .*ETA", text), text[-3000:]
@@ -173,8 +169,7 @@ def test_collabot_run_shows_progress_on_a_terminal_and_in_a_log_and_no_noise(tmp
     assert len(logs) == 1 and "Finished in state Completed()" in logs[0].read_text()  # the chatter is kept there
     assert f"full log: {logs[0]}" in text
 
-    done = subprocess.run(command, cwd=ROOT, env=_env(state), capture_output=True, text=True, timeout=600)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
+    done = run_cli(*args, env=TERMINAL, timeout=600)
     lines = done.stdout.splitlines()
     assert lines[:2] == ["[smoke table2] 1 episodes", lines[1]]
     assert re.fullmatch(r"\[smoke table2\] 1/1 episodes \(1 cached\), \d+:\d\d elapsed, ETA 0:00: episode 0: \w+",
@@ -185,9 +180,8 @@ def test_collabot_run_shows_progress_on_a_terminal_and_in_a_log_and_no_noise(tmp
 
 
 @pytest.mark.slow
-def test_collabot_episode_prints_a_verdict_block_that_fits_a_screen(tmp_path):
-    done = subprocess.run([sys.executable, "-m", "flows.cli", "episode", "configs/tasks/table2.yaml", "--seed", "3"],
-                          cwd=ROOT, env=_env(tmp_path / "state"), capture_output=True, text=True, timeout=600)
+def test_collabot_episode_prints_a_verdict_block_that_fits_a_screen(run_cli: CliRunner) -> None:
+    done = run_cli("episode", "configs/tasks/table2.yaml", "--seed", "3", env=TERMINAL, check=False, timeout=600)
     lines = done.stdout.splitlines()
     assert done.returncode in (0, 1), done.stderr[-3000:]
     assert 5 <= len(lines) <= 25, done.stdout

@@ -4,20 +4,17 @@ reason, recomputes nothing on a rerun and only one family when that family's ran
 from __future__ import annotations
 
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import trimesh
 import yaml
+from cli_runner import ROOT, CliRunner
 
 from collabot.data.da2 import read_da2
 from collabot.data.torch_dataset import LocalGraspDataset
 
 pytestmark = pytest.mark.slow
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _config(tmp_path: Path) -> Path:
@@ -35,20 +32,9 @@ def _config(tmp_path: Path) -> Path:
     return path
 
 
-def collabot_run(tmp_path: Path, config: Path, *overrides: str) -> str:
-    state = tmp_path / "state"
-    env = {**os.environ, "COLLABOT_STATE": str(state), "PREFECT_HOME": str(state / "prefect"),
-           "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(state / "results"), "COLLABOT_ARTIFACTS": str(state / "artifacts")}
-    env.pop("PREFECT_API_URL", None)
-    command = [sys.executable, "-m", "flows.cli", "run", str(config), *overrides]
-    done = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    return done.stdout
-
-
-def test_dataset_flow_writes_skips_and_caches(tmp_path):
+def test_dataset_flow_writes_skips_and_caches(tmp_path: Path, run_cli: CliRunner) -> None:
     config = _config(tmp_path)
-    first = collabot_run(tmp_path, config)
+    first = run_cli("run", config).stdout
     assert "3 objects (1 skipped)" in first
     folder = tmp_path / "dataset"
     manifest = json.loads((folder / "manifest.json").read_text())
@@ -65,9 +51,9 @@ def test_dataset_flow_writes_skips_and_caches(tmp_path):
         grasps = read_da2(folder / entry["grasps_file"]).grasps
         assert len(grasps) == entry["grasps"] and (folder / entry["mesh_file"]).is_file()
 
-    second = collabot_run(tmp_path, config)
+    second = run_cli("run", config).stdout
     assert "nothing recomputed" in second
 
     # one family's ranges change: its object, annotation, two views and the assembly recompute
-    third = collabot_run(tmp_path, config, "--set", "objects.families.stool.ranges.seat_height_m=[0.5,0.55]")
+    third = run_cli("run", config, "--set", "objects.families.stool.ranges.seat_height_m=[0.5,0.55]").stdout
     assert "5 completed" in third, third

@@ -24,19 +24,17 @@ from collabot.baselines.demonstrations import (
     write_demonstrations,
 )
 from collabot.baselines.diffusion_policy import DiffusionPolicyConfig
+from collabot.baselines.options import DiffusionTrainingOptions
 from collabot.baselines.policy_rollout import judged_record, policy_rollout
 from collabot.baselines.task_policy import policy_function, train_on_demonstrations
-from collabot.config import (
-    DiffusionTrainingOptions,
-    PerceptionOptions,
-    StageOptions,
-    TaskConfig,
-)
 from collabot.errors import ArtifactError
+from collabot.perception.options import PerceptionOptions
+from collabot.pipeline.options import StageOptions
 from collabot.pipeline.summary import judge
 from collabot.robots.kinematics import RobotKinematics
 from collabot.robots.trajectory import SAMPLE_RATE_HZ, JointTrajectory
 from collabot.scene import sample_scene
+from collabot.scene.options import TaskConfig
 from collabot.sim.env import make_env
 from collabot.sim.rollout import rollout
 
@@ -75,6 +73,7 @@ def short_demo():
     return scene, task, stages, fresh_env, trajectory, record, recorder.demonstration(task.name, scene.seed)
 
 
+@pytest.mark.slow
 def test_recording_does_not_change_the_rollout(short_demo):
     _, _, _, fresh_env, trajectory, recorded, _ = short_demo
     plain = rollout(fresh_env(), trajectory)
@@ -82,6 +81,7 @@ def test_recording_does_not_change_the_rollout(short_demo):
     assert plain.max_contact_force_n == recorded.max_contact_force_n
 
 
+@pytest.mark.slow
 def test_recorded_actions_are_the_commands_at_the_control_rate(short_demo):
     scene, _, _, _, trajectory, _, demo = short_demo
     num, n = trajectory.q.shape[1:]
@@ -100,6 +100,7 @@ def test_recorded_actions_are_the_commands_at_the_control_rate(short_demo):
     np.testing.assert_allclose(demo.state[0, -9:-6], scene.T_w_end[:3, 3])
 
 
+@pytest.mark.slow
 def test_a_rollout_stopped_by_a_collision_is_judged_a_collision(short_demo):
     """Stopped early, an episode never lifted: its verdict is the check that stopped it."""
     scene, task, stages, _, _, record, _ = short_demo
@@ -116,6 +117,7 @@ def test_actions_split_back_into_joint_targets_and_grips():
     np.testing.assert_array_equal(grip_back, grip)
 
 
+@pytest.mark.slow
 def test_demonstration_files_round_trip(tmp_path, short_demo):
     demo = short_demo[-1]
     other = Demonstration("other", 7, demo.num_robots, demo.state[:10] + 1.0, demo.action[:10] - 1.0)

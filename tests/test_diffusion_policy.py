@@ -275,6 +275,7 @@ def overfit() -> tuple[DiffusionPolicy, dict[str, torch.Tensor], list[dict[str, 
     return policy, windows, history
 
 
+@pytest.mark.slow
 def test_policy_overfits_one_demonstration(overfit):
     policy, windows, history = overfit
     assert len(history) == 300 and history[0]["samples"] == 34
@@ -290,6 +291,7 @@ def test_policy_overfits_one_demonstration(overfit):
     assert float((baseline - expected).abs().mean()) > 5 * float(error.mean())
 
 
+@pytest.mark.slow
 def test_sampling_is_deterministic_given_the_generator(overfit):
     policy, windows, _ = overfit
     obs = {"state": windows["state"][:4]}
@@ -302,6 +304,7 @@ def test_sampling_is_deterministic_given_the_generator(overfit):
         assert torch.equal(chunk, first[:, 1:9])
 
 
+@pytest.mark.slow
 def test_save_load_round_trip_predicts_the_same(overfit, tmp_path):
     policy, windows, _ = overfit
     path = save_policy(tmp_path / "nested" / "policy.pt", policy)

@@ -4,17 +4,13 @@ closed-loop evaluation and the report; a rerun recomputes nothing. Real physics 
 from __future__ import annotations
 
 import csv
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from cli_runner import ROOT, CliRunner
 
 from collabot.config import load_run_config
 from collabot.errors import ConfigError
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def tiny_config(tmp_path: Path, **changes: str) -> Path:
@@ -51,21 +47,10 @@ def test_a_bad_field_is_one_error_that_names_it(tmp_path):
     assert Path(shipped.collabot_episodes).is_file()
 
 
-def collabot_run(tmp_path: Path, config: Path) -> str:
-    state = tmp_path / "state"
-    env = {**os.environ, "COLLABOT_STATE": str(state), "PREFECT_HOME": str(state / "prefect"),
-           "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(state / "results"), "COLLABOT_ARTIFACTS": str(state / "artifacts")}
-    env.pop("PREFECT_API_URL", None)
-    done = subprocess.run([sys.executable, "-m", "flows.cli", "run", str(config)], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=900)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    return done.stdout
-
-
 @pytest.mark.slow
-def test_the_baseline_flow_demonstrates_trains_evaluates_and_caches(tmp_path):
+def test_the_baseline_flow_demonstrates_trains_evaluates_and_caches(tmp_path: Path, run_cli: CliRunner) -> None:
     config = tiny_config(tmp_path)
-    first = collabot_run(tmp_path, config)
+    first = run_cli("run", config).stdout
     assert "Diffusion Policy (ours)" in first and "cached" not in first.split("task runs:")[-1]
     report = tmp_path / "report"
     with open(report / "attempts.csv") as handle:
@@ -82,5 +67,5 @@ def test_the_baseline_flow_demonstrates_trains_evaluates_and_caches(tmp_path):
     assert (report / "training_curves.png").stat().st_size > 0
     assert "Table III" in (report / "table3.md").read_text()
 
-    second = collabot_run(tmp_path, config)
+    second = run_cli("run", config).stdout
     assert "completed" not in second.split("task runs:")[-1].splitlines()[0]

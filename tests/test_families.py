@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 from collabot.artifacts import from_jsonable, to_jsonable
-from collabot.config import TableFamily
 from collabot.errors import ConfigError
 from collabot.objects import FAMILIES, BoxPart, CylinderPart, ObjectModel, family_ranges, sample_family, sample_table
+from collabot.objects.options import TableFamily
 from collabot.objects.registry import register
 from collabot.planning.approach import object_footprint
 from collabot.sim.object_xml import object_mjcf

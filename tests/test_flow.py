@@ -4,36 +4,22 @@ from __future__ import annotations
 
 import csv
 import json
-import os
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
+from cli_runner import CliRunner
 
 pytestmark = pytest.mark.slow
-ROOT = Path(__file__).resolve().parents[1]
 
 
-def collabot_run(tmp_path: Path, *overrides: str) -> str:
-    state = tmp_path / "state"
-    env = {
-        **os.environ,
-        "COLLABOT_STATE": str(state),
-        "PREFECT_HOME": str(state / "prefect"),
-        "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(state / "results"),
-        "COLLABOT_ARTIFACTS": str(state / "artifacts"),
-    }
-    env.pop("PREFECT_API_URL", None)
-    command = [sys.executable, "-m", "flows.cli", "run", "configs/experiments/smoke.yaml",
-               "--set", "tasks.0.episodes=1", "--set", f"report_dir={tmp_path / 'report'}", *overrides]
-    done = subprocess.run(command, cwd=ROOT, env=env, capture_output=True, text=True, timeout=900)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    return done.stdout
+def smoke_run(run_cli: CliRunner, *overrides: str) -> str:
+    """The smoke experiment's first episode, reported in ``<tmp_path>/report``: what it printed."""
+    return run_cli("run", "configs/experiments/smoke.yaml", "--set", "tasks.0.episodes=1",
+                   "--set", f"report_dir={run_cli.tmp_path / 'report'}", *overrides).stdout
 
 
-def test_smoke_flow_reports_and_caches(tmp_path):
-    first = collabot_run(tmp_path)
+def test_smoke_flow_reports_and_caches(tmp_path: Path, run_cli: CliRunner) -> None:
+    first = smoke_run(run_cli)
     assert "task runs: 8 completed" in first
     with open(tmp_path / "report" / "episodes.csv") as handle:
         rows = list(csv.DictReader(handle))
@@ -46,10 +32,10 @@ def test_smoke_flow_reports_and_caches(tmp_path):
     labels = json.loads(numbered.with_suffix(".json").read_text())
     assert len(labels) == int(rows[0]["num_candidates"])
 
-    second = collabot_run(tmp_path)
+    second = smoke_run(run_cli)
     assert "task runs: 8 cached" in second
     assert "nothing recomputed" in second
 
     # a success tolerance only changes the judgement: every stage before it stays cached
-    third = collabot_run(tmp_path, "--set", "stages.success.slip_limit_m=0.05")
+    third = smoke_run(run_cli, "--set", "stages.success.slip_limit_m=0.05")
     assert "1 completed" in third and "7 cached" in third

@@ -4,17 +4,15 @@ cached reruns, replay with the server stopped, and no trace of the key in anythi
 from __future__ import annotations
 
 import csv
-import os
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 import yaml
+from cli_runner import ROOT, CliRunner
 from vlm_server import ScriptedLLMServer
 
 pytestmark = pytest.mark.slow
-ROOT = Path(__file__).resolve().parents[1]
 SECRET = "sk-test-SECRET-table1-7f3a"
 KEY_ENV = "COLLABOT_TEST_VLM_KEY"
 
@@ -35,16 +33,9 @@ def _config(tmp_path: Path, provider: Path, report: Path) -> Path:
         "stages": stages, "report_dir": str(report)})
 
 
-def _run(tmp_path: Path, config: Path, state: str) -> subprocess.CompletedProcess:
-    folder = tmp_path / state
-    env = {**os.environ, KEY_ENV: SECRET, "COLLABOT_STATE": str(folder), "PREFECT_HOME": str(folder / "prefect"),
-           "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(folder / "results"),
-           "COLLABOT_ARTIFACTS": str(folder / "artifacts")}
-    env.pop("PREFECT_API_URL", None)
-    done = subprocess.run([sys.executable, "-m", "flows.cli", "run", str(config)], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=900)
-    assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    return done
+def _run(run_cli: CliRunner, config: Path, state: str) -> subprocess.CompletedProcess[str]:
+    """``collabot run config`` in the state folder ``state``, with the test key in the environment."""
+    return run_cli("run", config, state=state, env={KEY_ENV: SECRET})
 
 
 def _rows(report: Path) -> list[dict]:
@@ -52,16 +43,16 @@ def _rows(report: Path) -> list[dict]:
         return list(csv.DictReader(handle))
 
 
-def test_table1_flow_with_a_vlm_caches_replays_and_keeps_the_key_out(tmp_path):
+def test_table1_flow_with_a_vlm_caches_replays_and_keeps_the_key_out(tmp_path: Path, run_cli: CliRunner) -> None:
     cache, log = tmp_path / "vlm_cache", tmp_path / "vlm_log"
     with ScriptedLLMServer(default="I pick the two far edges.\nANSWER: [1, 2]") as server:
         provider = _write_yaml(tmp_path / "local.yaml", {
             "kind": "openai", "model": "local-vlm", "base_url": server.url + "/v1", "api_key_env": KEY_ENV,
             "max_retries": 2, "backoff_s": 0.01, "timeout_s": 30, "cache_dir": str(cache), "log_dir": str(log)})
-        first = _run(tmp_path, _config(tmp_path, provider, tmp_path / "report"), "state")
+        first = _run(run_cli, _config(tmp_path, provider, tmp_path / "report"), "state")
         assert len(server.received) == 2  # one question per scene
         assert all(len(request.images()) == 1 for request in server.received)  # the numbered image went along
-        second = _run(tmp_path, _config(tmp_path, provider, tmp_path / "report"), "state")
+        second = _run(run_cli, _config(tmp_path, provider, tmp_path / "report"), "state")
         assert "nothing recomputed" in second.stdout and len(server.received) == 2
 
     table = (tmp_path / "report" / "table1.md").read_text()
@@ -77,7 +68,7 @@ def test_table1_flow_with_a_vlm_caches_replays_and_keeps_the_key_out(tmp_path):
     # the server is gone: the replay provider answers from the recording, in a fresh artifact store
     replay = _write_yaml(tmp_path / "replay.yaml", {
         "kind": "replay", "replay_of": "openai", "model": "local-vlm", "cache_dir": str(cache)})
-    _run(tmp_path, _config(tmp_path, replay, tmp_path / "replayed"), "replay_state")
+    _run(run_cli, _config(tmp_path, replay, tmp_path / "replayed"), "replay_state")
     assert (tmp_path / "replayed" / "table1.md").read_text().split("\n\n")[1] == table.split("\n\n")[1]
 
     for path in tmp_path.rglob("*"):
@@ -86,7 +77,7 @@ def test_table1_flow_with_a_vlm_caches_replays_and_keeps_the_key_out(tmp_path):
     assert SECRET not in first.stdout + first.stderr + second.stdout + second.stderr
 
 
-def test_table2_flow_asks_every_variant_and_counts_successes(tmp_path):
+def test_table2_flow_asks_every_variant_and_counts_successes(tmp_path: Path, run_cli: CliRunner) -> None:
     views = [{"label": f"view {i}", "task": str(ROOT / "configs/tasks/table2_views.yaml"), "seed": 10 + i}
              for i in (1, 2)]
     with ScriptedLLMServer(default="ANSWER: [1, 2]") as server:
@@ -97,7 +88,7 @@ def test_table2_flow_asks_every_variant_and_counts_successes(tmp_path):
             "kind": "prompt_ablation", "name": "table2_test", "views": views, "variants": ["w/o ABC", "full"],
             "providers": [str(provider)], "report_dir": str(tmp_path / "report"),
             "stages": {"perception": {"image_width": 240, "image_height": 180}}})
-        _run(tmp_path, config, "state")
+        _run(run_cli, config, "state")
         assert len(server.received) == 4  # 2 views × 2 variants
         module_a = "centre of mass"  # module A (the metrics) is in the full prompt only
         texts = [" ".join(r.texts()).lower() for r in server.received]

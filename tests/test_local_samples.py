@@ -5,15 +5,18 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from collabot.config import AnnotationOptions, SampleOptions, TableFamily
-from collabot.data.annotate import annotate_grasps, raycasting_scene
+from collabot.data.annotate import annotate_grasps
 from collabot.data.local_samples import random_rotations, sample_view
+from collabot.data.options import SampleOptions
 from collabot.data.shards import ObjectEntry, split_objects, write_dataset
 from collabot.data.torch_dataset import LocalGraspDataset
 from collabot.data.view_file import read_view_samples, view_samples_bytes, write_view_samples
 from collabot.errors import ArtifactError
 from collabot.geometry.grasp_frame import rotation_from_approach_angle
+from collabot.grasping.clearance import raycasting_scene
+from collabot.grasping.options import AnnotationOptions
 from collabot.objects import sample_table
+from collabot.objects.options import TableFamily
 
 SAMPLES = SampleOptions(image_width=320, image_height=240, samples_per_view=6, num_points=256)
 

@@ -11,10 +11,10 @@ import torch
 from pydantic import ValidationError
 from scipy.spatial.transform import Rotation
 
-from collabot.config import TrainingConfig
 from collabot.errors import ArtifactError, ConfigError
 from collabot.geometry.grasp_frame import approach_angle_from_rotation, rotation_from_approach_angle
-from collabot.grasping.lognet import (
+from collabot.lognet.options import TrainingConfig
+from collabot.lognet.runtime import (
     LoGNet,
     LoGNetConfig,
     LoGNetOutput,

@@ -6,16 +6,20 @@ import numpy as np
 import pytest
 import torch
 
-from collabot.config import AnnotationOptions, SampleOptions, TableFamily, TrainingConfig
-from collabot.data.annotate import annotate_grasps, raycasting_scene
+from collabot.data.annotate import annotate_grasps
 from collabot.data.local_samples import random_rotations, sample_view
+from collabot.data.options import SampleOptions
 from collabot.data.shards import ObjectEntry, read_split, write_dataset
 from collabot.errors import ConfigError
 from collabot.grasping.analytic_local import analytic_local_grasp
-from collabot.grasping.lognet import load_checkpoint
-from collabot.grasping.lognet_eval import Predictions, check_validity, object_frame_poses, score
-from collabot.grasping.training import train_lognet
+from collabot.grasping.clearance import raycasting_scene
+from collabot.grasping.options import AnnotationOptions
+from collabot.lognet.evaluation import Predictions, check_validity, object_frame_poses, score
+from collabot.lognet.options import TrainingConfig
+from collabot.lognet.runtime import load_checkpoint
+from collabot.lognet.training import train_lognet
 from collabot.objects import sample_table
+from collabot.objects.options import TableFamily
 
 ANNOTATION = AnnotationOptions(surface_samples=1000, max_grasps=80, pairs=0)
 SAMPLES = SampleOptions(image_width=320, image_height=240, samples_per_view=6, num_points=256)
@@ -108,7 +112,7 @@ def test_analytic_baseline_grasps_a_seen_slab_from_its_rim():
 
 def _constant_lognet(approach: np.ndarray, angle: float):
     """A real LoGNet whose last head layers are zero but for their biases: every crop gets the same grasp."""
-    from collabot.grasping.lognet import LoGNet, LoGNetConfig
+    from collabot.lognet.runtime import LoGNet, LoGNetConfig
 
     model = LoGNet(LoGNetConfig(point_dims=(16, 32), head_dims=(16,), num_points=128)).eval()
     with torch.no_grad():
@@ -121,7 +125,7 @@ def _constant_lognet(approach: np.ndarray, angle: float):
 
 def test_lognet_candidates_keep_only_grasps_that_close_on_the_cloud(scene, cloud):
     """Approach +x, closing vertical at every reference point: only rim points facing −x survive."""
-    from collabot.grasping.lognet_candidates import generate_lognet_candidates
+    from collabot.lognet.candidates import generate_lognet_candidates
     from collabot.robots.gripper import ROBOTIQ_2F85
 
     model = _constant_lognet(np.array([1.0, 0.0, 0.0]), np.pi / 2)

@@ -8,10 +8,11 @@ import mujoco
 import numpy as np
 import pytest
 
-from collabot.config import StageOptions, load_task
+from collabot.config import load_task
 from collabot.geometry import make_transform
 from collabot.perception import sample_object_cloud
 from collabot.pipeline import steps
+from collabot.pipeline.options import StageOptions
 from collabot.planning.carry import plan_object_path
 from collabot.planning.context import PlanningContext
 from collabot.planning.distances import closest_obstacles, place_robots

@@ -1,26 +1,34 @@
-"""The nightly benchmark: regression flags of the comparison, the config, and the flow run twice
-with a doctored baseline."""
+"""The nightly benchmark: regression flags of the comparison, the night's figures, the baseline it is
+compared with, the suite's digest, the config, and the flow run twice with a doctored baseline."""
 
 from __future__ import annotations
 
 import csv
 import json
 import math
-import os
-import subprocess
-import sys
+from datetime import UTC, datetime, timedelta
 from pathlib import Path
 from typing import get_args
 
 import pytest
 import yaml
+from cli_runner import ROOT, CliRunner
 
 from collabot.benchmarking import MICRO_BENCHMARKS, Figure
 from collabot.config import MicroBenchmark, NightlyThresholds, load_run_config
 from collabot.errors import ConfigError
-from collabot.report.nightly import compare
+from collabot.report.nightly import (
+    compare,
+    comparison_markdown,
+    episode_figures,
+    figures_of,
+    figures_record,
+    new_run_folder,
+    previous_run,
+)
+from collabot.result import EpisodeResult
 
-ROOT = Path(__file__).resolve().parents[1]
+MIDNIGHT = datetime(2026, 3, 1, 2, 0, 0, tzinfo=UTC)
 
 
 def _flags(table) -> dict[str, bool]:
@@ -76,24 +84,86 @@ def test_nightly_config_inlines_and_shrinks_its_experiment(tmp_path):
         load_run_config(bad)
 
 
-def test_the_flow_takes_the_config_path_a_deployment_passes():
-    from flows.nightly_benchmark import nightly_benchmark
+def _episode(task: str, success: bool, timings: dict[str, float]) -> EpisodeResult:
+    return EpisodeResult(task=task, episode=0, seed=0, success=success,
+                         failure_category="" if success else "ik_infeasible", failure_reason="", object_id="o",
+                         object_mass_kg=8.0, num_robots=2, perception_source="mesh", selector="geometric",
+                         timings=timings)
 
-    path = "configs/nightly/default.yaml"
-    assert nightly_benchmark.validate_parameters({"config": path}) == {"config": path}
+
+def test_episode_figures_average_each_stage_over_the_episodes_that_ran_it() -> None:
+    results = [_episode("tbl", True, {"scene": 1.0, "ik": 2.0, "rollout": 10.0}),
+               _episode("tbl", False, {"scene": 3.0, "ik": 4.0, "rollout": math.nan}),  # failed before its rollout
+               _episode("chr", False, {"scene": 0.5})]
+    figures = episode_figures(results)
+    assert figures == {"success_rate/tbl": Figure(0.5, "success"), "time/tbl/scene": Figure(2.0, "seconds"),
+                       "time/tbl/ik": Figure(3.0, "seconds"), "time/tbl/rollout": Figure(10.0, "seconds"),
+                       "success_rate/chr": Figure(0.0, "success"), "time/chr/scene": Figure(0.5, "seconds")}
+    assert list(figures)[:4] == ["success_rate/tbl", "time/tbl/scene", "time/tbl/ik", "time/tbl/rollout"]
 
 
-def _run(tmp_path: Path, config: Path) -> subprocess.CompletedProcess:
-    state = tmp_path / "state"
-    env = {**os.environ, "COLLABOT_STATE": str(state), "PREFECT_HOME": str(state / "prefect"),
-           "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(state / "results"), "COLLABOT_ARTIFACTS": str(state / "artifacts")}
-    env.pop("PREFECT_API_URL", None)
-    return subprocess.run([sys.executable, "-m", "flows.cli", "run", str(config)], cwd=ROOT, env=env,
-                          capture_output=True, text=True, timeout=900)
+def _night(history: Path, name: str, created: datetime, rollout_s: float) -> Path:
+    """A run folder of suite ``name`` created at ``created`` whose figures.json holds one rollout time."""
+    folder = new_run_folder(history, created)
+    record = figures_record(name, "suite", "code", created, {"time/tbl/rollout": Figure(rollout_s, "seconds")})
+    (folder / "figures.json").write_text(json.dumps(record))
+    return folder
+
+
+def test_the_baseline_is_the_newest_earlier_run_of_the_same_suite(tmp_path: Path) -> None:
+    history = tmp_path / "history"
+    first = _night(history, "default", MIDNIGHT, 1.0)
+    second = _night(history, "default", MIDNIGHT + timedelta(days=1), 2.0)
+    _night(history, "other", MIDNIGHT + timedelta(days=1, hours=12), 3.0)  # another suite in the same history
+    _night(history, "default", MIDNIGHT + timedelta(days=3), 4.0)  # later than the night asking
+    asking = figures_record("default", "suite", "code", MIDNIGHT + timedelta(days=2), {})["created"]
+    path, record = previous_run(history, "default", asking)
+    assert path == second / "figures.json"
+    assert figures_of(record) == {"time/tbl/rollout": Figure(2.0, "seconds")}
+    first_created = figures_record("default", "suite", "code", MIDNIGHT, {})["created"]
+    assert previous_run(history, "default", first_created) is None  # nothing before the first night
+    assert previous_run(history, "nobody", asking) is None
+    assert first.name == "2026-03-01T020000Z"
+    # two runs in the same second get folders of their own
+    assert new_run_folder(history, MIDNIGHT).name == "2026-03-01T020000Z-2"
+    assert new_run_folder(history, MIDNIGHT).name == "2026-03-01T020000Z-3"
+
+
+def test_the_comparison_names_its_regressions_its_baseline_and_a_changed_suite(tmp_path: Path) -> None:
+    current = {"time/tbl/rollout": Figure(13.0, "seconds"), "success_rate/tbl": Figure(1.0, "success")}
+    old = figures_record("default", "old-suite", "c0ffee", MIDNIGHT, {"time/tbl/rollout": Figure(10.0, "seconds"),
+                                                                     "success_rate/tbl": Figure(1.0, "success")})
+    record = figures_record("default", "new-suite", "beef42", MIDNIGHT + timedelta(days=1), current)
+    table = compare(current, figures_of(old), NightlyThresholds())
+    baseline = tmp_path / "2026-03-01T020000Z" / "figures.json"
+    text = comparison_markdown(table, record, (baseline, old))
+    assert text.startswith(f"# Nightly benchmark default: {record['created']} (code beef42)\n")
+    assert "Regressions: time/tbl/rollout. Compared with the previous run 2026-03-01T020000Z (code c0ffee)." in text
+    assert "The suite changed since then" in text
+    same_suite = comparison_markdown(table, {**record, "suite": "old-suite"}, (baseline, old))
+    assert "The suite changed" not in same_suite
+    first = comparison_markdown(compare(current, None, NightlyThresholds()), record, None)
+    assert "No regressions. No previous run: these figures are the baseline of the next night." in first
+
+
+def test_the_suite_digest_follows_what_is_measured_not_the_thresholds_or_folders(tmp_path: Path) -> None:
+    from flows.nightly_benchmark import artifact_key, suite_digest
+
+    config = load_run_config(ROOT / "configs/nightly/default.yaml")
+    digest = suite_digest(config)
+    elsewhere = config.model_copy(update={"thresholds": NightlyThresholds(time_increase=2.0),
+                                          "history_dir": str(tmp_path / "history"), "report_dir": str(tmp_path)})
+    assert suite_digest(elsewhere) == digest
+    other_suites = [config.model_copy(update={"repeats": config.repeats + 1}),
+                    config.model_copy(update={"micro": config.micro[:1]}),
+                    load_run_config(ROOT / "configs/nightly/default.yaml", ["experiment.tasks.0.episodes=1"])]
+    assert all(suite_digest(other) != digest for other in other_suites)
+    assert artifact_key(config.name) == "nightly-default"
+    assert artifact_key("GPU Night_2 ") == "nightly-gpu-night-2"  # Prefect's keys: lowercase, digits, dashes
 
 
 @pytest.mark.slow
-def test_nightly_run_twice_flags_a_regression_injected_into_the_baseline(tmp_path):
+def test_nightly_run_twice_flags_a_regression_injected_into_the_baseline(tmp_path: Path, run_cli: CliRunner) -> None:
     history = tmp_path / "history"
     config = tmp_path / "nightly.yaml"
     config.write_text(yaml.safe_dump({
@@ -103,8 +173,7 @@ def test_nightly_run_twice_flags_a_regression_injected_into_the_baseline(tmp_pat
         # generous: timing noise between two runs on a busy machine stays far below 3×
         "thresholds": {"time_increase": 2.0}, "history_dir": str(history)}))
 
-    first = _run(tmp_path, config)
-    assert first.returncode == 0, first.stdout[-3000:] + first.stderr[-3000:]
+    first = run_cli("run", config)
     assert "No previous run" in first.stdout
     (baseline,) = history.glob("*/figures.json")
     record = json.loads(baseline.read_text())
@@ -116,7 +185,7 @@ def test_nightly_run_twice_flags_a_regression_injected_into_the_baseline(tmp_pat
             figure["value"] /= 10
     baseline.write_text(json.dumps(record))
 
-    second = _run(tmp_path, config)
+    second = run_cli("run", config, check=False)
     assert second.returncode == 1, second.stdout[-3000:] + second.stderr[-3000:]  # 1: regressions found
     latest = json.loads((history / "latest.json").read_text())
     run_dir = Path(latest["run_dir"])

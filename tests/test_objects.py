@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from collabot.config import TableFamily
 from collabot.objects import sample_table
+from collabot.objects.options import TableFamily
 
 
 def test_sampled_table_respects_ranges_and_id_is_stable():

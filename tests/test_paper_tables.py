@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import subprocess
 import sys
 import time
@@ -14,6 +13,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
+from cli_runner import ROOT, CliRunner
 
 from collabot.config import PaperConfig, load_paper
 from collabot.errors import ConfigError
@@ -27,8 +27,6 @@ from collabot.report.paper import (
     write_paper_tables,
 )
 from collabot.result import EpisodeResult
-
-ROOT = Path(__file__).resolve().parents[1]
 
 
 def _result(task: str, success: bool, timings: dict[str, float]) -> EpisodeResult:
@@ -179,13 +177,6 @@ def _tiny_paper(tmp_path: Path) -> Path:
     return tmp_path / "paper.yaml"
 
 
-def _env(state: Path) -> dict[str, str]:
-    env = {**os.environ, "COLLABOT_STATE": str(state), "PREFECT_HOME": str(state / "prefect"),
-           "PREFECT_RESULTS_LOCAL_STORAGE_PATH": str(state / "results"), "COLLABOT_ARTIFACTS": str(state / "artifacts")}
-    env.pop("PREFECT_API_URL", None)
-    return env
-
-
 ARTIFACTS = """
 import asyncio, json
 from prefect.client.orchestration import get_client
@@ -200,19 +191,13 @@ asyncio.run(main())
 
 
 @pytest.mark.slow
-def test_a_tiny_paper_run_writes_every_table_then_recomputes_nothing(tmp_path):
-    config, state, report = _tiny_paper(tmp_path), tmp_path / "state", tmp_path / "report"
-
-    def run() -> str:
-        done = subprocess.run([sys.executable, "-m", "flows.cli", "run", str(config)], cwd=ROOT, env=_env(state),
-                              capture_output=True, text=True, timeout=1200)
-        assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-        return done.stdout
+def test_a_tiny_paper_run_writes_every_table_then_recomputes_nothing(tmp_path: Path, run_cli: CliRunner) -> None:
+    config, report = _tiny_paper(tmp_path), tmp_path / "report"
 
     # the first run, watched: the index is rewritten after each section, so a long run shows what is done
     with open(tmp_path / "console.txt", "w") as console:
-        running = subprocess.Popen([sys.executable, "-m", "flows.cli", "run", str(config)], cwd=ROOT,
-                                   env=_env(state), stdout=console, stderr=subprocess.STDOUT)
+        running = subprocess.Popen(run_cli.command("run", config), cwd=ROOT, env=run_cli.env(),
+                                   stdout=console, stderr=subprocess.STDOUT)
         seen = set()
         while running.poll() is None:
             if (report / "index.md").is_file():
@@ -240,12 +225,12 @@ def test_a_tiny_paper_run_writes_every_table_then_recomputes_nothing(tmp_path):
     success = pd.read_csv(report / "table3.csv")
     assert success["method"].tolist()[-1] == "CollaBot (ours)" and success["table2"].iloc[-1] in ("0/1", "1/1")
 
-    second = run()
+    second = run_cli("run", config, timeout=1200).stdout
     assert "nothing recomputed: every task result came from the cache" in second
     assert json.loads((report / "provenance.json").read_text())["run"]["task_runs"].get("Completed", 0) == 0
     assert (report / "table3.csv").read_text() == success.to_csv(index=False)
 
-    done = subprocess.run([sys.executable, "-c", ARTIFACTS], cwd=ROOT, env=_env(state), capture_output=True,
+    done = subprocess.run([sys.executable, "-c", ARTIFACTS], cwd=ROOT, env=run_cli.env(), capture_output=True,
                           text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]
     artifacts = json.loads(done.stdout.strip().splitlines()[-1])

@@ -12,12 +12,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from collabot.config import Motion, PerceptionOptions, StageOptions, TaskConfig
 from collabot.geometry import invert_transform
 from collabot.grasping import ROBOTIQ_2F85, GraspPose
+from collabot.perception.options import PerceptionOptions
 from collabot.pipeline import steps
+from collabot.pipeline.options import StageOptions
 from collabot.robots.trajectory import SAMPLE_RATE_HZ, JointTrajectory
 from collabot.scene import sample_scene
+from collabot.scene.options import Motion, TaskConfig
 from collabot.sim.env import make_env
 from collabot.sim.outcome import judge_rollout
 from collabot.sim.rollout import rollout

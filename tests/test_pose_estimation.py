@@ -10,7 +10,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from collabot.config import StageOptions, load_task
+from collabot.config import load_task
 from collabot.errors import ConfigError, StageFailure
 from collabot.geometry import rotation_about_z
 from collabot.perception.camera import SceneRenderer, look_at
@@ -18,6 +18,7 @@ from collabot.perception.capture import capture_robot_views
 from collabot.perception.extra_views import localize_robot_views, sweep_plan
 from collabot.perception.open_vocab import clipseg_segmenter
 from collabot.perception.pose_estimation import apply_estimated_poses, estimate_camera_poses, pose_errors
+from collabot.pipeline.options import StageOptions
 from collabot.scene import sample_scene
 from collabot.sim.env import make_env
 
@@ -153,7 +154,9 @@ def test_missing_open_vocab_checkpoint_is_one_line_naming_the_path(tmp_path):
 def test_the_pipeline_fuses_with_estimated_camera_poses():
     """``perception.camera_poses: colmap``: robot 1's pose comes from the images (robot 0's known),
     its error is recorded, and the fused cloud is as accurate as with the simulator's poses."""
-    from collabot.config import PerceptionOptions, StageOptions, load_task
+    from collabot.config import load_task
+    from collabot.perception.options import PerceptionOptions
+    from collabot.pipeline.options import StageOptions
     from collabot.pipeline.steps import perceive
     from collabot.scene import sample_scene
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from collabot.config import TrainingConfig
+from collabot.lognet.options import TrainingConfig
 from collabot.provenance import write_provenance
 
 

@@ -1,31 +1,103 @@
-"""The task runner is a config choice: each kind builds its runner, nonsense is a one-line error,
-and a dask LocalCluster gives the same episode results as the sequential runner."""
+"""The task runner is a config choice: each kind builds its runner, a flow on a local pool runs as many
+tasks at once as the config asks, nonsense is a one-line error, and a dask LocalCluster gives the same
+episode results as the sequential runner."""
 
 from __future__ import annotations
 
 import math
 import os
 import sys
+import threading
+import time
+from collections.abc import Iterator
 from pathlib import Path
+from typing import NamedTuple
 
 import pytest
+from prefect import flow, task
+from prefect.cache_policies import NO_CACHE
 from prefect.task_runners import ProcessPoolTaskRunner, ThreadPoolTaskRunner
 from prefect.testing.utilities import prefect_test_harness
 
 from collabot.config import RunnerOptions, load_experiment
 from collabot.errors import ConfigError
-from flows.runners import task_runner_for
+from flows.runners import run_flow, task_runner_for
 
 SMOKE = Path(__file__).resolve().parents[1] / "configs" / "experiments" / "smoke.yaml"
 
 
-def test_local_kinds_build_pools_of_the_asked_size():
-    sequential = task_runner_for(RunnerOptions())
-    threads = task_runner_for(RunnerOptions(kind="threads", workers=3))
-    processes = task_runner_for(RunnerOptions(kind="processes", workers=2))
-    assert isinstance(sequential, ThreadPoolTaskRunner) and sequential._max_workers == 1
-    assert isinstance(threads, ThreadPoolTaskRunner) and threads._max_workers == 3
-    assert isinstance(processes, ProcessPoolTaskRunner) and processes._max_workers == 2
+def test_local_kinds_build_pools_of_the_asked_size() -> None:
+    """Prefect's pool runners compare equal when their sizes are: a pool of the asked size, one way or the other."""
+    assert task_runner_for(RunnerOptions()) == ThreadPoolTaskRunner(max_workers=1)
+    assert task_runner_for(RunnerOptions(kind="threads", workers=3)) == ThreadPoolTaskRunner(max_workers=3)
+    assert task_runner_for(RunnerOptions(kind="threads", workers=3)) != ThreadPoolTaskRunner(max_workers=2)
+    assert task_runner_for(RunnerOptions(kind="processes", workers=2)) == ProcessPoolTaskRunner(max_workers=2)
+
+
+class Span(NamedTuple):
+    """Where and when one task run ran [s since the epoch], and whether its rendezvous was met."""
+
+    pid: int
+    thread: int
+    start: float
+    end: float
+    met: bool
+
+
+@task(cache_policy=NO_CACHE)  # the runs are identical: a cached one would not occupy a worker
+def occupy(index: int, rendezvous: str, together: int) -> Span:
+    """Wait until ``together`` runs have started (60 s at most), then hold the worker 0.5 s more.
+
+    On a pool of ``together`` workers or more, the first ``together`` runs are then running at once.
+    """
+    start = time.time()
+    folder = Path(rendezvous)
+    (folder / f"{index}.started").touch()
+    while not (met := len(list(folder.glob("*.started"))) >= together) and time.time() < start + 60:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    return Span(os.getpid(), threading.get_ident(), start, time.time(), met)
+
+
+@flow
+def occupy_workers(runs: int, rendezvous: str, together: int) -> list[Span]:
+    futures = [occupy.submit(index, rendezvous, together) for index in range(runs)]
+    return [future.result() for future in futures]
+
+
+def most_at_once(spans: list[Span]) -> int:
+    """The largest number of spans that overlap in time."""
+    events = sorted([(span.start, 1) for span in spans] + [(span.end, -1) for span in spans])
+    running = most = 0
+    for _, change in events:
+        running += change
+        most = max(most, running)
+    return most
+
+
+@pytest.fixture(scope="module")
+def prefect_server() -> Iterator[None]:
+    """A temporary Prefect server for the flows and (through the flows' settings) their workers, stopped
+    here rather than at exit, when pytest has closed the output its log lines would go to."""
+    with prefect_test_harness(server_startup_timeout=None):  # None: prefect.toml's startup timeout
+        yield
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("options", "workers"), [(RunnerOptions(), 1), (RunnerOptions(kind="threads", workers=3), 3),
+                                                  (RunnerOptions(kind="processes", workers=2), 2)],
+                         ids=["sequential", "threads", "processes"])
+def test_a_flow_on_a_local_pool_runs_as_many_tasks_at_once_as_it_has_workers(
+        tmp_path: Path, prefect_server: None, options: RunnerOptions, workers: int) -> None:
+    spans = run_flow(occupy_workers, options, 2 * workers, str(tmp_path), workers)
+    assert len(spans) == 2 * workers and all(span.met for span in spans)  # at least `workers` ran at once
+    assert most_at_once(spans) == workers  # and never more
+    assert len({(span.pid, span.thread) for span in spans}) == workers  # each worker took its share
+    pids = {span.pid for span in spans}
+    if options.kind == "processes":
+        assert len(pids) == workers and os.getpid() not in pids
+    else:
+        assert pids == {os.getpid()}
 
 
 def test_dask_starts_a_local_cluster_or_joins_a_scheduler():
@@ -99,14 +171,6 @@ def _differences(actual: list[dict], expected: list[dict]) -> list[tuple]:
     assert [list(row) for row in actual] == [list(row) for row in expected]
     return [(index, key, row[key], want[key]) for index, (row, want) in enumerate(zip(actual, expected, strict=True))
             for key in row if not same(row[key], want[key])]
-
-
-@pytest.fixture
-def prefect_server():
-    """A temporary Prefect server for the flow and (through the flow's settings) its workers, stopped
-    here rather than at exit, when pytest has closed the output its log lines would go to."""
-    with prefect_test_harness(server_startup_timeout=None):  # None: prefect.toml's startup timeout
-        yield
 
 
 @pytest.mark.slow

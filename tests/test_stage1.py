@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from collabot.config import StageOptions, load_task
+from collabot.config import load_task
 from collabot.errors import StageFailure
+from collabot.pipeline.options import StageOptions
 from collabot.planning.base_route import CLEARANCE, FOOTPRINT_RADIUS, FloorObstacles
 from collabot.planning.context import PlanningContext
 from collabot.planning.stage1 import Stage1Options, plan_arm_path_ompl, plan_base_path_ompl

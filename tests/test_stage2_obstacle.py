@@ -9,10 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from collabot.config import PerceptionOptions, StageOptions, load_task
+from collabot.config import load_task
 from collabot.errors import StageFailure
 from collabot.geometry import invert_transform, yaw_of
+from collabot.perception.options import PerceptionOptions
 from collabot.pipeline import steps
+from collabot.pipeline.options import StageOptions
 from collabot.planning.carry import closed_chain_error
 from collabot.planning.context import PlanningContext
 from collabot.planning.footprint import outline, overlap, place, rectangle

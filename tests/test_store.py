@@ -1,4 +1,4 @@
-"""The task artifact store and the stage cache key."""
+"""The artifact store (a value handed to every task) and the stage cache key."""
 
 from __future__ import annotations
 
@@ -6,16 +6,16 @@ from pathlib import Path
 
 import pytest
 
-from collabot.config import SelectionOptions
 from collabot.errors import StageFailure
+from collabot.grasping.options import SelectionOptions
 from collabot.scene import Scene
-from tasks.store import StageCache, load, pass_failure, run_stage
+from collabot.store import ArtifactStore, load
+from tasks.cache import StageCache
 
 
-@pytest.fixture(autouse=True)
-def store(tmp_path, monkeypatch):
-    monkeypatch.setenv("COLLABOT_ARTIFACTS", str(tmp_path / "store"))
-    return tmp_path / "store"
+@pytest.fixture
+def store(tmp_path) -> ArtifactStore:
+    return ArtifactStore(tmp_path / "store")
 
 
 def key(policy: StageCache, **inputs) -> str:
@@ -23,33 +23,56 @@ def key(policy: StageCache, **inputs) -> str:
 
 
 def test_equal_outputs_share_one_content_addressed_file(scene, store):
-    a = run_stage("scene", lambda: scene)
+    a = store.run("scene", lambda: scene)
     assert load(a, Scene).value.object.id == scene.object.id
-    assert a.startswith(str(store / "scene"))
+    assert a.startswith(str(store.root / "scene"))
+
+
+def test_the_store_is_where_it_was_built_whatever_the_environment_says(scene, tmp_path, monkeypatch):
+    monkeypatch.setenv("COLLABOT_ARTIFACTS", str(tmp_path / "elsewhere"))
+    monkeypatch.chdir(tmp_path)
+    store = ArtifactStore(Path("relative"))
+    path = store.run("scene", lambda: scene)
+    assert Path(path).is_relative_to(tmp_path / "relative") and store.holds(path)
+    assert not store.holds(str(tmp_path / "outside.json"))
+    assert not (tmp_path / "elsewhere").exists()
 
 
 def test_failures_are_stored_and_passed_on(store):
     def fail():
         raise StageFailure("ik_infeasible", "robot 0 cannot reach")
 
-    path = run_stage("motion", fail)
+    path = store.run("motion", fail)
     loaded = load(path, Scene)
     assert loaded.value is None and loaded.failure.category == "ik_infeasible"
-    forwarded = pass_failure("rollout", loaded)
+    forwarded = store.pass_failure("rollout", loaded)
     assert load(forwarded, Scene).failure.reason == "robot 0 cannot reach"
-    assert pass_failure("rollout", load(run_stage("x", lambda: 1), int)) is None
+    assert store.pass_failure("rollout", load(store.run("x", lambda: 1), int)) is None
 
 
-def test_cache_key_follows_config_and_artifact_content_not_path(scene, store, tmp_path):
+def test_cache_key_follows_config_and_artifact_content_not_path(scene, store):
     policy = StageCache(stage="selection", version="1")
-    path = run_stage("scene", lambda: scene)
-    base = key(policy, scene_path=path, options=SelectionOptions())
-    assert base == key(policy, scene_path=path, options=SelectionOptions())
-    assert base != key(policy, scene_path=path, options=SelectionOptions(selector="random"))
-    assert base != key(StageCache(stage="selection", version="2"), scene_path=path, options=SelectionOptions())
-    copy = store / "elsewhere" / "same.json"
+    path = store.run("scene", lambda: scene)
+    base = key(policy, store=store, scene_path=path, options=SelectionOptions())
+    assert base == key(policy, store=store, scene_path=path, options=SelectionOptions())
+    assert base != key(policy, store=store, scene_path=path, options=SelectionOptions(selector="random"))
+    assert base != key(StageCache(stage="selection", version="2"), store=store, scene_path=path,
+                       options=SelectionOptions())
+    copy = store.root / "elsewhere" / "same.json"
     copy.parent.mkdir(parents=True)
     copy.write_bytes(Path(path).read_bytes())
-    assert key(policy, scene_path=str(copy), options=SelectionOptions()) == base
-    other = run_stage("scene", lambda: {"different": True})
-    assert key(policy, scene_path=other, options=SelectionOptions()) != base
+    assert key(policy, store=store, scene_path=str(copy), options=SelectionOptions()) == base
+    other = store.run("scene", lambda: {"different": True})
+    assert key(policy, store=store, scene_path=other, options=SelectionOptions()) != base
+    # artifact paths inside a dict of inputs (a stage table's inputs) are keyed by content too
+    assert key(policy, store=store, inputs={"scene": path}) == key(policy, store=store, inputs={"scene": str(copy)})
+
+
+def test_the_store_location_is_not_part_of_the_key(scene, tmp_path):
+    policy = StageCache(stage="scene", version="1")
+    a, b = ArtifactStore(tmp_path / "a"), ArtifactStore(tmp_path / "b")
+    path_a = a.run("scene", lambda: scene)
+    path_b = b.root / Path(path_a).relative_to(a.root)
+    path_b.parent.mkdir(parents=True)
+    path_b.write_bytes(Path(path_a).read_bytes())
+    assert key(policy, store=a, scene_path=path_a) == key(policy, store=b, scene_path=str(path_b))

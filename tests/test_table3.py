@@ -9,14 +9,16 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from collabot.config import Placement, SimOptions, TaskConfig, load_experiment, load_task
+from collabot.config import load_experiment, load_task
 from collabot.geometry import angle_between_rotations
 from collabot.pipeline.episode_sheet import draw_episode_sheet
 from collabot.planning.carry import plan_turnover_path
 from collabot.report.table3 import failure_layout, success_layout, write_table3
 from collabot.result import EpisodeResult
 from collabot.scene import episode_seed, instance_seed, sample_scene
+from collabot.scene.options import Placement, TaskConfig
 from collabot.sim.env import make_env
+from collabot.sim.options import SimOptions
 from collabot.sim.tracking import JointTracker
 
 ROOT = Path(__file__).parents[1]
@@ -118,7 +120,8 @@ def test_align_places_the_table_beside_the_goal_facing_the_chair():
 
 
 def test_a_fixture_needs_a_square_yaw():
-    from collabot.config import ConfigError, validate
+    from collabot.config import ConfigError
+    from collabot.options import validate
 
     data = {"name": "a", "instruction": "x", "motion": {"yaw_deg": 30.0}, "fixture": {}}
     with pytest.raises(ConfigError, match="multiple of 90"):

@@ -10,6 +10,7 @@ import pytest
 from collabot.geometry import make_transform, rotation_about_z
 from collabot.planning.timing import (
     JointLimits,
+    TimedPath,
     TimedSamples,
     builder_phase,
     object_poses_at,
@@ -97,9 +98,20 @@ def test_min_duration_slows_uniformly(timed, path, limits):
     assert np.abs(slow.qd).max() == pytest.approx(np.abs(timed.at(slow.times / 2)[1]).max() / 2)
 
 
-def test_repeated_waypoints_are_timed_but_zero_length_is_an_error(path, limits):
-    doubled = np.repeat(path, 2, axis=0)
-    assert time_shared_path(doubled, [limits] * ROBOTS).duration > 0
+def test_repeated_waypoints_are_timed_but_zero_length_is_an_error(timed: TimedPath, path: np.ndarray,
+                                                                  limits: JointLimits) -> None:
+    """A waypoint given twice is one waypoint: the same motion as without the copy, passed at one instant."""
+    doubled = time_shared_path(np.repeat(path, 2, axis=0), [limits] * ROBOTS)
+    assert doubled.duration == pytest.approx(timed.duration, rel=1e-6)
+    times = doubled.timing.waypoint_times()
+    np.testing.assert_allclose(times[0::2], times[1::2], atol=1e-9)  # each copy passed with its original
+    np.testing.assert_allclose(times[0::2], timed.timing.waypoint_times(), rtol=1e-6, atol=1e-9)
+    assert np.all(np.diff(times[0::2]) > 0)  # the distinct waypoints in order
+    np.testing.assert_allclose(doubled.at(times)[0], np.repeat(path, 2, axis=0), atol=1e-9)
+    np.testing.assert_allclose(doubled.q, timed.q, atol=1e-6)
+    velocity, acceleration = _ratios(doubled, JointLimits.stack([limits] * ROBOTS))
+    assert velocity.max() <= 1 + 1e-6 and acceleration.max() <= 1 + 1e-6
+    assert np.abs(doubled.qd[[0, -1]]).max() < 1e-9
     with pytest.raises(ValueError, match="zero-length"):
         time_shared_path(np.repeat(path[:1], 5, axis=0), [limits] * ROBOTS)
 

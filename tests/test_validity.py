@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from collabot.config import AnnotationOptions
 from collabot.data.annotate import annotate_grasps
+from collabot.grasping.options import AnnotationOptions
 from collabot.grasping.validity import GraspValidator
 
 OPTIONS = AnnotationOptions(surface_samples=800, max_grasps=60, pairs=0)

@@ -14,8 +14,8 @@ import numpy as np
 import pytest
 from vlm_server import HTTPFailure, ScriptedLLMServer
 
-from collabot.config import read_yaml
 from collabot.grasping.numbered_image import png_bytes
+from collabot.options import read_yaml
 from collabot.perception.camera import CameraIntrinsics, look_at, project
 from collabot.vlm.constraints import (
     KEEP_LEVEL,

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from vlm_server import ScriptedLLMServer
 
-from collabot.config import GraspOptions, SelectionOptions
 from collabot.errors import StageFailure
-from collabot.grasping.numbered_image import png_bytes
+from collabot.grasping.numbered_image import NumberedCandidates, png_bytes
+from collabot.grasping.options import GraspOptions, SelectionOptions
 from collabot.pipeline import steps
 from collabot.vlm.providers import ProviderConfig
 
@@ -26,25 +26,32 @@ def image() -> bytes:
     return png_bytes(np.full((48, 64, 3), 200, np.uint8))
 
 
+@pytest.fixture
+def numbered(image, tmp_path) -> NumberedCandidates:
+    png = tmp_path / "numbered.png"
+    png.write_bytes(image)
+    return NumberedCandidates(str(png), {}, {})
+
+
 def _provider(server: ScriptedLLMServer) -> ProviderConfig:
     return ProviderConfig(kind="openai", model="local-vlm", base_url=server.url + "/v1", api_key_env=KEY_ENV,
                           backoff_s=0.001, max_retries=1)
 
 
-def test_the_vlm_answer_becomes_the_selection(scene, candidates, image, monkeypatch):
+def test_the_vlm_answer_becomes_the_selection(scene, candidates, image, numbered, monkeypatch):
     monkeypatch.setenv(KEY_ENV, "sk-local")
     with ScriptedLLMServer(default="ANSWER: [3, 8]") as server:
-        selection = steps.choose_grasps(scene, np.zeros(3), candidates, SelectionOptions(provider="x"), image,
+        selection = steps.choose_grasps(scene, np.zeros(3), candidates, SelectionOptions(provider="x"), numbered,
                                           _provider(server))
         assert server.received[0].images() == [image]
     assert selection.labels == (3, 8) and selection.selector == "vlm:local-vlm"
 
 
-def test_no_valid_answer_is_a_vlm_error_failure(scene, candidates, image, monkeypatch):
+def test_no_valid_answer_is_a_vlm_error_failure(scene, candidates, numbered, monkeypatch):
     monkeypatch.setenv(KEY_ENV, "sk-local")
     with ScriptedLLMServer(default="I would rather not choose.") as server:
         with pytest.raises(StageFailure) as failure:
-            steps.choose_grasps(scene, np.zeros(3), candidates, SelectionOptions(provider="x"), image,
+            steps.choose_grasps(scene, np.zeros(3), candidates, SelectionOptions(provider="x"), numbered,
                                   _provider(server))
         assert len(server.received) == 3  # the first answer and two retries with the parser's reason
     assert failure.value.category == "vlm_error"

@@ -35,12 +35,13 @@ import mujoco
 import numpy as np
 
 from collabot.artifacts import atomic_write_bytes
-from collabot.config import StageOptions, TaskConfig
 from collabot.errors import ArtifactError
+from collabot.pipeline.options import StageOptions
 from collabot.pipeline.steps import PlannedMotion, simulate
 from collabot.pipeline.summary import judge
 from collabot.robots.kinematics import RobotKinematics
 from collabot.scene import Scene
+from collabot.scene.options import TaskConfig
 from collabot.sim.env import CollaborativeCarryEnv
 from collabot.sim.tracking import ROBOTIQ_CLOSED
 

@@ -23,11 +23,13 @@ from collabot.baselines.diffusion_policy import (
     SequenceDataset,
     train,
 )
+from collabot.baselines.options import DiffusionTrainingOptions
 from collabot.baselines.policy_rollout import Policy, judged_record, policy_rollout
-from collabot.config import DiffusionTrainingOptions, StageOptions, TaskConfig
 from collabot.devices import select_device
+from collabot.pipeline.options import StageOptions
 from collabot.pipeline.summary import judge
 from collabot.scene import Scene
+from collabot.scene.options import TaskConfig
 from collabot.sim.env import make_env
 
 

@@ -23,8 +23,8 @@ import open3d as o3d
 from scipy.spatial import cKDTree
 from scipy.spatial.transform import Rotation
 
-from collabot.config import SampleOptions
 from collabot.data.grasp_set import GraspSet
+from collabot.data.options import SampleOptions
 from collabot.data.resampling import resample_indices
 from collabot.geometry.grasp_frame import approach_angle_from_rotation
 

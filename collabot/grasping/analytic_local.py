@@ -15,8 +15,8 @@ import numpy as np
 import open3d as o3d
 from scipy.spatial import cKDTree
 
-from collabot.config import AnnotationOptions
-from collabot.data.annotate import GripperClearance, grasp_frames
+from collabot.grasping.clearance import GripperClearance, grasp_frames
+from collabot.grasping.options import AnnotationOptions
 from collabot.robots.gripper import ROBOTIQ_2F85, GripperModel
 
 SEED_RADIUS = 0.03  # [m] first contacts are seen points this close to p

@@ -17,8 +17,8 @@ import numpy as np
 import open3d as o3d
 import trimesh
 
-from collabot.config import AnnotationOptions
-from collabot.data.annotate import GripperClearance, raycasting_scene
+from collabot.grasping.clearance import GripperClearance, raycasting_scene
+from collabot.grasping.options import AnnotationOptions
 from collabot.robots.gripper import ROBOTIQ_2F85, GripperModel
 
 OUTCOMES = ("valid", "no_contact", "width", "friction_cone", "collision", "not_finite")

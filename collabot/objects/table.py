@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from collabot.config import TableFamily
 from collabot.objects.model import BoxPart, ObjectModel, parameter_digest
+from collabot.objects.options import TableFamily
 
 
 def _uniform(rng: np.random.Generator, interval) -> float:

@@ -7,12 +7,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from collabot.config import PerceptionOptions
 from collabot.perception.camera import LOOK_AT_HEIGHT, MAST_HEIGHT, CameraView, SceneRenderer, look_at
 from collabot.perception.cloud import PointCloud
 from collabot.perception.extra_views import localize_robot_views
 from collabot.perception.fuse import cloud_quality, fuse_views, visible_surface
 from collabot.perception.open_vocab import clipseg_segmenter
+from collabot.perception.options import PerceptionOptions
 from collabot.perception.pose_estimation import pose_errors
 from collabot.perception.segment import geometric_segment, mask_iou, oracle_segmenter
 from collabot.sim.env import CollaborativeCarryEnv

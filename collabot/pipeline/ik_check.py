@@ -9,14 +9,17 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 
-from collabot.config import GraspOptions, PlanningOptions, RobotSpecConfig, SimOptions
 from collabot.errors import StageFailure
 from collabot.grasping.grasp import Candidate
+from collabot.grasping.options import GraspOptions
 from collabot.pipeline.steps import Perception, refine
 from collabot.planning.context import PlanningContext
 from collabot.planning.grasp_ik import GraspIKRequest, solve_grasp_configurations
+from collabot.planning.options import PlanningOptions
+from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
 from collabot.sim.env import make_env
+from collabot.sim.options import SimOptions
 
 
 @dataclass(frozen=True)

@@ -14,14 +14,6 @@ from pathlib import Path
 
 import numpy as np
 
-from collabot.config import (
-    GraspOptions,
-    PerceptionOptions,
-    PlanningOptions,
-    RobotSpecConfig,
-    SelectionOptions,
-    SimOptions,
-)
 from collabot.errors import StageFailure
 from collabot.geometry import invert_transform, rotation_vector
 from collabot.grasping import (
@@ -34,15 +26,20 @@ from collabot.grasping import (
 )
 from collabot.grasping.candidates import estimate_center_of_mass
 from collabot.grasping.numbered_image import NumberedCandidates, draw_numbered_candidates, png_bytes, read_png
+from collabot.grasping.options import GraspOptions, SelectionOptions
 from collabot.grasping.refine import align_with_turn_axis, refine_for_balance
 from collabot.perception import PointCloud, sample_object_cloud
 from collabot.perception.camera import CameraIntrinsics
 from collabot.perception.capture import PerceptionReport, perceive_from_cameras
+from collabot.perception.options import PerceptionOptions
 from collabot.planning.context import PlanningContext
 from collabot.planning.grasp_ik import GraspConfiguration, GraspIKRequest, solve_grasp_configurations
+from collabot.planning.options import PlanningOptions
 from collabot.planning.plan import Plan, plan_motion
+from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
 from collabot.sim.env import CollaborativeCarryEnv, make_env
+from collabot.sim.options import SimOptions
 from collabot.sim.rollout import ControlObserver, RolloutRecord, rollout
 from collabot.vlm.prompt import grasp_selection_prompt
 from collabot.vlm.providers import ProviderConfig, provider_from_config
@@ -130,8 +127,8 @@ def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, c
     """K numbered grasp candidates on the object, from the analytic rim sampler or from LoGNet."""
     if options.source == "lognet":
         # torch is imported only here: episodes with analytic candidates never pay its import time
-        from collabot.grasping.lognet import load_checkpoint
-        from collabot.grasping.lognet_candidates import generate_lognet_candidates
+        from collabot.lognet.candidates import generate_lognet_candidates
+        from collabot.lognet.runtime import load_checkpoint
 
         model, _ = load_checkpoint(Path(options.checkpoint))
         return generate_lognet_candidates(cloud, scene.T_w_init, model, ROBOTIQ_2F85, count,

@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from collabot.config import StageOptions, TaskConfig
 from collabot.errors import StageFailure
 from collabot.grasping import GraspPose
 from collabot.grasping.metrics import evaluate_grasps
+from collabot.pipeline.options import StageOptions
 from collabot.pipeline.steps import Perception, PlannedMotion
 from collabot.result import EpisodeResult
 from collabot.scene import Scene
+from collabot.scene.options import TaskConfig
 from collabot.sim.outcome import Judgement, judge_rollout
 from collabot.sim.rollout import RolloutRecord
 from collabot.vlm.constraints import rule_based_constraints

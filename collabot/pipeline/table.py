@@ -19,9 +19,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from collabot.config import GraspOptions, RobotSpecConfig, SelectionOptions, SimOptions, StageOptions, TaskConfig
 from collabot.grasping import Candidate, Selection
 from collabot.grasping.numbered_image import NumberedCandidates
+from collabot.grasping.options import GraspOptions, SelectionOptions
+from collabot.pipeline.options import StageOptions
 from collabot.pipeline.steps import (
     BlobWriter,
     GraspSet,
@@ -38,7 +39,10 @@ from collabot.pipeline.steps import (
 from collabot.pipeline.summary import summarize
 from collabot.pipeline.visuals import write_episode_visuals
 from collabot.result import EpisodeResult
+from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene, sample_scene
+from collabot.scene.options import TaskConfig
+from collabot.sim.options import SimOptions
 from collabot.sim.rollout import RolloutRecord
 from collabot.store import Loaded
 from collabot.vlm.providers import ProviderConfig

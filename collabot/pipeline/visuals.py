@@ -9,13 +9,14 @@ import mujoco
 import numpy as np
 
 from collabot.artifacts import atomic_write_bytes
-from collabot.config import RobotSpecConfig, SimOptions
 from collabot.grasping import Candidate
 from collabot.grasping.numbered_image import png_bytes, read_png
 from collabot.pipeline.episode_sheet import draw_episode_sheet
 from collabot.pipeline.steps import PlannedMotion, simulate
+from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
 from collabot.sim.env import make_env
+from collabot.sim.options import SimOptions
 
 
 def render_overview(scene: Scene, robot: RobotSpecConfig, sim: SimOptions, width: int = 480,

@@ -12,9 +12,10 @@ from pathlib import Path
 from typing import Any
 
 from collabot.artifacts import file_digest
-from collabot.config import StageOptions, TaskConfig
+from collabot.pipeline.options import StageOptions
 from collabot.pipeline.table import EPISODE, STAGE, Stage
 from collabot.result import EpisodeResult
+from collabot.scene.options import TaskConfig
 from collabot.store import ArtifactStore, load
 from collabot.vlm.providers import load_provider_config
 

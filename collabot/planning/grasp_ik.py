@@ -15,12 +15,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from collabot.config import PlanningOptions, RobotSpecConfig
 from collabot.errors import StageFailure
 from collabot.grasping import GraspPose
 from collabot.planning.context import PlanningContext
 from collabot.planning.ik import solve_ik
+from collabot.planning.options import PlanningOptions
 from collabot.robots.kinematics import grasp_to_site
+from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
 
 FLIP_ABOUT_APPROACH = np.diag([1.0, -1.0, -1.0, 1.0])

@@ -8,7 +8,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from collabot.config import PlanningOptions
 from collabot.errors import StageFailure
 from collabot.geometry import angle_between_rotations, invert_transform
 from collabot.planning.approach import OTHER_ROBOT_RADIUS, cartesian_approach, object_footprint, plan_base_route
@@ -26,6 +25,7 @@ from collabot.planning.grasp_ik import GraspConfiguration
 from collabot.planning.ik import solve_ik
 from collabot.planning.neo import timed_object_poses, track_object_path
 from collabot.planning.object_path import CarryProblem, ObjectPathOptions, move_length, plan_object_path_ompl
+from collabot.planning.options import PlanningOptions
 from collabot.planning.stage1 import Stage1Options, plan_arm_path_ompl, plan_base_path_ompl
 from collabot.planning.timing import JointLimits, builder_phase, ruckig_segment, time_shared_path
 from collabot.robots.trajectory import MIN_JERK_PEAK, SAMPLE_RATE_HZ, JointTrajectory, TrajectoryBuilder

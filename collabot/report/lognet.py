@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from collabot.grasping.training import EpochRecord
+from collabot.lognet.training import EpochRecord
 from collabot.report.markdown import write_csv, write_markdown_table
 
 COLUMNS = {

@@ -18,13 +18,14 @@ from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
 from robosuite.models.arenas import Arena
 from robosuite.models.tasks import ManipulationTask
 
-from collabot.config import RobotSpecConfig, SimOptions
 from collabot.geometry import quat_wxyz_from_matrix
 from collabot.objects import ObjectModel
 from collabot.robots.assembly import GRIPPER_KP, set_gripper_gain, tune_base_actuators
 from collabot.robots.index import RobotIndex
+from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene, StaticBox
 from collabot.sim.object_xml import make_robosuite_object
+from collabot.sim.options import SimOptions
 
 ROOM_XML = Path(__file__).parent / "assets" / "room.xml"
 # robosuite logs every controller file it loads at INFO, once per robot per environment

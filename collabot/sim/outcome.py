@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from collabot.config import SuccessOptions
 from collabot.geometry import angle_between_rotations
+from collabot.sim.options import SuccessOptions
 from collabot.sim.rollout import RolloutRecord
 
 CLOSED_CHAIN_LIMIT_M = 0.03

@@ -12,7 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Annotated, Literal
 
-from pydantic import BeforeValidator, Field, ValidationError, model_validator
+from pydantic import BeforeValidator, Field, PlainSerializer, SerializationInfo, ValidationError, model_validator
 from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from collabot.options import StrictModel
@@ -145,5 +145,11 @@ def _settings_only(data: object) -> object:
     return data
 
 
-PolicySection = Annotated[DiffusionPolicyConfig, BeforeValidator(_settings_only)]
-"""``DiffusionPolicyConfig`` as a config file's ``policy:`` section: only ``SETTINGS`` can be set."""
+def _dump_settings(config: DiffusionPolicyConfig, info: SerializationInfo) -> dict:
+    return config.model_dump(mode=info.mode, include=set(SETTINGS))
+
+
+PolicySection = Annotated[DiffusionPolicyConfig, BeforeValidator(_settings_only), PlainSerializer(_dump_settings)]
+"""``DiffusionPolicyConfig`` as a config file's ``policy:`` section: it reads and dumps ``SETTINGS`` only,
+so a root config's dump validates again (a ``kind: paper`` config re-reads its sections from their
+dumps) and holds only what a file can set."""

@@ -14,12 +14,12 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from collabot.data.annotate import GripperClearance
 from collabot.geometry import invert_transform
+from collabot.grasping.clearance import GripperClearance
 from collabot.grasping.grasp import Candidate, GraspPose
 from collabot.grasping.kmedoids import k_medoids
-from collabot.grasping.lognet import predict_world_grasps
-from collabot.grasping.lognet_model import LoGNet
+from collabot.lognet.model import LoGNet
+from collabot.lognet.runtime import predict_world_grasps
 from collabot.perception import PointCloud
 from collabot.robots.gripper import GripperModel
 

@@ -1,7 +1,7 @@
 """LoGNet's loss (paper Eq. 4), checkpoints, and world-frame inference around reference points.
 
-The model itself lives in ``collabot.grasping.lognet_model`` and its config in
-``collabot.lognet_config``; their public names are re-exported here so callers import
+The model itself lives in ``collabot.lognet.model`` and its config in
+``collabot.lognet.config``; their public names are re-exported here so callers import
 everything LoGNet from one module.
 """
 
@@ -20,8 +20,8 @@ from collabot.checkpoints import read_payload
 from collabot.data.resampling import resample_indices
 from collabot.errors import ArtifactError
 from collabot.geometry.grasp_frame import rotation_from_approach_angle
-from collabot.grasping.lognet_model import LoGNet, LoGNetOutput, angle_from_vector, angle_to_vector
-from collabot.lognet_config import LoGNetConfig
+from collabot.lognet.config import LoGNetConfig
+from collabot.lognet.model import LoGNet, LoGNetOutput, angle_from_vector, angle_to_vector
 
 __all__ = [
     "CHECKPOINT_FORMAT",

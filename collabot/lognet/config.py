@@ -14,7 +14,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Annotated, Literal
 
-from pydantic import BeforeValidator, Field, ValidationError
+from pydantic import BeforeValidator, Field, PlainSerializer, SerializationInfo, ValidationError
 from pydantic_core import InitErrorDetails
 
 from collabot.options import StrictModel
@@ -68,5 +68,12 @@ def _settings_only(data: object) -> object:
     return data
 
 
-ModelSection = Annotated[LoGNetConfig, BeforeValidator(_settings_only)]
-"""``LoGNetConfig`` as a training config's ``model:`` section: only ``SETTINGS`` can be set."""
+def _dump_settings(config: LoGNetConfig, info: SerializationInfo) -> dict:
+    return config.model_dump(mode=info.mode, include=set(SETTINGS))
+
+
+ModelSection = Annotated[LoGNetConfig, BeforeValidator(_settings_only), PlainSerializer(_dump_settings)]
+"""``LoGNetConfig`` as a training config's ``model:`` section: it reads and dumps ``SETTINGS`` only,
+so a ``TrainingConfig``'s dump validates again (a ``kind: paper`` config re-reads its sections from
+their dumps), and the stage cache keys and the resume digest made from that dump leave out what the
+trainer derives from the data."""

@@ -39,7 +39,7 @@ import torch.nn.functional as F  # noqa: N812 (the torch convention)
 from torch import nn
 
 from collabot.errors import ConfigError
-from collabot.lognet_config import LoGNetConfig, Norm
+from collabot.lognet.config import LoGNetConfig, Norm
 
 
 @dataclass(frozen=True)

@@ -6,10 +6,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from collabot.config import LibraryObject, PathObstacle, StartPose, TableFixture, TaskConfig
 from collabot.errors import StageFailure
 from collabot.geometry import make_transform, rotation_about_z
 from collabot.objects import ObjectModel, sample_family, sample_table
+from collabot.objects.options import LibraryObject
+from collabot.scene.options import PathObstacle, StartPose, TableFixture, TaskConfig
 
 TIPPING_MARGIN_DEG = 2.0
 OBSTACLE_CLEARANCE_M = 0.3  # PROTOCOL.md: no base closer than this to an obstacle

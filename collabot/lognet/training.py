@@ -24,13 +24,13 @@ import numpy as np
 import torch
 
 from collabot.artifacts import atomic_write_text, file_digest
-from collabot.config import TrainingConfig
 from collabot.data.shards import read_split
 from collabot.devices import select_device
 from collabot.errors import ConfigError
-from collabot.grasping.lognet import load_checkpoint, lognet_loss, save_checkpoint
-from collabot.grasping.lognet_model import LoGNet
-from collabot.lognet_config import SETTINGS, LoGNetConfig
+from collabot.lognet.config import LoGNetConfig
+from collabot.lognet.model import LoGNet
+from collabot.lognet.options import TrainingConfig
+from collabot.lognet.runtime import load_checkpoint, lognet_loss, save_checkpoint
 
 
 @dataclass(frozen=True)
@@ -64,14 +64,9 @@ class TrainingResult:
 
 
 def training_digest(config: TrainingConfig, dataset_folder: Path) -> str:
-    """What a checkpoint must match to be resumed: the optimisation settings and the dataset's manifest.
-
-    Of the network, only the fields a config file sets (``SETTINGS``) count: ``num_points`` follows
-    from the manifest, and the digest stays what it was before the config held the derived fields.
-    """
+    """What a checkpoint must match to be resumed: the optimisation settings and the dataset's manifest."""
     settings = config.model_dump(mode="json", exclude={"name", "output_dir", "report_dir", "device", "threads",
-                                                       "whole_view_baseline", "dataset", "model"})
-    settings["model"] = config.model.model_dump(mode="json", include=set(SETTINGS))
+                                                       "whole_view_baseline", "dataset"})
     settings["manifest"] = file_digest(Path(dataset_folder) / "manifest.json")
     return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:16]
 

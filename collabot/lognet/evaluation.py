@@ -15,13 +15,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from collabot.config import AnnotationOptions
 from collabot.data.dataset_object import derived_rng, load_mesh_file
 from collabot.data.shards import read_manifest
 from collabot.geometry.grasp_frame import approach_angle_from_rotation, rotation_from_approach_angle
 from collabot.grasping.analytic_local import analytic_local_grasp
-from collabot.grasping.lognet_model import LoGNet
+from collabot.grasping.options import AnnotationOptions
 from collabot.grasping.validity import OUTCOMES, GraspValidator
+from collabot.lognet.model import LoGNet
 
 
 @dataclass(frozen=True)

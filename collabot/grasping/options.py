@@ -1,0 +1,64 @@
+"""Options of the grasp stages: candidates and refinement, selection, and antipodal annotation."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import Field, model_validator
+
+from collabot.options import NonNegativeFloat, PositiveFloat, StrictModel
+
+
+class GraspOptions(StrictModel):
+    """Where grasp candidates come from, and their balance refinement.
+
+    ``source: analytic`` is the rim sampler of the first episode (no learning, the baseline);
+    ``lognet`` predicts local grasps with the LoGNet checkpoint at ``checkpoint``.
+    """
+
+    source: Literal["analytic", "lognet"] = "analytic"
+    checkpoint: str = ""  # a LoGNet best.pt, e.g. .state/models/small/local/best.pt
+    reference_spacing_m: PositiveFloat = 0.1  # P_obj thinned to one LoGNet reference point per voxel
+    crop_half_size_m: PositiveFloat = 0.1  # r of the crops (the training dataset's)
+    edge_spacing_m: PositiveFloat = 0.05
+    finger_depth_m: PositiveFloat = 0.015  # how far the fingertips reach in from the edge
+    friction: PositiveFloat = 0.5  # μ for the friction-cone check
+
+    @model_validator(mode="after")
+    def _checkpoint_given(self) -> GraspOptions:
+        if self.source == "lognet" and not self.checkpoint:
+            raise ValueError("source lognet needs checkpoint: the path of a LoGNet best.pt")
+        return self
+
+
+PromptVariant = Literal["w/o ABC", "w/o BC", "w/o B", "w/o C", "full"]
+
+
+class SelectionOptions(StrictModel):
+    """Which selector chooses N of the K numbered candidates.
+
+    With ``provider`` (a ``configs/vlm/*.yaml`` file) a VLM chooses from the numbered image with the
+    ``prompt_variant`` prompt, and ``selector`` is not used; no valid answer after the retries ends
+    the episode as ``vlm_error``.
+    """
+
+    selector: Literal["geometric", "random", "optimal"] = "geometric"
+    provider: str = ""
+    prompt_variant: PromptVariant = "full"
+    friction: PositiveFloat = 0.5  # μ of the contact-force problem (the optimal selector)
+
+
+class AnnotationOptions(StrictModel):
+    """Antipodal two-finger grasp annotation on an object's mesh (Robotiq 2F-85)."""
+
+    friction: PositiveFloat = 0.5  # μ of the friction-cone check
+    surface_samples: Annotated[int, Field(ge=10)] = 3000  # first contacts drawn on the surface
+    cone_fraction: Annotated[float, Field(gt=0, le=1)] = 0.8  # ray directions within this share of the cone
+    approach_angles: Annotated[int, Field(ge=1)] = 12  # approach directions tried about the closing axis
+    min_width_m: PositiveFloat = 0.004
+    width_margin_m: NonNegativeFloat = 0.005  # widths up to stroke − margin
+    collision_spacing_m: PositiveFloat = 0.005  # spacing of the surface points the gripper is checked against
+    max_grasps: Annotated[int, Field(ge=1)] = 200  # 10 views × 12 samples draw from these
+    pairs: Annotated[int, Field(ge=0)] = 64  # dual grasps scored per object
+    min_pair_distance_m: NonNegativeFloat = 0.3
+    default_mass_kg: PositiveFloat = 10.0  # for meshes without a known mass (weight scales f_max only)

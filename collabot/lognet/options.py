@@ -1,0 +1,45 @@
+"""The root config of a LoGNet training run (``kind: training``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import Field
+
+from collabot.lognet.config import LoGNetConfig, ModelSection
+from collabot.options import NonNegativeFloat, PositiveFloat, StrictModel
+
+
+class TrainingConfig(StrictModel):
+    """Root config of a LoGNet training run (``kind: training``).
+
+    ``dataset`` names a dataset config (``configs/datasets/*.yaml``, built first through its cached
+    flow) or an existing dataset folder. With ``whole_view_baseline`` the same network is also
+    trained on the whole-view variant of that dataset (the scale-mismatch baseline of the eval).
+    """
+
+    kind: Literal["training"] = "training"
+    name: str
+    dataset: str
+    seed: Annotated[int, Field(ge=0)] = 0
+    epochs: Annotated[int, Field(ge=1)] = 20
+    batch_size: Annotated[int, Field(ge=1)] = 32
+    learning_rate: PositiveFloat = 1e-3
+    weight_decay: NonNegativeFloat = 0.0
+    schedule: Literal["cosine", "constant"] = "cosine"
+    loss_weights: tuple[PositiveFloat, PositiveFloat, PositiveFloat] = (1.0, 1.0, 1.0)  # λ1 (v), λ2 (t), λ3 (α)
+    device: Literal["auto", "cpu", "cuda"] = "auto"
+    threads: Annotated[int, Field(ge=1)] | None = None  # torch CPU threads (default: torch's choice)
+    model: ModelSection = LoGNetConfig()
+    whole_view_baseline: bool = True
+    output_dir: str = Field(default="", description="defaults to .state/models/<name>")
+    report_dir: str = Field(default="", description="defaults to reports/lognet")
+
+    @property
+    def output_path(self) -> Path:
+        return Path(self.output_dir or f".state/models/{self.name}")
+
+    @property
+    def report_path(self) -> Path:
+        return Path(self.report_dir or "reports/lognet")

@@ -1,0 +1,20 @@
+"""Every stage's options of an episode together: the ``stages`` section of an experiment."""
+
+from __future__ import annotations
+
+from collabot.grasping.options import GraspOptions, SelectionOptions
+from collabot.options import StrictModel
+from collabot.perception.options import PerceptionOptions
+from collabot.planning.options import PlanningOptions
+from collabot.sim.options import SimOptions, SuccessOptions
+
+
+class StageOptions(StrictModel):
+    """Options of every pipeline stage; each stage's cache key includes only its own part."""
+
+    perception: PerceptionOptions = PerceptionOptions()
+    grasping: GraspOptions = GraspOptions()
+    selection: SelectionOptions = SelectionOptions()
+    planning: PlanningOptions = PlanningOptions()
+    sim: SimOptions = SimOptions()
+    success: SuccessOptions = SuccessOptions()

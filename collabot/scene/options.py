@@ -1,0 +1,107 @@
+"""A task T = [O, p_init, p_end] with its robots: what ``sample_scene`` draws an episode's scene from."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import Field, model_validator
+
+from collabot.objects.options import ObjectSpec, TableFamily
+from collabot.options import PositiveFloat, Range, StrictModel
+from collabot.robots.options import RobotSpecConfig
+
+
+class StartPose(StrictModel):
+    """Where and how the object rests at p_init.
+
+    ``tilt_deg`` > 0 tips it over the foot line on its −y side (object frame) until the top's edge
+    rests on a support block, as the Tilted TABLE scene (PROTOCOL.md: two legs on the floor, the
+    top's edge on a block, 20–35°); the block is placed under the lowest point beyond that line.
+    """
+
+    position_m: tuple[float, float] = (0.0, 0.0)  # p_init on the floor; the room spans ±4 m
+    tilt_deg: Range = Range(low=0.0, high=0.0)
+    support_block_m: tuple[PositiveFloat, PositiveFloat] = (0.3, 0.2)  # block footprint (x, y)
+
+    @model_validator(mode="after")
+    def _tilt_range(self) -> StartPose:
+        if self.tilt_deg.low < 0 or self.tilt_deg.high >= 80:
+            raise ValueError("tilt_deg must lie in [0, 80)")
+        return self
+
+
+class PathObstacle(StrictModel):
+    """A fixed box placed relative to the straight path p_init → p_end (its direction is drawn per
+    episode): ``along`` 0 at p_init, 1 at p_end; ``lateral_m`` to the left of the path; on the floor."""
+
+    along: float = 0.5
+    lateral_m: float = 0.0
+    half_size_m: tuple[PositiveFloat, PositiveFloat, PositiveFloat] = (0.2, 0.2, 0.4)
+
+
+class Motion(StrictModel):
+    """The object's motion from p_init to p_end: lift, planar move with yaw, put down.
+
+    Each of lift, distance and turn is a number or a range drawn per episode (PROTOCOL.md's Tbl:
+    lift 5–10 cm, 1.0–1.5 m, 15–45°). ``flip_deg`` turns the object about its own x axis as well
+    (Flip Chr: 90°, a chair laid on its back); the goal then rests on the floor where the object's
+    floor outline was centred.
+    """
+
+    lift_m: Range = Range(low=0.10, high=0.10)
+    translate_m: Range = Range(low=1.0, high=1.0)
+    direction_deg: Range = Range(low=0.0, high=360.0)
+    yaw_deg: Range = Range(low=30.0, high=30.0)
+    flip_deg: Annotated[float, Field(ge=-180.0, le=180.0)] = 0.0
+
+    @model_validator(mode="after")
+    def _non_negative(self) -> Motion:
+        for name in ("lift_m", "translate_m"):
+            if getattr(self, name).low < 0:
+                raise ValueError(f"{name} must not be negative")
+        return self
+
+
+class TableFixture(StrictModel):
+    """A static table the goal is defined against (PROTOCOL.md, Align): the object's goal is beside
+    the table's long side, its front (+y) facing the table, ``clearance_m`` from the table's edge."""
+
+    top_length_m: Range = Range(low=1.2, high=1.4)
+    top_width_m: Range = Range(low=0.7, high=0.8)
+    height_m: Range = Range(low=0.72, high=0.76)
+    leg_width_m: PositiveFloat = 0.05
+    clearance_m: Range = Range(low=0.10, high=0.20)
+
+
+class Placement(StrictModel):
+    """Seeded random initial base poses (PROTOCOL.md, 'Robots')."""
+
+    radius_m: Range = Range(low=1.5, high=3.0)
+    min_base_separation_m: PositiveFloat = 0.8
+
+
+class TaskConfig(StrictModel):
+    """A task T = [O, p_init, p_end] with its robots: one file under configs/tasks/."""
+
+    name: str
+    instruction: str
+    num_robots: Annotated[int, Field(ge=1, le=6)] = 2
+    num_candidates: Annotated[int, Field(ge=1)] = 10
+    object: ObjectSpec = TableFamily()
+    start: StartPose = StartPose()
+    obstacles: list[PathObstacle] = Field(default_factory=list)
+    fixture: TableFixture | None = None
+    # the goal's angle tolerance when the task needs its own (PROTOCOL.md: Flip Chr 15°)
+    angle_tolerance_deg: PositiveFloat | None = None
+    robot: RobotSpecConfig = RobotSpecConfig()
+    motion: Motion = Motion()
+    placement: Placement = Placement()
+
+    @model_validator(mode="after")
+    def _enough_candidates(self) -> TaskConfig:
+        if self.num_candidates < self.num_robots:
+            raise ValueError(f"num_candidates ({self.num_candidates}) must be >= num_robots ({self.num_robots})")
+        yaw = self.motion.yaw_deg
+        if self.fixture is not None and (yaw.low != yaw.high or yaw.low % 90 != 0):
+            raise ValueError("a fixture stands square to the room: motion.yaw_deg must be one multiple of 90")
+        return self
