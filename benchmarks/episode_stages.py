@@ -8,13 +8,14 @@ from __future__ import annotations
 
 import argparse
 import statistics
+import tempfile
 from pathlib import Path
 
-from collabot.episode import run_episode
-
 from collabot.config import load_experiment
+from collabot.pipeline import run_episode
 from collabot.result import STAGES
 from collabot.scene import episode_seed
+from collabot.store import ArtifactStore
 
 PARTS = {"capture", "segment", "fuse"}  # inside "perception"
 
@@ -29,7 +30,8 @@ def main() -> None:
     config = load_experiment(ROOT / "configs" / "experiments" / "smoke.yaml")
     task = config.tasks[0].task
     seed = args.seed if args.seed is not None else episode_seed(config.seed, 0, 0)
-    runs = [run_episode(task, config.stages, seed) for _ in range(args.repeat)]
+    with tempfile.TemporaryDirectory() as folder:
+        runs = [run_episode(task, config.stages, seed, ArtifactStore(Path(folder))) for _ in range(args.repeat)]
     total = statistics.median(sum(v for k, v in r.timings.items() if k not in PARTS) for r in runs)
     print(f"TABLE-2 episode, seed {seed}, {args.repeat} run(s), success: {[r.success for r in runs]}")
     print(f"{'stage':<12}{'median [s]':>12}{'share':>8}")

@@ -8,21 +8,16 @@ from collabot.pipeline.table import STAGE, STAGES, Stage
 
 
 def mermaid(stages: Sequence[Stage] = STAGES) -> str:
-    """A Mermaid flowchart: one node per stage (its version; the files it writes), an edge per
-    artifact input, and the run parameters each stage reads as dotted inputs."""
+    """A Mermaid flowchart: one node per stage (its version, the run parameters it reads and the
+    files it writes) and one edge per artifact it reads."""
     lines = ["flowchart TD"]
-    parameters: set[str] = set()
     for stage in stages:
-        files = f"<br/>writes {stage.images}/*.png" if stage.images else ""
-        lines.append(f'    {stage.name}["{stage.name} v{stage.version}{files}"]')
+        reads = [source for source in dict.fromkeys(stage.inputs.values()) if source not in STAGE]
+        label = [f"{stage.name} v{stage.version}"]
+        label += [f"reads {', '.join(reads)}"] if reads else []
+        label += [f"writes {stage.images}/*.png"] if stage.images else []
+        lines.append(f'    {stage.name}["{"<br/>".join(label)}"]')
     for stage in stages:
-        for source in dict.fromkeys(stage.inputs.values()):
-            if source in STAGE:
-                lines.append(f"    {source} --> {stage.name}")
-            else:
-                node = "p_" + source.replace(".", "_")
-                if node not in parameters:
-                    parameters.add(node)
-                    lines.append(f"    {node}([{source}])")
-                lines.append(f"    {node} -.-> {stage.name}")
+        lines += [f"    {source} --> {stage.name}" for source in dict.fromkeys(stage.inputs.values())
+                  if source in STAGE]
     return "\n".join(lines)
