@@ -13,6 +13,8 @@ from cli_runner import CliRunner
 
 from collabot import doctor
 
+pytestmark = pytest.mark.slow  # a MuJoCo render and every provider SDK imported: seconds per test
+
 SECRET = "sk-test-secret-value"
 
 

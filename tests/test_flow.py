@@ -9,6 +9,9 @@ from pathlib import Path
 import pytest
 from cli_runner import CliRunner
 
+from collabot.grasping.numbered_image import NumberedCandidates
+from collabot.store import load
+
 pytestmark = pytest.mark.slow
 
 
@@ -20,22 +23,45 @@ def smoke_run(run_cli: CliRunner, *overrides: str) -> str:
 
 def test_smoke_flow_reports_and_caches(tmp_path: Path, run_cli: CliRunner) -> None:
     first = smoke_run(run_cli)
-    assert "task runs: 8 completed" in first
+    assert "task runs: 9 completed" in first
     with open(tmp_path / "report" / "episodes.csv") as handle:
         rows = list(csv.DictReader(handle))
     assert len(rows) == 1 and rows[0]["task"] == "table2"
     assert {"success", "failure_category", "time_rollout_s", "max_slip_m"} <= set(rows[0])
     assert "table2" in (tmp_path / "report" / "success.md").read_text()
     assert json.loads((tmp_path / "report" / "provenance.json").read_text())["configs"]["experiment"]
-    numbered = Path(rows[0]["numbered_image"])  # the K labels drawn on view s_i, their pixels beside it
+    numbered = Path(rows[0]["numbered_image"])  # the K labels drawn on view s_i, a declared stage output
     assert numbered.is_file() and numbered.suffix == ".png"
-    labels = json.loads(numbered.with_suffix(".json").read_text())
+    stored = [load(path, NumberedCandidates | None).value for path in numbered.parent.glob("*.json")]
+    (labels,) = [image.pixels for image in stored if image is not None and image.png_file == str(numbered)]
     assert len(labels) == int(rows[0]["num_candidates"])
 
     second = smoke_run(run_cli)
-    assert "task runs: 8 cached" in second
+    assert "task runs: 9 cached" in second
     assert "nothing recomputed" in second
 
     # a success tolerance only changes the judgement: every stage before it stays cached
     third = smoke_run(run_cli, "--set", "stages.success.slip_limit_m=0.05")
-    assert "1 completed" in third and "7 cached" in third
+    assert "1 completed" in third and "8 cached" in third
+
+    # the in-process runner walks the same stage table: the replayed episode is the stored row
+    replay = json.loads(run_cli("episode", "table2", "--experiment", "configs/experiments/smoke.yaml",
+                                "--episode", "0", "--json").stdout)
+    assert_same_row(rows[0], replay)
+
+
+def assert_same_row(row: dict[str, str], replay: dict) -> None:
+    """Every non-timing column of a CSV row equals the replayed result's field (images by content)."""
+    for column, text in row.items():
+        value = replay[column]
+        if column.startswith("time_"):
+            continue
+        if column == "numbered_image":
+            assert Path(text).read_bytes() == Path(value).read_bytes()
+        elif text == "":
+            assert value is None or value != value, column  # NaN is written as an empty cell
+        elif isinstance(value, bool | str):
+            assert str(value) == text, column
+        else:
+            assert float(text) == value, column
+

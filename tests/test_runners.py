@@ -186,7 +186,7 @@ def test_dask_local_cluster_gives_the_sequential_results(tmp_path, prefect_serve
     before = os.environ.get("COLLABOT_ARTIFACTS")
     sequential = run("sequential")
     on_dask = run("dask", "runner.kind=dask", "runner.workers=2")
-    assert sequential.task_states == on_dask.task_states == {"Completed": 16}  # 8 stages x 2 episodes, each store
+    assert sequential.task_states == on_dask.task_states == {"Completed": 18}  # 9 stages x 2 episodes, each store
     assert [(r.task, r.episode) for r in on_dask.results] == [("table2", 0), ("table2", 1)]
     assert _differences(_rows(on_dask), _rows(sequential)) == []
     assert any((tmp_path / "dask" / "artifacts" / "result").iterdir())
@@ -194,5 +194,5 @@ def test_dask_local_cluster_gives_the_sequential_results(tmp_path, prefect_serve
     assert os.environ.get("COLLABOT_ARTIFACTS") == before  # result_storage set it for the run only
 
     again = run("dask", "runner.kind=dask", "runner.workers=2")  # the workers find the cache records too
-    assert again.task_states == {"Cached": 16}
+    assert again.task_states == {"Cached": 18}
     assert _differences(_rows(again), _rows(on_dask)) == []

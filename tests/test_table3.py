@@ -21,6 +21,8 @@ from collabot.sim.env import make_env
 from collabot.sim.options import SimOptions
 from collabot.sim.tracking import JointTracker
 
+pytestmark = pytest.mark.slow  # physics models and simulator imports: seconds per test
+
 ROOT = Path(__file__).parents[1]
 TASK_FILES = sorted((ROOT / "configs/tasks").glob("*.yaml"))
 

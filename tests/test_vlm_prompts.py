@@ -9,7 +9,7 @@ from typing import get_args
 
 import pytest
 
-from collabot.config import PromptVariant
+from collabot.grasping.options import PromptVariant
 from collabot.vlm.parsing import MAX_ANSWER_CHARS, AnswerError, parse_labels
 from collabot.vlm.prompt import MODULE_FILES, VARIANTS, _template, grasp_selection_prompt
 

@@ -2,14 +2,16 @@
 
 Every CSV the folders share is read as text and compared cell by cell, except the columns that are
 wall times (they differ on every run) and the stage-time table itself. Paths into an artifact store
-are compared by file name: the store's location differs between checkouts, but its file names are
-content digests, so equal names mean equal files.
+are compared by the content of the file they name (by file name where the file is not on this
+machine): the store's location differs between checkouts.
 """
 
 from __future__ import annotations
 
 import csv
 from pathlib import Path
+
+from collabot.artifacts import file_digest
 
 TIMING_FILES = frozenset({"timings.csv"})  # nothing but wall times per stage
 TIMING_COLUMNS = frozenset({"seconds", "samples_per_second"})
@@ -27,7 +29,11 @@ def _rows(path: Path) -> tuple[list[str], list[list[str]]]:
 
 
 def _cell(value: str) -> str:
-    return Path(value).name if value.startswith("/") else value
+    """A cell as compared: a file path by its content when the file is here, else by its name."""
+    if not value.startswith("/"):
+        return value
+    path = Path(value)
+    return f"sha256:{file_digest(path)}" if path.is_file() else path.name
 
 
 def compare_tables(a: Path, b: Path) -> list[str]:
