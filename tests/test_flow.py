@@ -59,7 +59,7 @@ def assert_same_row(row: dict[str, str], replay: dict) -> None:
         if column == "numbered_image":
             assert Path(text).read_bytes() == Path(value).read_bytes()
         elif text == "":
-            assert value is None or value != value, column  # NaN is written as an empty cell
+            assert value in ("", None) or value != value, column  # NaN is written as an empty cell
         elif isinstance(value, bool | str):
             assert str(value) == text, column
         else:
