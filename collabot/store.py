@@ -2,8 +2,11 @@
 
 A stage's output is written once as JSON under ``<root>/<stage>/<digest>.json``, where the digest
 is the SHA-256 of the file's own bytes, so equal outputs share one file and a path names its
-content. A failed stage stores its failure the same way; downstream stages pass it on without
-computing, so an episode ends in a result row rather than a crashed run. Binary outputs (images,
+content. Reading one checks its bytes against its name: an artifact edited, truncated or
+deleted after it was written is an ``ArtifactError``, never a trusted value, and ``intact`` lets a
+runner find such a file and recompute it. A failed stage stores its failure the same way;
+downstream stages pass it on without computing, so an episode ends in a result row rather than a
+crashed run. Binary outputs (images,
 meshes, h5 files) are blobs named the same way.
 
 The store is an explicit value rather than process state: the flow that builds it hands it to
@@ -21,8 +24,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from collabot.artifacts import atomic_write_bytes, from_jsonable, read_json, to_jsonable
-from collabot.errors import StageFailure
+from collabot.artifacts import atomic_write_bytes, from_jsonable, to_jsonable
+from collabot.errors import ArtifactError, StageFailure
 
 
 @dataclass(frozen=True)
@@ -67,10 +70,18 @@ class ArtifactStore:
 
     def write_blob(self, stage: str, data: bytes, suffix: str) -> str:
         """Store binary output (png, npz, h5, ply) as ``<root>/<stage>/<digest><suffix>``."""
-        path = self.root / stage / f"{hashlib.sha256(data).hexdigest()[:20]}{suffix}"
-        if not path.exists():
+        path = self.root / stage / f"{_digest(data)}{suffix}"
+        if not self.intact(path):
             atomic_write_bytes(path, data)
         return str(path)
+
+    def intact(self, path: str | Path) -> bool:
+        """Whether the artifact at ``path`` exists and its bytes still match the digest it is named by."""
+        try:
+            verify(path)
+        except ArtifactError:
+            return False
+        return True
 
     def holds(self, path: str | Path) -> bool:
         """Whether ``path`` names a file of this store (an input the cache keys on by content)."""
@@ -79,15 +90,40 @@ class ArtifactStore:
 
     def _write(self, stage: str, record: dict) -> str:
         data = json.dumps(record, sort_keys=True).encode()
-        path = self.root / stage / f"{hashlib.sha256(data).hexdigest()[:20]}.json"
-        if not path.exists():
+        path = self.root / stage / f"{_digest(data)}.json"
+        if not self.intact(path):  # absent, or damaged since: (re)written whole
             atomic_write_bytes(path, data)
         return str(path)
 
 
+def _digest(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()[:20]
+
+
+def verify(path: str | Path) -> bytes:
+    """The artifact's bytes, checked against the digest in its file name.
+
+    Raises:
+        ArtifactError: naming the file, when it is missing or its content is not what was written.
+    """
+    path = Path(path)
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise ArtifactError(f"{path}: artifact not found") from None
+    if _digest(data) != path.stem:
+        raise ArtifactError(f"{path}: content does not match its digest (edited or damaged after it was written)")
+    return data
+
+
 def load(path: str | Path, cls: Any) -> Loaded:
-    """Read an artifact, decoding its value into ``cls`` (a dataclass or a typing hint)."""
-    record = read_json(Path(path))
+    """Read an artifact, checked against its digest, decoding its value into ``cls`` (a dataclass or a
+    typing hint)."""
+    data = verify(path)
+    try:
+        record = json.loads(data)
+    except json.JSONDecodeError as error:
+        raise ArtifactError(f"{path}: not valid JSON ({error.msg})") from None
     if "failure" in record:
         failure = StageFailure(record["failure"]["category"], record["failure"]["reason"])
         return Loaded(None, failure, record["seconds"])

@@ -75,7 +75,7 @@ def _attempt(config: DiffusionBaselineConfig, task_index: int, attempt: int,
              store: ArtifactStore) -> tuple[str, Counter, str]:
     """Plan (cached experiment stages) and record one expert attempt: its artifact, the stages' states
     and the scene's artifact."""
-    experiment, call = config.experiment, StateCounter()
+    experiment, call = config.experiment, StateCounter(store)
     entry = experiment.tasks[task_index]
     seed = demonstration_seed(experiment.seed, task_index, attempt)
     paths = walk(PLANNED, episode_parameters(entry.task, experiment.stages, seed, None), cached_stages(store, call))
@@ -86,7 +86,7 @@ def _attempt(config: DiffusionBaselineConfig, task_index: int, attempt: int,
 
 def _evaluate(config: DiffusionBaselineConfig, task_index: int, episode: int, policy_path: str, duration_s: float,
               store: ArtifactStore) -> tuple[str, Counter]:
-    experiment, call = config.experiment, StateCounter()
+    experiment, call = config.experiment, StateCounter(store)
     entry = experiment.tasks[task_index]
     seed, object_seed = experiment_seeds(experiment.seed, task_index, episode, entry.instances)
     scene = walk(["scene"], episode_parameters(entry.task, experiment.stages, seed, object_seed, episode),
@@ -97,7 +97,7 @@ def _evaluate(config: DiffusionBaselineConfig, task_index: int, episode: int, po
 
 
 def _train(config: DiffusionBaselineConfig, demonstrations_path: str, store: ArtifactStore) -> tuple[str, Counter]:
-    call = StateCounter()
+    call = StateCounter(store)
     return call(train_diffusion_policy, store, demonstrations_path, config.policy, config.training), call.states
 
 

@@ -56,7 +56,7 @@ def cached_stages(store: ArtifactStore, call: StateCounter):
 def _run_episode(config: ExperimentConfig, task_index: int, episode_index: int,
                  store: ArtifactStore) -> tuple[str, Counter[str]]:
     """Every stage task of one episode (and its visuals): the result's artifact and the stages' states."""
-    entry, call = config.tasks[task_index], StateCounter()
+    entry, call = config.tasks[task_index], StateCounter(store)
     seed, object_seed = experiment_seeds(config.seed, task_index, episode_index, entry.instances)
     parameters = episode_parameters(entry.task, config.stages, seed, object_seed, episode_index)
     parameters["folder"] = str(config.report_path / "episodes")

@@ -107,7 +107,8 @@ def grasp_selection_flow(config: GraspSelectionConfig) -> GraspSelectionOutcome:
     if not config.scenes:
         raise ConfigError("at least one scene is needed", field="scenes")
     providers = load_providers(config.providers)
-    call, scenes, store = StateCounter(), [], artifact_store()
+    store = artifact_store()
+    call, scenes = StateCounter(store), []
     tracker = Tracker(f"{config.name} scenes", len(config.scenes), "scenes")
     for entry in config.scenes:
         before = call.states.copy()

@@ -42,7 +42,8 @@ def prompt_ablation_flow(config: PromptAblationConfig) -> PromptAblationOutcome:
     """Every view × provider × variant (or view × selector), scored and IK-checked; writes ``table2.md``."""
     logger = get_run_logger()
     providers = load_providers(config.providers)
-    stages, call, store = config.stages, StateCounter(), artifact_store()
+    store = artifact_store()
+    stages, call = config.stages, StateCounter(store)
     outcomes = []
     tracker = Tracker(f"{config.name} views", len(config.views), "views")
     for entry in config.views:

@@ -49,6 +49,21 @@ def test_smoke_flow_reports_and_caches(tmp_path: Path, run_cli: CliRunner) -> No
                                 "--episode", "0", "--json").stdout)
     assert_same_row(rows[0], replay)
 
+    # an edited result and a deleted rollout are not trusted: they are computed again, the rest is cached
+    artifacts = run_cli.state() / "artifacts"
+    for path in (artifacts / "result").glob("*.json"):
+        record = json.loads(path.read_text())
+        record["value"].update(success=not record["value"]["success"], failure_reason="TAMPERED")
+        path.write_text(json.dumps(record))
+    for path in (artifacts / "rollout").glob("*.json"):
+        path.unlink()
+    repaired = smoke_run(run_cli)
+    assert "task runs: 7 cached, 2 completed" in repaired, repaired
+    with open(tmp_path / "report" / "episodes.csv") as handle:
+        (row,) = list(csv.DictReader(handle))
+    assert {k: v for k, v in row.items() if not k.startswith("time_")} == \
+        {k: v for k, v in rows[0].items() if not k.startswith("time_")}
+
 
 def assert_same_row(row: dict[str, str], replay: dict) -> None:
     """Every non-timing column of a CSV row equals the replayed result's field (images by content)."""

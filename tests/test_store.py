@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from collabot.errors import StageFailure
+from collabot.errors import ArtifactError, StageFailure
 from collabot.grasping.options import SelectionOptions
 from collabot.scene import Scene
 from collabot.store import ArtifactStore, load
@@ -76,3 +76,22 @@ def test_the_store_location_is_not_part_of_the_key(scene, tmp_path):
     path_b.parent.mkdir(parents=True)
     path_b.write_bytes(Path(path_a).read_bytes())
     assert key(policy, store=a, scene_path=path_a) == key(policy, store=b, scene_path=str(path_b))
+
+
+def test_an_edited_or_truncated_artifact_is_refused_and_a_rewrite_heals_it(store):
+    failure = StageFailure("ik_infeasible", "robot 0 cannot reach")
+    path = Path(store.store_failure("motion", failure))  # a record with no wall time: the same bytes each time
+    original = path.read_bytes()
+    path.write_text('{"value": {"success": true}, "seconds": 0.0}')  # valid JSON, not what was written
+    with pytest.raises(ArtifactError, match=f"{path}: content does not match its digest"):
+        load(path, dict)
+    assert not store.intact(path)
+    path.write_bytes(original[:10])
+    with pytest.raises(ArtifactError, match="does not match"):
+        load(path, dict)
+    path.unlink()
+    with pytest.raises(ArtifactError, match="artifact not found"):
+        load(path, dict)
+    # storing the same record again writes it whole, at the same name
+    assert store.store_failure("motion", failure) == str(path)
+    assert path.read_bytes() == original and load(path, dict).failure.reason == failure.reason
