@@ -27,7 +27,7 @@ class StateCounter:
     def __call__(self, task, *args):
         state = task(*args, return_state=True)
         result = state.result()
-        if self._damaged(result):
+        if state.name == "Cached" and self._damaged(result):  # a result written just now is intact
             self.repaired.append(result)
             state = task.with_options(refresh_cache=True)(*args, return_state=True)
             result = state.result()
