@@ -19,6 +19,7 @@ from collabot.data.options import ObjectSources, SampleOptions
 from collabot.errors import ConfigError
 from collabot.grasping.options import AnnotationOptions, PromptVariant
 from collabot.lognet.options import TrainingConfig
+from collabot.objects.options import ObjectSpec
 from collabot.options import (
     NonNegativeFloat,
     PositiveFloat,
@@ -28,8 +29,14 @@ from collabot.options import (
     read_yaml,
     validate,
 )
+from collabot.perception.options import check_segmenter
 from collabot.pipeline.options import StageOptions
 from collabot.scene.options import TaskConfig
+
+
+def _task_objects(key: str, entries: list[TaskEntry] | list[SceneEntry]) -> dict[str, ObjectSpec]:
+    """Each entry's object by its field path (``tasks.0.task.object``), for the checks that span sections."""
+    return {f"{key}.{k}.task.object": entry.task.object for k, entry in enumerate(entries)}
 
 
 class TaskEntry(StrictModel):
@@ -108,6 +115,11 @@ class ExperimentConfig(StrictModel):
     layout: Literal["tasks", "table3"] = "tasks"
     videos: Annotated[int, Field(ge=0)] = 0  # the first this many episodes of each task get a video and image sheet
 
+    @model_validator(mode="after")
+    def _segmentable(self) -> ExperimentConfig:
+        check_segmenter(self.stages.perception, _task_objects("tasks", self.tasks))
+        return self
+
     @property
     def report_path(self) -> Path:
         return Path(self.report_dir or f"reports/{self.name}")
@@ -138,6 +150,11 @@ class GraspSelectionConfig(StrictModel):
     stages: StageOptions = StageOptions()
     report_dir: str = Field(default="", description="defaults to reports/<name>")
 
+    @model_validator(mode="after")
+    def _segmentable(self) -> GraspSelectionConfig:
+        check_segmenter(self.stages.perception, _task_objects("scenes", self.scenes))
+        return self
+
     @property
     def report_path(self) -> Path:
         return Path(self.report_dir or f"reports/{self.name}")
@@ -160,6 +177,11 @@ class PromptAblationConfig(StrictModel):
     selectors: list[Literal["geometric", "random", "optimal"]] = ["geometric", "optimal", "random"]
     stages: StageOptions = StageOptions()
     report_dir: str = Field(default="", description="defaults to reports/<name>")
+
+    @model_validator(mode="after")
+    def _segmentable(self) -> PromptAblationConfig:
+        check_segmenter(self.stages.perception, _task_objects("views", self.views))
+        return self
 
     @property
     def report_path(self) -> Path:

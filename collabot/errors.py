@@ -45,3 +45,26 @@ class StageFailure(CollabotError):
         self.reason = reason
         self.pose = pose  # where it happened, when a planner can route around it (an object pose)
         super().__init__(f"{category}: {reason}")
+
+
+class TransientFailure(CollabotError):
+    """A stage could not run because something outside the experiment was unavailable (a hosted
+    model's endpoint down, a timeout, an expired or wrong key): not an outcome of the episode.
+
+    The flows record it as the episode's failure for this run (``category``, ``reason``) but leave no
+    cache record, so the next run tries the stage again instead of replaying the outage.
+
+    Args:
+        stage: the stage that could not run.
+        category: the failure category the episode records for this run (PROTOCOL.md's taxonomy).
+        reason: one line saying what was unavailable (never containing a key).
+    """
+
+    def __init__(self, stage: str, category: str, reason: str) -> None:
+        self.stage = stage
+        self.category = category
+        self.reason = reason
+        super().__init__(f"{stage}: {category}: {reason} (not cached; the next run tries again)")
+
+    def __reduce__(self):  # keyword-free arguments, so it crosses process boundaries intact
+        return (type(self), (self.stage, self.category, self.reason))

@@ -17,8 +17,10 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from collabot.errors import ConfigError
 
-PositiveFloat = Annotated[float, Field(gt=0)]
-NonNegativeFloat = Annotated[float, Field(ge=0)]
+# infinity and NaN are refused too: no physical value is infinite, and NaN passes every comparison
+FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+PositiveFloat = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+NonNegativeFloat = Annotated[float, Field(ge=0, allow_inf_nan=False)]
 
 
 class StrictModel(BaseModel):
@@ -27,11 +29,27 @@ class StrictModel(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+class FieldError(ValueError):
+    """A model validator's error about one field below the model (``motion.translate_m``,
+    ``ranges.seat_width_m``): ``validate`` appends ``path`` to the model's own location, so a
+    check that needs several fields still names the one to change."""
+
+    def __init__(self, path: str, message: str) -> None:
+        self.path = path
+        super().__init__(message)
+
+
+def union_tag(kind: str) -> str:
+    """The tag of one member of a discriminated union; ``validate`` leaves tags out of field paths,
+    so an error reads ``tasks.0.task.object.mass_kg``, as the YAML is written, not ``object.table.mass_kg``."""
+    return f"<{kind}>"
+
+
 class Range(StrictModel):
     """A closed interval ``[low, high]`` sampled uniformly; a single number ``v`` means ``[v, v]``."""
 
-    low: float
-    high: float
+    low: FiniteFloat
+    high: FiniteFloat
 
     @model_validator(mode="before")
     @classmethod
@@ -40,6 +58,8 @@ class Range(StrictModel):
             return {"low": value, "high": value}
         if isinstance(value, list | tuple) and len(value) == 2:
             return {"low": value[0], "high": value[1]}
+        if isinstance(value, Range):  # a plain Range given where a PositiveRange is expected is checked anew
+            return {"low": value.low, "high": value.high}
         return value
 
     @model_validator(mode="after")
@@ -51,6 +71,27 @@ class Range(StrictModel):
     def draw(self, rng: np.random.Generator) -> float:
         """A uniform draw; a fixed value draws nothing, so making a value fixed leaves later draws as they were."""
         return self.low if self.low == self.high else float(rng.uniform(self.low, self.high))
+
+
+class PositiveRange(Range):
+    """A range of sizes, masses or densities: every value in it is above 0 (a zero-size part or a
+    massless body only fails later, inside MuJoCo or the mesh union)."""
+
+    @model_validator(mode="after")
+    def _positive(self) -> PositiveRange:
+        if self.low <= 0:
+            raise ValueError(f"must be positive, got low {self.low}")
+        return self
+
+
+class NonNegativeRange(Range):
+    """A range of distances that may be 0 (a lift, a clearance, an inset) but never negative."""
+
+    @model_validator(mode="after")
+    def _non_negative(self) -> NonNegativeRange:
+        if self.low < 0:
+            raise ValueError(f"must not be negative, got low {self.low}")
+        return self
 
 
 def read_yaml(path: Path) -> dict:
@@ -67,11 +108,16 @@ def read_yaml(path: Path) -> dict:
 
 
 def parse_override(text: str) -> tuple[list[str], object]:
-    """Split ``path.to.key=value`` into its key path and a YAML-parsed value."""
+    """Split ``path.to.key=value`` into its key path and a YAML-parsed value; a value that is not
+    YAML (``[1``) is one line naming the override, not a parser traceback."""
     key, sep, raw = text.partition("=")
     if not sep or not key:
         raise ConfigError(f"override {text!r} is not of the form path.to.key=value", field=key or None)
-    return key.split("."), yaml.safe_load(raw)
+    try:
+        return key.split("."), yaml.safe_load(raw)
+    except yaml.YAMLError as error:
+        problem = getattr(error, "problem", None) or error.__class__.__name__
+        raise ConfigError(f"override {text!r}: the value is not valid YAML ({problem})", field=key) from None
 
 
 def apply_override(data: dict, keys: list[str], value: object) -> None:
@@ -103,14 +149,23 @@ def _index(node: list, key: str, path: list[str]) -> int:
 
 
 def _field_path(location: tuple) -> str:
-    return ".".join(str(part) for part in location)
+    return ".".join(str(part) for part in location if not (isinstance(part, str) and part.startswith("<")))
 
 
 def validate(model: type[StrictModel], data: dict, file: str) -> StrictModel:
-    """Validate ``data`` against ``model``, raising a one-line ConfigError for the first problem."""
+    """Validate ``data`` against ``model``, raising a one-line ConfigError for the first problem.
+
+    A validator's own ``ValueError`` is shown as written (without pydantic's "Value error, "), and a
+    ``FieldError`` extends the location by the field it names.
+    """
     try:
         return model.model_validate(data)
     except ValidationError as error:
         first = error.errors()[0]
+        location, cause = tuple(first["loc"]), first.get("ctx", {}).get("error")
         message = "unknown key" if first["type"] == "extra_forbidden" else first["msg"]
-        raise ConfigError(message, file=file, field=_field_path(first["loc"]) or None) from None
+        if isinstance(cause, ValueError):
+            message = str(cause)
+        if isinstance(cause, FieldError):
+            location += tuple(cause.path.split("."))
+        raise ConfigError(message, file=file, field=_field_path(location) or None) from None

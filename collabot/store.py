@@ -78,7 +78,7 @@ class ArtifactStore:
     def intact(self, path: str | Path) -> bool:
         """Whether the artifact at ``path`` exists and its bytes still match the digest it is named by."""
         try:
-            verify(path)
+            check_intact(path)
         except ArtifactError:
             return False
         return True
@@ -96,8 +96,32 @@ class ArtifactStore:
         return str(path)
 
 
+DIGEST_CHARS = 20  # an artifact's file name: the first characters of its SHA-256, in hex
+
+
 def _digest(data: bytes) -> str:
-    return hashlib.sha256(data).hexdigest()[:20]
+    return hashlib.sha256(data).hexdigest()[:DIGEST_CHARS]
+
+
+def names_artifact(path: str | Path) -> bool:
+    """Whether ``path`` has the shape of a stored artifact's path (absolute, named by a digest)."""
+    path = Path(path)
+    return path.is_absolute() and len(path.stem) == DIGEST_CHARS and all(c in "0123456789abcdef" for c in path.stem)
+
+
+def check_intact(path: str | Path) -> None:
+    """Raise ``ArtifactError`` (naming the file) unless it exists and matches its digest; the file is
+    streamed, so a blob of gigabytes is never held in memory."""
+    path = Path(path)
+    digest = hashlib.sha256()
+    try:
+        with open(path, "rb") as handle:
+            while chunk := handle.read(1 << 22):
+                digest.update(chunk)
+    except FileNotFoundError:
+        raise ArtifactError(f"{path}: artifact not found") from None
+    if digest.hexdigest()[:DIGEST_CHARS] != path.stem:
+        raise ArtifactError(f"{path}: content does not match its digest (edited or damaged after it was written)")
 
 
 def verify(path: str | Path) -> bytes:

@@ -28,7 +28,7 @@ from collabot.objects import sample_family
 from collabot.objects.shapenet import InvalidMeshError, load_mesh, normalize_like_da2
 from collabot.provenance import code_version, package_versions
 from collabot.store import ArtifactStore, load
-from tasks.cache import StageCache
+from tasks.cache import cached_task_options
 
 STAGE_VERSIONS = {"dataset-object": "1", "dataset-grasps": "2", "dataset-view": "1", "dataset": "1"}
 
@@ -55,8 +55,7 @@ class ViewRecord:
 
 
 def _stage_task(stage: str, name: str, run_name: str):
-    return task(name=name, cache_policy=StageCache(stage=stage, version=STAGE_VERSIONS[stage]), persist_result=True,
-                task_run_name=run_name)
+    return task(name=name, task_run_name=run_name, **cached_task_options(stage, STAGE_VERSIONS[stage]))
 
 
 @_stage_task("dataset-object", "make-object", "make-object-{family}-{index}")

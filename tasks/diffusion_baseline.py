@@ -17,13 +17,13 @@ from collabot.pipeline.steps import PlannedMotion
 from collabot.scene import Scene
 from collabot.scene.options import TaskConfig
 from collabot.store import ArtifactStore, load
-from tasks.cache import StageCache
+from tasks.cache import cached_task_options
 
 STAGE_VERSIONS = {"demonstration": "1", "dp_policy": "1", "dp_episode": "2"}
 
 
 def _stage_task(stage: str, name: str):
-    return task(name=name, cache_policy=StageCache(stage=stage, version=STAGE_VERSIONS[stage]), persist_result=True)
+    return task(name=name, **cached_task_options(stage, STAGE_VERSIONS[stage]))
 
 
 @_stage_task("demonstration", "record-demonstration")

@@ -14,7 +14,7 @@ from prefect import Task, task
 from collabot.pipeline import STAGES, Stage, run_stage
 from collabot.result import EpisodeResult
 from collabot.store import ArtifactStore, load
-from tasks.cache import StageCache
+from tasks.cache import cached_task_options
 
 
 def _stage_task(stage: Stage) -> Task[[ArtifactStore, dict[str, Any]], str]:
@@ -24,8 +24,7 @@ def _stage_task(stage: Stage) -> Task[[ArtifactStore, dict[str, Any]], str]:
     run.__name__ = run.__qualname__ = stage.task_name.replace("-", "_")
     run.__doc__ = stage.fn.__doc__
     run_name = f"{stage.task_name}-{{inputs[seed]}}" if "seed" in stage.inputs else stage.task_name
-    return task(run, name=stage.task_name, cache_policy=StageCache(stage=stage.name, version=stage.version),
-                persist_result=True, task_run_name=run_name)
+    return task(run, name=stage.task_name, task_run_name=run_name, **cached_task_options(stage.name, stage.version))
 
 
 STAGE_TASKS: dict[str, Task[[ArtifactStore, dict[str, Any]], str]] = {stage.name: _stage_task(stage)

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 from prefect import task
 
+from collabot.errors import TransientFailure
 from collabot.grasping import Candidate
 from collabot.grasping.numbered_image import NumberedCandidates
 from collabot.grasping.options import GraspOptions
@@ -20,12 +21,13 @@ from collabot.scene import Scene
 from collabot.sim.options import SimOptions
 from collabot.store import ArtifactStore, load
 from collabot.vlm.providers import ProviderConfig
-from tasks.cache import StageCache
+from tasks.cache import cached_task_options
 
-VERSIONS = {"score": "1", "vlm": "2", "ik": "2"}
+# vlm 3: a provider failure is no longer a cached vlm_error result (records of version 2 may hold one)
+VERSIONS = {"score": "1", "vlm": "3", "ik": "2"}
 
 
-@task(name="score-selector", cache_policy=StageCache(stage="score", version=VERSIONS["score"]), persist_result=True,
+@task(name="score-selector", **cached_task_options("score", VERSIONS["score"]),
       task_run_name="score-{selector}")
 def score_selector(store: ArtifactStore, scene_path: str, perception_path: str, candidates_path: str, selector: str,
                    friction: float) -> str:
@@ -37,14 +39,16 @@ def score_selector(store: ArtifactStore, scene_path: str, perception_path: str, 
                                           selector, friction))
 
 
-@task(name="ask-vlm", cache_policy=StageCache(stage="vlm", version=VERSIONS["vlm"]), persist_result=True,
+@task(name="ask-vlm", **cached_task_options("vlm", VERSIONS["vlm"]),
       task_run_name="ask-{provider.model}-{variant}")
 def ask_vlm(store: ArtifactStore, scene_path: str, candidates_path: str, numbered_path: str, provider: ProviderConfig,
             variant: str, friction: float) -> str:
     """A VLM's choice among the numbered candidates (prompt ``variant``), scored like the selectors.
 
-    No valid answer after the retries is a ``vlm_error`` result, not a crash; the provider's key
-    never enters this task's inputs (only the name of its environment variable does).
+    No valid answer after the retries is a ``vlm_error`` result, not a crash. A provider failure
+    (unreachable, timed out, key refused) raises ``TransientFailure``: the task run fails, so no cache
+    record is written, the flow records ``vlm_error`` for this run only and the next run asks again.
+    The provider's key never enters this task's inputs (only the name of its environment variable does).
     """
     scene, candidates = load(scene_path, Scene), load(candidates_path, list[Candidate])
     numbered = load(numbered_path, NumberedCandidates | None)
@@ -59,13 +63,15 @@ def _ask(scene: Scene, candidates: list[Candidate], numbered: NumberedCandidates
     answer = ask_provider(scene, len(candidates), Path(numbered.png_file).read_bytes(), provider, variant)
     seconds = float(np.sum(answer.durations_s))
     label = provider.model
+    if answer.provider_failed:
+        raise TransientFailure("vlm", "vlm_error", f"{label}: {answer.error}")
     if answer.labels is None:
         return ScoredSelection(label, (), float("nan"), float("nan"), float("nan"), f"vlm_error: {answer.error}",
                                seconds)
     return score_labels(scene, candidates, answer.labels, label, friction, seconds)
 
 
-@task(name="check-grasp-ik", cache_policy=StageCache(stage="ik", version=VERSIONS["ik"]), persist_result=True)
+@task(name="check-grasp-ik", **cached_task_options("ik", VERSIONS["ik"]))
 def check_ik(store: ArtifactStore, scene_path: str, perception_path: str, candidates_path: str, scored_path: str,
              robot: RobotSpecConfig, grasping: GraspOptions, planning: PlanningOptions, sim: SimOptions) -> str:
     """Whether the scored selection's grasp set is IK-feasible for the N robots (Table II's success)."""

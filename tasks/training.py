@@ -25,7 +25,7 @@ from collabot.lognet.runtime import load_checkpoint
 from collabot.lognet.training import EpochRecord, read_metrics, train_lognet, training_digest
 from collabot.provenance import write_provenance
 from collabot.report.lognet import write_lognet_report
-from tasks.cache import StageCache
+from tasks.cache import cached_task_options
 
 STAGE_VERSIONS = {"training": "1", "lognet-eval": "3"}
 
@@ -34,8 +34,8 @@ def _artifact_key(text: str) -> str:
     return "".join(c if c.isalnum() else "-" for c in text.lower())
 
 
-@task(name="train-lognet", cache_policy=StageCache(stage="training", version=STAGE_VERSIONS["training"]),
-      persist_result=True, task_run_name="train-lognet-{variant}")
+@task(name="train-lognet", task_run_name="train-lognet-{variant}",
+      **cached_task_options("training", STAGE_VERSIONS["training"]))
 def train_model(config: TrainingConfig, dataset_folder: str, manifest_digest: str, variant: str) -> str:
     """Train (resuming when a checkpoint of the same settings exists); returns the model folder.
 
@@ -67,8 +67,7 @@ def train_model(config: TrainingConfig, dataset_folder: str, manifest_digest: st
     return str(out)
 
 
-@task(name="evaluate-lognet", cache_policy=StageCache(stage="lognet-eval", version=STAGE_VERSIONS["lognet-eval"]),
-      persist_result=True)
+@task(name="evaluate-lognet", **cached_task_options("lognet-eval", STAGE_VERSIONS["lognet-eval"]))
 def evaluate_models(config: TrainingConfig, local: dict[str, str], whole: dict[str, str] | None) -> str:
     """The eval table: LoGNet on local crops, (a) the whole-view network, (b) the analytic sampler.
 

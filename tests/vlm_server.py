@@ -4,7 +4,8 @@ The server answers ``POST /v1/chat/completions`` (OpenAI), ``POST /v1beta/models
 or its ``/v1/`` twin (Gemini) and ``POST /v1/messages`` (Anthropic) from a scripted queue of replies:
 answer texts, or HTTP errors such as 429 and 500 to exercise retries. Every request it receives is
 recorded (path, headers, JSON body), and it counts how many requests are in flight at once so a
-concurrency limit can be checked.
+concurrency limit can be checked. ``free_port`` gives a port nothing listens on, so a test can point a
+provider at an endpoint that is down and later start the server there (the same URL, the same cache key).
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import base64
 import json
 import re
+import socket
 import threading
 import time
 from collections import deque
@@ -20,6 +22,13 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any
 
 _GEMINI_PATH = re.compile(r"^/v1(?:beta)?/models/([^/:]+):generateContent$")  # the SDK's default is v1
+
+
+def free_port() -> int:
+    """A local TCP port that was free a moment ago: connecting to it fails until a server binds it."""
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
 
 
 @dataclass(frozen=True)
@@ -120,11 +129,12 @@ class ScriptedLLMServer:
     """The fake API server; use as a context manager, ``url`` is its root (``http://127.0.0.1:PORT``).
 
     Args:
-        default: the answer text given once the scripted queue is empty.
+        default: the answer text (or error) given once the scripted queue is empty.
         delay_s: how long each request is held before it is answered (to make overlap observable).
+        port: the port to listen on; 0 for any free one.
     """
 
-    def __init__(self, default: str = "ANSWER: [1, 2]", delay_s: float = 0.0) -> None:
+    def __init__(self, default: str | HTTPFailure = "ANSWER: [1, 2]", delay_s: float = 0.0, port: int = 0) -> None:
         self.default = default
         self.delay_s = delay_s
         self.received: list[Received] = []
@@ -132,7 +142,7 @@ class ScriptedLLMServer:
         self._queue: deque[str | HTTPFailure] = deque()
         self._in_flight = 0
         self._lock = threading.Lock()
-        self._httpd = ThreadingHTTPServer(("127.0.0.1", 0), self._handler())
+        self._httpd = ThreadingHTTPServer(("127.0.0.1", port), self._handler())
         self._httpd.daemon_threads = True
         # a short poll interval: shutdown() waits for the serve loop's next poll
         self._thread = threading.Thread(target=self._httpd.serve_forever, kwargs={"poll_interval": 0.01}, daemon=True)

@@ -4,16 +4,17 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
-from collabot.options import NonNegativeFloat, PositiveFloat, StrictModel
+from collabot.objects.options import check_family_ranges
+from collabot.options import FieldError, FiniteFloat, NonNegativeFloat, PositiveFloat, StrictModel
 
 
 class FamilyEntry(StrictModel):
     """How many objects of one procedural family, and any parameter ranges that differ from its defaults."""
 
     count: Annotated[int, Field(ge=0)] = 1
-    ranges: dict[str, tuple[float, float]] = Field(default_factory=dict)
+    ranges: dict[str, tuple[FiniteFloat, FiniteFloat]] = Field(default_factory=dict)
 
 
 class ShapeNetSource(StrictModel):
@@ -28,6 +29,18 @@ class ObjectSources(StrictModel):
 
     families: dict[str, FamilyEntry] = Field(default_factory=dict)
     shapenet: ShapeNetSource | None = None
+
+    @model_validator(mode="after")
+    def _some_buildable_objects(self) -> ObjectSources:
+        """Known families and buildable ranges, checked here rather than by the first object's task;
+        and at least one object, since an empty dataset would be written and reported as a success."""
+        for name, entry in self.families.items():
+            check_family_ranges(name, entry.ranges, family_field=f"families.{name}",
+                                ranges_field=f"families.{name}.ranges")
+        if self.shapenet is None and not any(entry.count for entry in self.families.values()):
+            raise FieldError("families", "the dataset has no objects: give a family a count of at least 1, "
+                                         "or a shapenet folder")
+        return self
 
 
 class SampleOptions(StrictModel):

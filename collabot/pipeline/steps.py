@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from collabot.errors import StageFailure
+from collabot.errors import StageFailure, TransientFailure
 from collabot.geometry import invert_transform, rotation_vector
 from collabot.grasping import (
     ROBOTIQ_2F85,
@@ -161,6 +161,8 @@ def choose_grasps(scene: Scene, com_o: np.ndarray, candidates: list[Candidate], 
     Raises:
         StageFailure: ``local_grasp`` with fewer than N candidates; ``vlm_error`` when the VLM gave no
             valid answer after its retries, or has no image to look at.
+        TransientFailure: ``vlm_error`` when the provider could not be asked (unreachable, timed out,
+            key refused): this run's failure, not the episode's outcome, so it is asked again next run.
     """
     if provider is None:
         rng = np.random.default_rng([scene.seed, 2])
@@ -177,8 +179,11 @@ def choose_grasps(scene: Scene, com_o: np.ndarray, candidates: list[Candidate], 
     if numbered is None:
         raise StageFailure("vlm_error", "no numbered image to show the VLM (it needs camera perception)")
     answer = ask_vlm(scene, len(candidates), Path(numbered.png_file).read_bytes(), provider, options.prompt_variant)
+    if answer.provider_failed:
+        raise TransientFailure("selection", "vlm_error", f"{provider.model}: {answer.error}")
     if answer.labels is None:
         raise StageFailure("vlm_error", f"{provider.model}: {answer.error}")
+    # the reply as the answer keeps it: redacted and capped by the provider layer
     return Selection(labels=answer.labels, selector=f"vlm:{provider.model}", raw_response=answer.responses[-1],
                      parse_status=f"ok after {answer.attempts} attempt(s)", score=float("nan"))
 

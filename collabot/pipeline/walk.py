@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from collabot.artifacts import file_digest
+from collabot.errors import StageFailure, TransientFailure
 from collabot.pipeline.options import StageOptions
 from collabot.pipeline.table import EPISODE, STAGE, Stage
 from collabot.result import EpisodeResult
@@ -84,7 +85,10 @@ def run_episode(task: TaskConfig, stages: StageOptions, seed: int, store: Artifa
     def execute(stage: Stage, inputs: dict[str, Any]) -> str:
         if progress is not None:
             progress(stage.name)
-        return run_stage(stage, store, inputs)
+        try:
+            return run_stage(stage, store, inputs)
+        except TransientFailure as failure:  # this run's failure row; nothing here is cached anyway
+            return store.store_failure(stage.name, StageFailure(failure.category, failure.reason))
 
     parameters = episode_parameters(task, stages, seed, object_seed, episode, str(video) if video else None)
     paths = walk(EPISODE, parameters, execute)

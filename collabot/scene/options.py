@@ -1,4 +1,7 @@
-"""A task T = [O, p_init, p_end] with its robots: what ``sample_scene`` draws an episode's scene from."""
+"""A task T = [O, p_init, p_end] with its robots: what ``sample_scene`` draws an episode's scene from.
+
+Loading a task checks every scene it can draw against the room (``collabot.scene.room_checks``).
+"""
 
 from __future__ import annotations
 
@@ -7,8 +10,19 @@ from typing import Annotated
 from pydantic import Field, model_validator
 
 from collabot.objects.options import ObjectSpec, TableFamily
-from collabot.options import PositiveFloat, Range, StrictModel
+from collabot.options import (
+    FieldError,
+    FiniteFloat,
+    NonNegativeRange,
+    PositiveFloat,
+    PositiveRange,
+    Range,
+    StrictModel,
+)
 from collabot.robots.options import RobotSpecConfig
+from collabot.scene.room_checks import check_room
+
+FIXTURE_TOP_THICKNESS_M = 0.03  # the fixture table's top (``fixture_boxes``)
 
 
 class StartPose(StrictModel):
@@ -19,14 +33,14 @@ class StartPose(StrictModel):
     top's edge on a block, 20–35°); the block is placed under the lowest point beyond that line.
     """
 
-    position_m: tuple[float, float] = (0.0, 0.0)  # p_init on the floor; the room spans ±4 m
-    tilt_deg: Range = Range(low=0.0, high=0.0)
+    position_m: tuple[FiniteFloat, FiniteFloat] = (0.0, 0.0)  # p_init on the floor; the room spans ±4 m
+    tilt_deg: NonNegativeRange = NonNegativeRange(low=0.0, high=0.0)
     support_block_m: tuple[PositiveFloat, PositiveFloat] = (0.3, 0.2)  # block footprint (x, y)
 
     @model_validator(mode="after")
     def _tilt_range(self) -> StartPose:
-        if self.tilt_deg.low < 0 or self.tilt_deg.high >= 80:
-            raise ValueError("tilt_deg must lie in [0, 80)")
+        if self.tilt_deg.high >= 80:
+            raise FieldError("tilt_deg", f"must lie in [0, 80), got high {self.tilt_deg.high}")
         return self
 
 
@@ -34,8 +48,8 @@ class PathObstacle(StrictModel):
     """A fixed box placed relative to the straight path p_init → p_end (its direction is drawn per
     episode): ``along`` 0 at p_init, 1 at p_end; ``lateral_m`` to the left of the path; on the floor."""
 
-    along: float = 0.5
-    lateral_m: float = 0.0
+    along: FiniteFloat = 0.5
+    lateral_m: FiniteFloat = 0.0
     half_size_m: tuple[PositiveFloat, PositiveFloat, PositiveFloat] = (0.2, 0.2, 0.4)
 
 
@@ -48,35 +62,39 @@ class Motion(StrictModel):
     floor outline was centred.
     """
 
-    lift_m: Range = Range(low=0.10, high=0.10)
-    translate_m: Range = Range(low=1.0, high=1.0)
+    lift_m: NonNegativeRange = NonNegativeRange(low=0.10, high=0.10)
+    translate_m: NonNegativeRange = NonNegativeRange(low=1.0, high=1.0)
     direction_deg: Range = Range(low=0.0, high=360.0)
     yaw_deg: Range = Range(low=30.0, high=30.0)
     flip_deg: Annotated[float, Field(ge=-180.0, le=180.0)] = 0.0
-
-    @model_validator(mode="after")
-    def _non_negative(self) -> Motion:
-        for name in ("lift_m", "translate_m"):
-            if getattr(self, name).low < 0:
-                raise ValueError(f"{name} must not be negative")
-        return self
 
 
 class TableFixture(StrictModel):
     """A static table the goal is defined against (PROTOCOL.md, Align): the object's goal is beside
     the table's long side, its front (+y) facing the table, ``clearance_m`` from the table's edge."""
 
-    top_length_m: Range = Range(low=1.2, high=1.4)
-    top_width_m: Range = Range(low=0.7, high=0.8)
-    height_m: Range = Range(low=0.72, high=0.76)
+    top_length_m: PositiveRange = PositiveRange(low=1.2, high=1.4)
+    top_width_m: PositiveRange = PositiveRange(low=0.7, high=0.8)
+    height_m: PositiveRange = PositiveRange(low=0.72, high=0.76)
     leg_width_m: PositiveFloat = 0.05
-    clearance_m: Range = Range(low=0.10, high=0.20)
+    clearance_m: NonNegativeRange = NonNegativeRange(low=0.10, high=0.20)
+
+    @model_validator(mode="after")
+    def _buildable(self) -> TableFixture:
+        """Legs under the top: a table lower than its top is thick, or legs wider than half the top, is no table."""
+        if self.height_m.low <= FIXTURE_TOP_THICKNESS_M:
+            raise FieldError("height_m", f"must exceed the top's {FIXTURE_TOP_THICKNESS_M} m thickness, "
+                                         f"got low {self.height_m.low}")
+        if 2 * self.leg_width_m >= min(self.top_length_m.low, self.top_width_m.low):
+            raise FieldError("leg_width_m", f"legs {self.leg_width_m} m wide meet under a top "
+                                            f"{min(self.top_length_m.low, self.top_width_m.low)} m across")
+        return self
 
 
 class Placement(StrictModel):
     """Seeded random initial base poses (PROTOCOL.md, 'Robots')."""
 
-    radius_m: Range = Range(low=1.5, high=3.0)
+    radius_m: PositiveRange = PositiveRange(low=1.5, high=3.0)
     min_base_separation_m: PositiveFloat = 0.8
 
 
@@ -103,5 +121,9 @@ class TaskConfig(StrictModel):
             raise ValueError(f"num_candidates ({self.num_candidates}) must be >= num_robots ({self.num_robots})")
         yaw = self.motion.yaw_deg
         if self.fixture is not None and (yaw.low != yaw.high or yaw.low % 90 != 0):
-            raise ValueError("a fixture stands square to the room: motion.yaw_deg must be one multiple of 90")
+            raise FieldError("motion.yaw_deg", "a fixture stands square to the room: must be one multiple of 90")
+        if self.fixture is not None and self.motion.flip_deg:
+            raise FieldError("motion.flip_deg", "a fixture faces the goal's front, which a flipped goal turns "
+                                                "towards the ceiling or the floor: must be 0 with a fixture")
+        check_room(self)
         return self

@@ -10,12 +10,12 @@ from collabot.errors import StageFailure
 from collabot.geometry import make_transform, rotation_about_z
 from collabot.objects import ObjectModel, sample_family, sample_table
 from collabot.objects.options import LibraryObject
-from collabot.scene.options import PathObstacle, StartPose, TableFixture, TaskConfig
+from collabot.scene.options import FIXTURE_TOP_THICKNESS_M, PathObstacle, StartPose, TableFixture, TaskConfig
+from collabot.scene.room_checks import ROOM_HALF_M
 
 TIPPING_MARGIN_DEG = 2.0
 OBSTACLE_CLEARANCE_M = 0.3  # PROTOCOL.md: no base closer than this to an obstacle
 BASE_RADIUS_M = 0.45  # a mobile base's footprint radius, so the clearance is from its edge
-ROOM_HALF_M = 4.0  # the 8 × 8 m room (collabot/sim/assets/room.xml)
 
 
 @dataclass(frozen=True)
@@ -142,7 +142,7 @@ def fixture_boxes(fixture: TableFixture, obj: ObjectModel, T_w_goal: np.ndarray,
     # admits a fixture only with a yaw that is a multiple of 90°)
     half_x = abs(side[0]) * length / 2 + abs(forward[0]) * width / 2
     half_y = abs(side[1]) * length / 2 + abs(forward[1]) * width / 2
-    thickness, leg = 0.03, fixture.leg_width_m / 2
+    thickness, leg = FIXTURE_TOP_THICKNESS_M, fixture.leg_width_m / 2
     top = StaticBox("fixture_top", np.r_[centre[:2], height - thickness / 2], np.array([half_x, half_y, thickness / 2]))
     boxes = [top]
     for k, (sx, sy) in enumerate(((1, 1), (1, -1), (-1, 1), (-1, -1))):

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 from importlib import resources
 from typing import Literal, TypeVar, get_args
 
-from collabot.vlm.parsing import MAX_ANSWER_CHARS, AnswerError
+from collabot.vlm.parsing import AnswerError, check_length
 from collabot.vlm.providers.client import ProviderClient
 from collabot.vlm.select import Answer, ask_until_parsed
 
@@ -87,16 +87,9 @@ _FIELD = re.compile(r"^\s*\**\s*(" + "|".join(_KEYS) + r")\s*\**\s*:\s*\**(.*?)\
 _NUMBER = re.compile(r"^[+]?(?:[0-9]+(?:\.[0-9]*)?|\.[0-9]+)$")  # ASCII digits only: the prompt asks for them
 
 
-def _check_length(text: str) -> None:
-    if not isinstance(text, str) or not text.strip():
-        raise AnswerError("the answer is empty")
-    if len(text) > MAX_ANSWER_CHARS:
-        raise AnswerError(f"the answer is {len(text)} characters long (at most {MAX_ANSWER_CHARS})")
-
-
 def parse_target(text: str) -> str:
     """The object named by the reply's one ``OBJECT: <noun>`` line, lower-cased."""
-    _check_length(text)
+    check_length(text)
     found = _OBJECT.findall(text)
     if not found:
         raise AnswerError("no line of the form OBJECT: <noun> was found")
@@ -122,7 +115,7 @@ def _yes_no(key: str, value: str) -> bool:
 
 def parse_constraints(text: str) -> MotionConstraints:
     """The constraints of the reply's four lines, each given once, checked for consistency."""
-    _check_length(text)
+    check_length(text)
     values: dict[str, list[str]] = {key: [] for key in _KEYS}
     for key, value in _FIELD.findall(text):
         values[key.upper()].append(value.strip())

@@ -22,12 +22,18 @@ class AnswerError(CollabotError):
     """A model's answer that does not follow the required format; the message says what is wrong."""
 
 
-def parse_labels(text: str, num_robots: int, num_candidates: int) -> tuple[int, ...]:
-    """The labels of an ``ANSWER: [..]`` line, checked: exactly ``num_robots`` distinct ints in 1..K."""
+def check_length(text: str) -> None:
+    """Reject an empty reply or one over ``MAX_ANSWER_CHARS``. The reason names the limit, not the
+    length, so a reply judged whole and its capped copy in the response cache get the same follow-up."""
     if not isinstance(text, str) or not text.strip():
         raise AnswerError("the answer is empty")
     if len(text) > MAX_ANSWER_CHARS:
-        raise AnswerError(f"the answer is {len(text)} characters long (at most {MAX_ANSWER_CHARS})")
+        raise AnswerError(f"the answer is more than {MAX_ANSWER_CHARS} characters long")
+
+
+def parse_labels(text: str, num_robots: int, num_candidates: int) -> tuple[int, ...]:
+    """The labels of an ``ANSWER: [..]`` line, checked: exactly ``num_robots`` distinct ints in 1..K."""
+    check_length(text)
     found = _ANSWER.findall(text)
     if not found:
         if _LOOSE.search(text):

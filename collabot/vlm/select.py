@@ -2,9 +2,15 @@
 
 A reply the parser rejects is sent back to the model with the parser's reason in a follow-up turn,
 at most ``max_answer_retries`` times. Bad output never raises: when retries run out, or the provider
-fails after its own retries, the result carries ``error`` and the episode records it as
-``vlm_error`` and carries on. Because follow-ups are ordinary requests, the cache and replay cover
-them too, so a rerun repeats the whole exchange at no cost.
+fails after its own retries, the result carries ``error``. The two differ in kind, and
+``provider_failed`` says which: no valid answer is what the model said, an outcome the episode
+records as ``vlm_error`` and the caches keep; a provider failure (the endpoint unreachable, a
+timeout, a refused key, any HTTP error) says nothing about the model, so the stages raise
+``TransientFailure`` for it and the next run asks again.
+
+The parser sees each whole reply; what is kept of it (``responses``, the echo in a follow-up) is
+the capped copy the response cache holds, so a rerun answered from the cache sends the same
+follow-ups and repeats the whole exchange at no cost.
 """
 
 from __future__ import annotations
@@ -15,6 +21,7 @@ from dataclasses import dataclass
 from typing import Generic, TypeVar
 
 from collabot.vlm.parsing import AnswerError, parse_labels
+from collabot.vlm.providers.capping import cap_reply
 from collabot.vlm.providers.client import ProviderClient
 from collabot.vlm.providers.interface import ProviderError, Turn
 
@@ -35,9 +42,10 @@ class Answer(Generic[T]):
         value: the parsed answer, or None when no valid answer was obtained.
         error: why there is no value (the last parser reason, or the provider failure).
         attempts: how many replies were asked for.
-        responses: each raw reply, in order.
+        responses: each raw reply (redacted, capped), in order.
         answer_errors: the parser's reason for each rejected reply.
         durations_s: the wall time of each request, retries and backoff included.
+        provider_failed: ``error`` is the provider's failure, not the model's answer: not an outcome.
     """
 
     value: T | None
@@ -46,6 +54,7 @@ class Answer(Generic[T]):
     responses: tuple[str, ...]
     answer_errors: tuple[str, ...]
     durations_s: tuple[float, ...]
+    provider_failed: bool = False
 
 
 class VLMSelection(Answer[tuple[int, ...]]):
@@ -60,14 +69,16 @@ def ask_until_parsed(provider: ProviderClient, prompt_text: str, images: Sequenc
                      parse: Callable[[str], T], follow_up: Callable[[str], str], max_answer_retries: int,
                      answer: type[Answer] = Answer) -> Answer[T]:
     """Ask, parse, and on a rejected reply send ``follow_up(reason)`` back, at most
-    ``max_answer_retries`` times; provider failures after the client's retries end in ``error``."""
+    ``max_answer_retries`` times; a provider failure after the client's retries ends in ``error`` with
+    ``provider_failed`` set."""
     turns = [Turn("user", prompt_text)]
     responses: list[str] = []
     answer_errors: list[str] = []
     durations: list[float] = []
 
-    def result(value: T | None, error: str | None) -> Answer[T]:
-        return answer(value, error, len(durations), tuple(responses), tuple(answer_errors), tuple(durations))
+    def result(value: T | None, error: str | None, provider_failed: bool = False) -> Answer[T]:
+        return answer(value, error, len(durations), tuple(responses), tuple(answer_errors), tuple(durations),
+                      provider_failed)
 
     for _ in range(1 + max_answer_retries):
         clock = time.perf_counter()
@@ -75,14 +86,14 @@ def ask_until_parsed(provider: ProviderClient, prompt_text: str, images: Sequenc
             text = provider.complete(provider.new_request(turns, images=images))
         except ProviderError as error:
             durations.append(time.perf_counter() - clock)
-            return result(None, f"provider failed: {error}")
+            return result(None, f"provider failed: {error}", provider_failed=True)
         durations.append(time.perf_counter() - clock)
-        responses.append(text)
+        responses.append(cap_reply(text))
         try:
             return result(parse(text), None)
         except AnswerError as error:
             answer_errors.append(str(error))
-            turns += [Turn("assistant", _echo(text)), Turn("user", follow_up(str(error)))]
+            turns += [Turn("assistant", _echo(responses[-1])), Turn("user", follow_up(str(error)))]
     return result(None, f"no valid answer in {len(responses)} replies; last: {answer_errors[-1]}")
 
 
@@ -93,6 +104,7 @@ def follow_up_text(error: str, num_robots: int, num_candidates: int) -> str:
 
 
 def _echo(text: str) -> str:
+    """The start of a rejected reply as repeated back to the model (of its stored copy: see the module)."""
     return text if len(text) <= ECHO_CHARS else text[:ECHO_CHARS] + f"\n[... {len(text) - ECHO_CHARS} characters cut]"
 
 

@@ -5,8 +5,10 @@ costs nothing and makes no request); otherwise it takes a slot of the endpoint's
 by every client of the same kind and base URL, so threads together stay under ``max_concurrency``),
 and retries rate limits, server errors, timeouts and lost connections with exponential backoff.
 Each attempt is written to the exchange log. The key is read from the environment variable the
-config names, handed to the SDK and to nothing else; any text this module writes or raises is
-scrubbed of it as a second guard.
+config names, handed to the SDK and to nothing else; every reply and error text this module
+returns, writes or raises goes through ``redaction.redact`` first, which also removes pieces and
+masked echoes of the key that a provider's error message may hold. Only replies enter the response
+cache: a failed call stores nothing there, so the next run asks again.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from collabot.vlm.providers.config import ProviderConfig
 from collabot.vlm.providers.digest import record_digest, request_record
 from collabot.vlm.providers.exchange_log import Exchange, ExchangeLog, utc_now
 from collabot.vlm.providers.interface import Provider, ProviderError, Turn, VLMRequest
+from collabot.vlm.providers.redaction import redact
 from collabot.vlm.providers.response_store import ResponseStore
 
 log = logging.getLogger(__name__)
@@ -54,7 +57,7 @@ class ProviderClient:
     Args:
         config: the provider's settings.
         provider: the adapter that makes one call (``OpenAIChat``, ``GeminiGenerate``, ...).
-        secret: the key the adapter was given, scrubbed from everything written or raised.
+        secret: the key the adapter was given, redacted from everything returned, written or raised.
         sleep: how backoff waits (tests pass a recorder).
     """
 
@@ -79,7 +82,8 @@ class ProviderClient:
         return min(self.config.max_backoff_s, self.config.backoff_s * 2.0 ** retry)
 
     def complete(self, request: VLMRequest) -> str:
-        """The reply to ``request``: from the cache, or from the provider after up to ``max_retries`` retries.
+        """The reply to ``request`` (whole, redacted): from the cache (where it is kept capped), or from the
+        provider after up to ``max_retries`` retries.
 
         Raises:
             ProviderError: a failure that is not retryable, or the last failure once retries run out.
@@ -87,8 +91,8 @@ class ProviderClient:
         record = request_record(self.config.digest_kind, request)
         digest = record_digest(record)
         if self.cache is not None and (text := self.cache.get(digest)) is not None:
-            self._write(Exchange(digest, record, attempt=0, started_utc=utc_now(), duration_s=0.0, response=text,
-                                 cached=True))
+            self._write(Exchange(digest, record, attempt=0, started_utc=utc_now(), duration_s=0.0,
+                                 response_file=str(self.cache.path(digest)), cached=True))
             log.debug("%s %s: cache hit %s", self.config.kind, request.model, digest[:12])
             return text
         attempts, attempt = 1 + self.config.max_retries, 0
@@ -110,13 +114,14 @@ class ProviderClient:
                             request.model, attempt, attempts, message, wait)
                 self._sleep(wait)
                 continue
-            self._write(Exchange(digest, record, attempt, started, time.perf_counter() - clock, response=text))
-            if self.cache is not None:
-                self.cache.put(digest, record, text)
+            duration = time.perf_counter() - clock
+            stored = None if self.cache is None else str(self.cache.put(digest, record, text))
+            self._write(Exchange(digest, record, attempt, started, duration, response=None if stored else text,
+                                 response_chars=len(text), response_file=stored))
             return text
 
     def _redact(self, text: str) -> str:
-        return text.replace(self._secret, "[redacted]") if self._secret else text
+        return redact(text, self._secret)
 
     def _write(self, exchange: Exchange) -> None:
         if self.log is not None:
