@@ -41,6 +41,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     log = configure_logging(_state_dir(), args.verbose)
     send_exit_output_to(log)
+    from flows.state_init import initialise_once
+
+    initialise_once(Path(os.environ["PREFECT_HOME"]))  # a fresh state's database, by one run at a time
     run, summarize = _kinds()[type(config).__name__]
     from flows.progress import reporting
 

@@ -37,6 +37,12 @@ from collabot.store import check_intact, names_artifact
 
 log = logging.getLogger(__name__)
 SERIALIZER = "json"  # the only serializer a record may name
+# ...with Prefect's own settings, exactly: the JSON serializer imports whatever ``object_decoder`` and
+# ``jsonlib`` a record names, so a record naming others would run their code
+_SERIALIZER_FIELDS = {"type": "json", "jsonlib": "json", "dumps_kwargs": {}, "loads_kwargs": {},
+                      "object_encoder": "prefect.serializers.prefect_json_object_encoder",
+                      "object_decoder": "prefect.serializers.prefect_json_object_decoder"}
+_TYPED = ("__class__", "__exc_type__")  # keys Prefect's decoder turns into imports of the type they name
 
 
 class CheckedRecords(LocalFileSystem):
@@ -100,16 +106,18 @@ def _checked(key: str, content: bytes) -> bytes:
     else ValueError, which Prefect reads as "no record", after one warning."""
     try:
         metadata = json.loads(content)
-        serializer = metadata["serializer"]["type"]
+        serializer = metadata["serializer"]
         result_file = Path(metadata["storage_key"])
     except (ValueError, KeyError, TypeError):
         return _refuse(key, "not a JSON cache record")
-    if serializer != SERIALIZER:
-        return _refuse(key, f"written with the {serializer!r} serializer; only {SERIALIZER!r} records are read")
+    if serializer != _SERIALIZER_FIELDS:
+        return _refuse(key, f"written with the serializer {serializer!r}; only Prefect's plain JSON one is read")
     try:
         result = json.loads(result_file.read_bytes())
     except (OSError, ValueError) as error:
         return _refuse(key, f"its result {result_file} is unreadable or not JSON ({type(error).__name__})")
+    if _typed(result):
+        return _refuse(key, f"its result {result_file} names Python types to import")
     for path in _artifact_paths(result):
         try:
             check_intact(path)
@@ -121,6 +129,15 @@ def _checked(key: str, content: bytes) -> bytes:
 def _refuse(key: str, why: str) -> bytes:
     log.warning("cache record %s ignored (%s); its task runs again", key[:12], why)
     raise ValueError(f"cache record {key}: {why}")
+
+
+def _typed(value: Any) -> bool:
+    """Whether any object in the JSON ``value`` carries a type for Prefect's decoder to import."""
+    if isinstance(value, dict):
+        return any(key in value for key in _TYPED) or any(_typed(item) for item in value.values())
+    if isinstance(value, list):
+        return any(_typed(item) for item in value)
+    return False
 
 
 def _artifact_paths(value: Any) -> list[str]:
@@ -137,9 +154,10 @@ def _artifact_paths(value: Any) -> list[str]:
 class RecordLocks(FileSystemLockManager):
     """File locks on cache keys, kept in ``locks/`` beside the running task's records.
 
-    Prefect's file locks never expire unless given a hold timeout, so a run killed while computing
-    would block every later run of that key; here a lock whose holder was a process of this host
-    that is gone counts as released. A lock file caught half-written by another process counts as
+    Prefect's file locks never expire unless given a hold timeout, and a transaction's holder is a
+    random id, so a run killed while computing would block every later run of that key; here each
+    holder is stored with its host and process id, and a lock whose holder was a process of this
+    host that is gone counts as released. A lock file caught half-written by another process counts as
     held (Prefect's own reader fails on it).
     """
 
@@ -154,6 +172,23 @@ class RecordLocks(FileSystemLockManager):
     def lock_files_directory(self, _: Path) -> None:  # chosen per task run, not at construction
         pass
 
+    def acquire_lock(self, key: str, holder: str, acquire_timeout: float | None = None,
+                     hold_timeout: float | None = None) -> bool:
+        return super().acquire_lock(key, _owned(holder), acquire_timeout, hold_timeout)
+
+    async def aacquire_lock(self, key: str, holder: str, acquire_timeout: float | None = None,
+                            hold_timeout: float | None = None) -> bool:
+        return await super().aacquire_lock(key, _owned(holder), acquire_timeout, hold_timeout)
+
+    def is_lock_holder(self, key: str, holder: str) -> bool:
+        return super().is_lock_holder(key, _owned(holder))
+
+    def release_lock(self, key: str, holder: str) -> None:
+        """Release, or nothing when ``holder`` no longer holds it: an eagerly committed record is
+        released once by its task and again by the enclosing transaction's commit."""
+        if self.is_lock_holder(key, holder):
+            super().release_lock(key, _owned(holder))
+
     def _get_lock_info(self, key: str, use_cache: bool = True):
         try:
             info = super()._get_lock_info(key, use_cache=use_cache)
@@ -166,18 +201,22 @@ class RecordLocks(FileSystemLockManager):
             return None
         return info
 
-    def release_lock(self, key: str, holder: str) -> None:
-        """Release, or nothing when ``holder`` no longer holds it: an eagerly committed record is
-        released once by its task and again by the enclosing transaction's commit."""
-        if self.is_lock_holder(key, holder):
-            super().release_lock(key, holder)
+    async def _aget_lock_info(self, key: str, use_cache: bool = True):
+        return self._get_lock_info(key, use_cache=use_cache)
 
     def __reduce__(self):  # its state is chosen per call, so a worker rebuilds it empty
         return (type(self), ())
 
 
+def _owned(holder: str) -> str:
+    """``holder`` (a transaction's random id) prefixed with this host and process, once: what makes a
+    lock left by a killed process recognisable as such."""
+    prefix = f"{socket.gethostname()}:{os.getpid()}:"
+    return holder if holder.startswith(prefix) else prefix + holder
+
+
 def _holder_gone(holder: str) -> bool:
-    """Whether ``holder`` (Prefect's ``host:pid:thread...``) names a process of this host that has exited."""
+    """Whether ``holder`` (``host:pid:id``, see ``_owned``) names a process of this host that has exited."""
     host, _, rest = holder.partition(":")
     pid = rest.partition(":")[0]
     if host != socket.gethostname() or not pid.isdigit():
