@@ -3,8 +3,8 @@
 A stage's output is written once as JSON under ``<root>/<stage>/<digest>.json``, where the digest
 is the SHA-256 of the file's own bytes, so equal outputs share one file and a path names its
 content. Reading one checks its bytes against its name: an artifact edited, truncated or
-deleted after it was written is an ``ArtifactError``, never a trusted value, and ``intact`` lets a
-runner find such a file and recompute it. A failed stage stores its failure the same way;
+deleted after it was written is an ``ArtifactError``, never a trusted value; the cache records of
+the tasks that wrote such a file are ignored (``tasks.records``), so they compute it again. A failed stage stores its failure the same way;
 downstream stages pass it on without computing, so an episode ends in a result row rather than a
 crashed run. Binary outputs (images,
 meshes, h5 files) are blobs named the same way.

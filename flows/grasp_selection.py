@@ -8,6 +8,7 @@ centre of mass. Nothing is planned or simulated: Table I judges the choice alone
 
 from __future__ import annotations
 
+import math
 import shutil
 from dataclasses import dataclass
 from pathlib import Path
@@ -83,16 +84,26 @@ def _scene_selections(store: ArtifactStore, call: StateCounter, entry: SceneEntr
     paths = scene_candidates(store, call, entry, stages)
     scored = [call(score_selector, store, paths["scene"], paths["perception"], paths["candidates"], name, friction)
               for name in config.selectors]
-    scored += [call(ask_vlm, store, paths["scene"], paths["candidates"], paths["numbered"], provider,
-                    config.prompt_variant, friction) for provider in providers]
+    asked = [call(ask_vlm, store, paths["scene"], paths["candidates"], paths["numbered"], provider,
+                  config.prompt_variant, friction) for provider in providers]
     scene = load(paths["scene"], Scene).value
     results = [load(path, ScoredSelection) for path in scored]
-    failure = next((r.failure for r in results if r.failure is not None), None)
+    answers = [(provider.model, load(path, ScoredSelection)) for provider, path in zip(providers, asked, strict=True)]
+    rows = [r.value for r in results if r.failure is None]
+    for model, r in answers:  # a VLM that could not be asked this run is its own row; nothing else fails here
+        if r.failure is None or r.failure.category == "vlm_error":
+            rows.append(r.value if r.failure is None else _unasked(model, r.failure.reason))
+    failure = next((r.failure for r in results + [r for _, r in answers]
+                    if r.failure is not None and r.failure.category != "vlm_error"), None)
     copy_numbered_image(paths["numbered"], images / f"{slug(entry.label)}.png")
     return SceneSelections(
         entry.label, scene.num_robots, entry.task.num_candidates, scene.object.id, scene.object.mass,
-        tuple(r.value for r in results if r.failure is None),
-        failure=f"{failure.category}: {failure.reason}" if failure else "")
+        tuple(rows), failure=f"{failure.category}: {failure.reason}" if failure else "")
+
+
+def _unasked(model: str, reason: str) -> ScoredSelection:
+    """The row of a VLM whose provider failed this run (its stage raised ``TransientFailure``)."""
+    return ScoredSelection(model, (), math.nan, math.nan, math.nan, f"vlm_error: {reason} (not cached)", 0.0)
 
 
 def slug(label: str) -> str:

@@ -232,6 +232,17 @@ def vlm_outage(root: Path, config: dict, port: int) -> Outcome:
                    time.perf_counter() - clock)
 
 
+def selection_config(report: Path, providers: list[str] | tuple[str, ...] = ()) -> dict:
+    """A one-scene Table I at a small camera resolution (the quickest run with cached stages), with
+    the provider files ``providers``, reporting to ``report``."""
+    return {"kind": "grasp_selection", "name": "faults",
+            "scenes": [{"label": "TABLE-2", "task": str(ROOT / "configs/tasks/table2.yaml"), "seed": 3}],
+            "selectors": ["geometric"], "providers": list(providers),
+            "stages": {"perception": {"source": "cameras", "segmenter": "geometric", "image_width": 240,
+                                      "image_height": 180}, "grasping": {"source": "analytic"}},
+            "report_dir": str(report)}
+
+
 def vlm_provider(root: Path, port: int) -> Path:
     """A provider file for ``vlm_outage``: an OpenAI-style endpoint at ``port``, one quick retry."""
     path = root / "faults-vlm.yaml"

@@ -22,20 +22,10 @@ TWO_WORKERS = ("tasks.0.episodes=2", "runner.kind=processes", "runner.workers=2"
                "stages.perception.image_width=240", "stages.perception.image_height=180")
 
 
-def table1(report: Path, providers: list[str] = ()) -> dict:
-    """A one-scene Table I at a small camera resolution: the quickest run with cached stages."""
-    return {"kind": "grasp_selection", "name": "faults",
-            "scenes": [{"label": "TABLE-2", "task": str(ROOT / "configs/tasks/table2.yaml"), "seed": 3}],
-            "selectors": ["geometric"], "providers": list(providers),
-            "stages": {"perception": {"source": "cameras", "segmenter": "geometric", "image_width": 240,
-                                      "image_height": 180}, "grasping": {"source": "analytic"}},
-            "report_dir": str(report)}
-
-
 @pytest.fixture
 def selection(tmp_path: Path) -> faults.Experiment:
     config = tmp_path / "table1.yaml"
-    config.write_text(yaml.safe_dump(table1(tmp_path / "report")))
+    config.write_text(yaml.safe_dump(faults.selection_config(tmp_path / "report")))
     return faults.Experiment(tmp_path, config)
 
 
@@ -68,5 +58,5 @@ def test_kill_9_mid_run_loses_at_most_the_stages_in_flight(tmp_path):
 def test_an_endpoint_that_was_down_is_asked_by_the_next_run(tmp_path):
     port = free_port()
     provider = faults.vlm_provider(tmp_path, port)
-    outcome = faults.vlm_outage(tmp_path, table1(tmp_path / "report", [str(provider)]), port)
+    outcome = faults.vlm_outage(tmp_path, faults.selection_config(tmp_path / "report", [str(provider)]), port)
     assert outcome.matched, outcome

@@ -208,8 +208,9 @@ def test_a_refused_key_leaves_no_trace_of_it_in_any_file_or_output(tmp_path, run
         config = _table1(tmp_path, [_provider_file(tmp_path, run_cli, server.url)])
         done = _run(run_cli, config)
         assert len(server.received) == 1 and SECRET in server.received[0].headers["authorization"]
-    table = (tmp_path / "report" / "table1.md").read_text()
-    assert "401" in table and MARK in table  # the failure is reported, the echo is not
+    assert "vlm_error" in (tmp_path / "report" / "table1.md").read_text()
+    status = _vlm_rows(tmp_path)["local-vlm"]["status"]
+    assert "401" in status and MARK in status and "not cached" in status  # the failure is reported, the echo is not
     written = _files(run_cli.state(), tmp_path / "report")
     assert len(written) > 10
     assert not [(path, leaks(path.read_bytes())) for path in written if leaks(path.read_bytes())]
