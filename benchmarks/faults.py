@@ -40,6 +40,7 @@ DAMAGE = ("truncate", "delete", "edit")
 
 
 def selection_faults(root: Path, count: int) -> list[faults.Outcome]:
+    """Damage and pickles, each on a fresh state (``faults.damage`` says why), and concurrent runs."""
     config = root / "table1.yaml"
     config.write_text(yaml.safe_dump(faults.selection_config(root / "report")))
     experiment = faults.Experiment(root, config)
@@ -47,24 +48,27 @@ def selection_faults(root: Path, count: int) -> list[faults.Outcome]:
     total = sum(states.values())
     outcomes = []
     for index in range(count * len(DAMAGE)):
-        stage = SELECTION_STAGES[index % len(SELECTION_STAGES)]
-        outcomes.append(faults.damage(experiment, reference, "baseline", stage, DAMAGE[index % len(DAMAGE)]))
+        stage, how = SELECTION_STAGES[index % len(SELECTION_STAGES)], DAMAGE[index % len(DAMAGE)]
+        faults.baseline(experiment, f"{how}-{index}")
+        outcomes.append(faults.damage(experiment, reference, f"{how}-{index}", stage, how))
     for round_ in range(count):
-        outcomes.append(faults.plant_pickles(experiment, reference, "baseline"))
+        faults.baseline(experiment, f"planted-{round_}")
+        outcomes.append(faults.plant_pickles(experiment, reference, f"planted-{round_}"))
         outcomes.append(faults.concurrent(experiment, reference, total, f"together-{round_}"))
     return outcomes
 
 
 def episode_faults(root: Path, count: int) -> list[faults.Outcome]:
+    """Kills at spread points, then one damaged artifact in each resumed state (whole again by then)."""
     experiment = faults.Experiment(root, SMOKE, TWO_WORKERS)
     states, reference = faults.baseline(experiment)
     total = sum(states.values())
     points = sorted({max(1, round(total * (i + 1) / (2 * count + 1))) for i in range(2 * count)})
-    outcomes = [faults.kill(experiment, reference, total, at, f"killed-{at}") for at in points]
-    for index in range(count * len(DAMAGE)):
-        stage = EPISODE_STAGES[index % len(EPISODE_STAGES)]
-        if experiment.artifacts("baseline", stage):
-            outcomes.append(faults.damage(experiment, reference, "baseline", stage, DAMAGE[index % len(DAMAGE)]))
+    outcomes = []
+    for index, at in enumerate(points):
+        outcomes.append(faults.kill(experiment, reference, total, at, f"killed-{at}"))
+        stage, how = EPISODE_STAGES[index % len(EPISODE_STAGES)], DAMAGE[index % len(DAMAGE)]
+        outcomes.append(faults.damage(experiment, reference, f"killed-{at}", stage, how))
     return outcomes
 
 

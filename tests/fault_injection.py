@@ -4,7 +4,8 @@ Each fault runs the same small experiment the way a user would (``python -m flow
 own state folder) and compares the report it leaves with the report of an uninterrupted run:
 
 - ``kill``: ``kill -9`` of the whole run once ``at`` cache records exist, then a rerun;
-- ``truncate`` / ``delete`` / ``edit``: damage one stored artifact of a finished run, then a rerun;
+- ``truncate`` / ``delete`` / ``edit``: damage one stored artifact of a finished run, then a rerun
+  (each on a state of its own: see ``damage``);
 - ``pickle``: plant a pickle (one that would create a marker file when loaded) over a cache record
   and over a result file, then a rerun: the marker must never appear;
 - ``concurrent``: two runs started together on one fresh state;
@@ -22,7 +23,6 @@ import json
 import os
 import pickle
 import re
-import shutil
 import signal
 import subprocess
 import time
@@ -159,7 +159,13 @@ def kill(experiment: Experiment, reference: dict, total: int, at: int, state: st
 
 
 def damage(experiment: Experiment, reference: dict, state: str, stage: str, how: str) -> Outcome:
-    """Truncate, delete or edit one ``stage`` artifact of a finished run; the rerun recomputes it."""
+    """Truncate, delete or edit one ``stage`` artifact of a finished run; the rerun recomputes it.
+
+    ``state`` must hold only what its last run used: a cold run's state, or one resumed after a kill.
+    After a fault it no longer does (a recomputed artifact records a new wall time, so it has a new
+    digest and the tasks after it new keys, and the old files stay behind unused), so every fault
+    that damages files gets a state of its own.
+    """
     clock = time.perf_counter()
     (path, *_) = experiment.artifacts(state, stage)
     if how == "truncate":
@@ -187,7 +193,8 @@ class _Planted:
 
 
 def plant_pickles(experiment: Experiment, reference: dict, state: str) -> Outcome:
-    """Replace one cache record and one other record's result file with pickles; none may run."""
+    """Replace one cache record and one other record's result file with pickles; none may run
+    (``state`` as for ``damage``)."""
     clock = time.perf_counter()
     marker = experiment.root / f"pickle-ran-{state}"
     payload = pickle.dumps(_Planted(marker))
@@ -264,8 +271,3 @@ def _json(path: Path) -> dict:
 
 def _all_text(folder: Path) -> str:
     return "".join(path.read_text(errors="replace") for path in folder.rglob("*") if path.suffix in {".csv", ".md"})
-
-
-def fresh(experiment: Experiment, state: str) -> None:
-    """Remove the state folder ``state``, so a fault starts from nothing."""
-    shutil.rmtree(experiment.cli.state(state), ignore_errors=True)
