@@ -177,7 +177,8 @@ def damage(experiment: Experiment, reference: dict, state: str, stage: str, how:
     else:
         raise ValueError(f"unknown damage {how!r}")
     states, report = experiment.run(state)
-    matched = report_rows(report) == reference and "TAMPERED" not in _all_text(report)
+    # the damaged task at least computes again (the state held nothing unused), and nothing edited shows
+    matched = report_rows(report) == reference and "TAMPERED" not in _all_text(report) and states["completed"] >= 1
     return Outcome(how, f"{stage} artifact", f"{dict(states)}", states["completed"], matched,
                    time.perf_counter() - clock)
 
@@ -203,7 +204,7 @@ def plant_pickles(experiment: Experiment, reference: dict, state: str) -> Outcom
     result_file = Path(_json(second)["storage_key"])
     result_file.write_bytes(payload)
     states, report = experiment.run(state)
-    matched = report_rows(report) == reference and not marker.exists()
+    matched = report_rows(report) == reference and not marker.exists() and states["completed"] >= 2
     return Outcome("planted pickle", "a cache record and a result file", f"{dict(states)}; marker "
                    f"{'CREATED' if marker.exists() else 'absent'}", states["completed"], matched,
                    time.perf_counter() - clock)
