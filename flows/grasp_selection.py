@@ -92,7 +92,7 @@ def _scene_selections(store: ArtifactStore, call: StateCounter, entry: SceneEntr
     rows = [r.value for r in results if r.failure is None]
     for model, r in answers:  # a VLM that could not be asked this run is its own row; nothing else fails here
         if r.failure is None or r.failure.category == "vlm_error":
-            rows.append(r.value if r.failure is None else _unasked(model, r.failure.reason))
+            rows.append(r.value if r.failure is None else unasked_selection(model, r.failure.reason))
     failure = next((r.failure for r in results + [r for _, r in answers]
                     if r.failure is not None and r.failure.category != "vlm_error"), None)
     copy_numbered_image(paths["numbered"], images / f"{slug(entry.label)}.png")
@@ -101,8 +101,9 @@ def _scene_selections(store: ArtifactStore, call: StateCounter, entry: SceneEntr
         tuple(rows), failure=f"{failure.category}: {failure.reason}" if failure else "")
 
 
-def _unasked(model: str, reason: str) -> ScoredSelection:
-    """The row of a VLM whose provider failed this run (its stage raised ``TransientFailure``)."""
+def unasked_selection(model: str, reason: str) -> ScoredSelection:
+    """The row of a VLM whose provider failed this run (its stage raised ``TransientFailure``): in the
+    tables as ``vlm_error``, with the reason, and asked again by the next run."""
     return ScoredSelection(model, (), math.nan, math.nan, math.nan, f"vlm_error: {reason} (not cached)", 0.0)
 
 

@@ -17,7 +17,7 @@ from collabot.pipeline.ik_check import IKCheck
 from collabot.provenance import write_provenance
 from collabot.report.prompt_ablation import ViewOutcome, write_table2
 from collabot.store import load
-from flows.grasp_selection import copy_numbered_image, load_providers, scene_candidates, slug
+from flows.grasp_selection import copy_numbered_image, load_providers, scene_candidates, slug, unasked_selection
 from flows.progress import Tracker, all_cached
 from flows.runners import artifact_store
 from flows.states import StateCounter
@@ -60,6 +60,10 @@ def prompt_ablation_flow(config: PromptAblationConfig) -> PromptAblationOutcome:
             scored = load(scored_path, ScoredSelection)
             if scored.failure is not None:
                 logger.warning("%s: %s", entry.label, scored.failure.reason)
+                if scored.failure.category == "vlm_error":  # a VLM not asked this run: a failed row, not none
+                    outcomes.append(ViewOutcome(entry.label, answerer, variant,
+                                                unasked_selection(answerer, scored.failure.reason),
+                                                IKCheck(False, "no grasp set to check", 0.0)))
                 continue
             ik = load(call(check_ik, store, scene, perception, candidates, scored_path, entry.task.robot,
                            stages.grasping, stages.planning, stages.sim), IKCheck)

@@ -232,3 +232,17 @@ def test_a_huge_reply_is_stored_once_capped_with_its_true_length(tmp_path, run_c
     # every file holding any of the reply (the cache entries; the follow-ups' echoes of its start): < 1 MB in all
     holding = [path for path in _files(run_cli.state()) if b"x" * 1000 in path.read_bytes()]
     assert holding and sum(path.stat().st_size for path in holding) < 1_000_000
+
+
+@pytest.mark.slow
+def test_a_vlm_that_could_not_be_asked_is_a_failed_row_of_table2(tmp_path, run_cli):
+    """Not a row left out (which would shrink the denominator of the success rate without a word)."""
+    provider = _provider_file(tmp_path, run_cli, f"http://127.0.0.1:{free_port()}", "down-vlm")
+    config = _write_yaml(tmp_path / "table2.yaml", {
+        "kind": "prompt_ablation", "name": "down", "variants": ["full"], "providers": [str(provider)],
+        "views": [{"label": "view 1", "task": str(ROOT / "configs/tasks/table2_views.yaml"), "seed": 11}],
+        "stages": {"perception": {"image_width": 240, "image_height": 180}}, "report_dir": str(tmp_path / "report")})
+    _run(run_cli, config)
+    with open(tmp_path / "report" / "ablation.csv") as handle:
+        (row,) = list(csv.DictReader(handle))
+    assert row["status"].startswith("vlm_error: down-vlm: provider failed") and row["success"] == "False"
