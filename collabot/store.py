@@ -4,10 +4,10 @@ A stage's output is written once as JSON under ``<root>/<stage>/<digest>.json``,
 is the SHA-256 of the file's own bytes, so equal outputs share one file and a path names its
 content. Reading one checks its bytes against its name: an artifact edited, truncated or
 deleted after it was written is an ``ArtifactError``, never a trusted value; the cache records of
-the tasks that wrote such a file are ignored (``tasks.records``), so they compute it again. A failed stage stores its failure the same way;
-downstream stages pass it on without computing, so an episode ends in a result row rather than a
-crashed run. Binary outputs (images,
-meshes, h5 files) are blobs named the same way.
+the tasks that wrote such a file are ignored (``tasks.records``), so they compute it again. A
+failed stage stores its failure the same way; downstream stages pass it on without computing, so
+an episode ends in a result row rather than a crashed run. Binary outputs (images, meshes, h5
+files) are blobs named the same way.
 
 The store is an explicit value rather than process state: the flow that builds it hands it to
 every task, so a worker in another process (or on another machine of a cluster) writes where the
