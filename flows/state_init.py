@@ -15,6 +15,8 @@ import fcntl
 import os
 from pathlib import Path
 
+from collabot.artifacts import atomic_write_text
+
 MARKER = "initialised"
 
 
@@ -36,9 +38,7 @@ def initialise_once(prefect_home: Path) -> bool:
         if _marked(marker, __version__):
             return False
         _start_a_server_once()
-        temporary = marker.with_suffix(".tmp")
-        temporary.write_text(__version__)
-        os.replace(temporary, marker)
+        atomic_write_text(marker, __version__)
     return True
 
 

@@ -23,7 +23,7 @@ import json
 import logging
 import os
 import socket
-import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -32,6 +32,7 @@ from prefect.filesystems import LocalFileSystem
 from prefect.locking.filesystem import FileSystemLockManager
 from prefect.settings import PREFECT_RESULTS_LOCAL_STORAGE_PATH
 
+from collabot.artifacts import atomic_write_bytes
 from collabot.errors import ArtifactError
 from collabot.store import check_intact, names_artifact
 
@@ -67,10 +68,10 @@ class CheckedRecords(LocalFileSystem):
         return _checked(path, _read(self._resolve_path(path)))
 
     async def awrite_path(self, path: str, content: bytes) -> str:
-        return _atomic_write(self._resolve_path(path), content)
+        return str(atomic_write_bytes(self._resolve_path(path), content))
 
     def write_path(self, path: str, content: bytes, _sync: bool | None = None) -> str:
-        return _atomic_write(self._resolve_path(path), content)
+        return str(atomic_write_bytes(self._resolve_path(path), content))
 
 
 def results_folder() -> Path:
@@ -86,19 +87,6 @@ def _read(path: Path) -> bytes:
     if not path.is_file():
         raise ValueError(f"Path {path} does not exist.")  # Prefect's wording: read as "no record"
     return path.read_bytes()
-
-
-def _atomic_write(path: Path, content: bytes) -> str:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(handle, "wb") as stream:
-            stream.write(content)
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return str(path)
 
 
 def _checked(key: str, content: bytes) -> bytes:
@@ -133,22 +121,20 @@ def _refuse(key: str, why: str) -> bytes:
 
 def _typed(value: Any) -> bool:
     """Whether any object in the JSON ``value`` carries a type for Prefect's decoder to import."""
-    if isinstance(value, dict):
-        return any(key in value for key in _TYPED) or any(_typed(item) for item in value.values())
-    if isinstance(value, list):
-        return any(_typed(item) for item in value)
-    return False
+    return any(isinstance(node, dict) and any(key in node for key in _TYPED) for node in _nodes(value))
 
 
 def _artifact_paths(value: Any) -> list[str]:
     """The content-addressed artifact paths in a task's result (a path, or lists and dicts of them)."""
-    if isinstance(value, str):
-        return [value] if names_artifact(value) else []
-    if isinstance(value, list):
-        return [path for item in value for path in _artifact_paths(item)]
-    if isinstance(value, dict):
-        return [path for item in value.values() for path in _artifact_paths(item)]
-    return []
+    return [node for node in _nodes(value) if isinstance(node, str) and names_artifact(node)]
+
+
+def _nodes(value: Any) -> Iterator[Any]:
+    """``value`` and everything inside it (JSON: lists, dicts' values)."""
+    yield value
+    items = value.values() if isinstance(value, dict) else value if isinstance(value, list) else ()
+    for item in items:
+        yield from _nodes(item)
 
 
 class RecordLocks(FileSystemLockManager):

@@ -19,7 +19,6 @@ larger count and writes ``reports/reliability/``. Reports are compared without t
 from __future__ import annotations
 
 import csv
-import json
 import os
 import pickle
 import re
@@ -33,6 +32,8 @@ from pathlib import Path
 import yaml
 from cli_runner import ROOT, CliRunner
 from vlm_server import ScriptedLLMServer
+
+from collabot.artifacts import read_json
 
 _STATES = re.compile(r"task runs: (.*)")
 _TIMING = re.compile(r"^time_|seconds|_s$|duration|wall")
@@ -201,7 +202,7 @@ def plant_pickles(experiment: Experiment, reference: dict, state: str) -> Outcom
     payload = pickle.dumps(_Planted(marker))
     first, second, *_ = sorted(experiment.records(state))
     first.write_bytes(payload)
-    result_file = Path(_json(second)["storage_key"])
+    result_file = Path(read_json(second)["storage_key"])
     result_file.write_bytes(payload)
     states, report = experiment.run(state)
     matched = report_rows(report) == reference and not marker.exists() and states["completed"] >= 2
@@ -265,9 +266,6 @@ def _vlm_status(report: Path) -> str:
         (row,) = [row for row in csv.DictReader(handle) if row["selector"] == "faults-vlm"]
     return row["status"]
 
-
-def _json(path: Path) -> dict:
-    return json.loads(path.read_text())
 
 
 def _all_text(folder: Path) -> str:
