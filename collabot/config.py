@@ -8,6 +8,7 @@ the file and the dotted field path.
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -21,6 +22,7 @@ from collabot.grasping.options import AnnotationOptions, PromptVariant
 from collabot.lognet.options import TrainingConfig
 from collabot.objects.options import ObjectSpec
 from collabot.options import (
+    FieldError,
     NonNegativeFloat,
     PositiveFloat,
     StrictModel,
@@ -279,6 +281,70 @@ class DiffusionBaselineConfig(StrictModel):
         return Path(self.report_dir or f"reports/{self.name}")
 
 
+class StudyVariant(StrictModel):
+    """One row of a study: the base experiment changed by ``overrides`` (``--set`` syntax).
+
+    ``factor`` and ``level`` place it on a robustness curve (``friction`` at 0.5) or a team-size
+    axis (``robots`` at 4); an ablation leaves them unset. ``experiment`` is filled when the study
+    is loaded: the base with the overrides applied, validated like any experiment.
+    """
+
+    name: str
+    overrides: list[str] = Field(default_factory=list)
+    factor: str = ""
+    level: float | None = None
+    experiment: ExperimentConfig | None = None
+
+
+class StudyConfig(StrictModel):
+    """Root config of a study over one base experiment (``kind: ablation``, ``robustness`` or ``scaling``).
+
+    Every variant runs the base's episodes: the same seed, so the same object instances and robot
+    placements wherever its overrides leave the task alone, and every stage its overrides do not
+    touch is a cache hit on the base's. An ablation or a robustness study must keep the base's
+    tasks and episode counts (its rows are compared episode by episode, McNemar's test); a scaling
+    study changes the tasks (team size, object size) and keeps the seed. ``base_name`` names the
+    base's own row; ``nominal`` gives, per factor, the level the base stands at on its curve.
+    """
+
+    kind: Literal["ablation", "robustness", "scaling"]
+    name: str
+    experiment: ExperimentConfig
+    base_name: str = "base"
+    variants: list[StudyVariant]
+    nominal: dict[str, float] = Field(default_factory=dict)
+    report_dir: str = Field(default="", description="defaults to reports/<name>")
+
+    @model_validator(mode="after")
+    def _same_episodes(self) -> StudyConfig:
+        names = [self.base_name, *(v.name for v in self.variants)]
+        if len(set(names)) != len(names):
+            raise FieldError("variants", f"variant names must differ from each other and base_name: {names}")
+        base = self.experiment
+        for k, variant in enumerate(self.variants):
+            run = variant.experiment
+            if run is None:
+                raise FieldError(f"variants.{k}", "was not resolved against the experiment")
+            if run.seed != base.seed:
+                raise FieldError(f"variants.{k}.overrides", "must keep the experiment's seed (the same episodes)")
+            if self.kind == "scaling":
+                continue
+            shape = [(t.task.name, t.episodes, t.instances) for t in run.tasks]
+            if shape != [(t.task.name, t.episodes, t.instances) for t in base.tasks]:
+                raise FieldError(f"variants.{k}.overrides",
+                                 f"an {self.kind} variant must keep the experiment's tasks, episode and instance "
+                                 "counts (its episodes are compared one by one with the base's)")
+        return self
+
+    @property
+    def report_path(self) -> Path:
+        return Path(self.report_dir or f"reports/{self.name}")
+
+    def runs(self) -> list[tuple[str, ExperimentConfig]]:
+        """The base and every variant: (row name, its experiment), base first."""
+        return [(self.base_name, self.experiment), *((v.name, v.experiment) for v in self.variants)]
+
+
 PAPER_SECTIONS = {"table1": "grasp_selection", "table2": "prompt_ablation", "table3": "experiment",
                   "lognet": "training"}
 
@@ -348,13 +414,16 @@ def _inline_tasks(data: dict, key: str, path: Path) -> None:
                 validate(TaskConfig, entry["task"], str(task_file))  # errors name the task file
 
 
-RunConfig = (ExperimentConfig | DatasetConfig | TrainingConfig | GraspSelectionConfig | PromptAblationConfig
+STUDY_KINDS = ("ablation", "robustness", "scaling")
+
+RunConfig = (StudyConfig | ExperimentConfig | DatasetConfig | TrainingConfig | GraspSelectionConfig | PromptAblationConfig
              | NightlyConfig | PaperConfig | DiffusionBaselineConfig)
 
 
 def load_run_config(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> RunConfig:
     """Load what ``collabot run`` was given: by its ``kind`` a dataset, a training, a grasp-selection,
-    a prompt-ablation, a nightly, a paper-tables, a Diffusion Policy baseline or an experiment config."""
+    a prompt-ablation, a nightly, a paper-tables, a Diffusion Policy baseline, a study (ablation,
+    robustness, scaling) or an experiment config."""
     data = read_yaml(path)
     if data.get("kind") == "nightly":
         return _with_experiment(data, path, overrides)
@@ -362,6 +431,8 @@ def load_run_config(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> 
         return _with_experiment(data, path, overrides, DiffusionBaselineConfig)
     if data.get("kind") == "paper":
         return _paper(data, path, overrides)
+    if data.get("kind") in STUDY_KINDS:
+        return _study(data, path, overrides)
     kinds = {"dataset": DatasetConfig, "training": TrainingConfig, "grasp_selection": GraspSelectionConfig,
              "prompt_ablation": PromptAblationConfig}
     if data.get("kind") in kinds:
@@ -452,3 +523,70 @@ def _paper(data: dict, path: Path, overrides: list[str] | tuple[str, ...]) -> Pa
         keys, value = parse_override(text)
         apply_override(data, keys, value)
     return validate(PaperConfig, data, str(path))  # type: ignore[return-value]
+
+
+def load_study(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> StudyConfig:
+    """Load an ablation, robustness or scaling study: its experiment resolved, then every variant."""
+    return _study(read_yaml(path), path, overrides)
+
+
+def _study(data: dict, path: Path, overrides: list[str] | tuple[str, ...]) -> StudyConfig:
+    """Inline the experiment and apply ``experiment_overrides`` and ``overrides`` (which may reach
+    into ``experiment.`` and ``variants.``), then build each variant's experiment from the base's
+    data with its own overrides. Errors name the variant whose overrides fail."""
+    experiment, source = data.get("experiment"), path
+    if isinstance(experiment, str):
+        source = _resolve(experiment, path.parent)
+        experiment = read_yaml(source)
+    if not isinstance(experiment, dict):
+        raise ConfigError("must name an experiment file or hold an experiment mapping", file=str(path),
+                          field="experiment")
+    _inline_tasks(experiment, "tasks", source)
+    shrink = data.pop("experiment_overrides", [])
+    if not isinstance(shrink, list) or not all(isinstance(text, str) for text in shrink):
+        raise ConfigError("must be a list of key=value strings", file=str(path), field="experiment_overrides")
+    for text in shrink:
+        keys, value = parse_override(text)
+        apply_override(experiment, keys, value)
+    data["experiment"] = experiment
+    for text in overrides:
+        keys, value = parse_override(text)
+        apply_override(data, keys, value)
+    name = data.get("name", "study")
+    folder = Path(data.get("report_dir") or f"reports/{name}")
+    base_slug = slug(str(data.get("base_name", "base")))
+    data["experiment"] = validate(ExperimentConfig, {**experiment, "name": f"{name}-{base_slug}",
+                                                     "report_dir": str(folder / "runs" / base_slug)},
+                                  str(source)).model_dump(mode="json")
+    variants = data.get("variants")
+    if not isinstance(variants, list) or not variants:
+        raise ConfigError("must list at least one variant", file=str(path), field="variants")
+    folders = {base_slug}
+    for k, variant in enumerate(variants):
+        if not isinstance(variant, dict):
+            raise ConfigError("must be a mapping with name and overrides", file=str(path), field=f"variants.{k}")
+        if slug(str(variant.get("name", k))) in folders:
+            raise ConfigError(f"{variant.get('name')!r} names the same report folder as an earlier row "
+                              f"(runs/{slug(str(variant.get('name', k)))}): give rows names that differ in "
+                              "letters or digits", file=str(path), field=f"variants.{k}.name")
+        folders.add(slug(str(variant.get("name", k))))
+        changes = variant.get("overrides", [])
+        if not isinstance(changes, list) or not all(isinstance(text, str) for text in changes):
+            raise ConfigError("must be a list of key=value strings", file=str(path), field=f"variants.{k}.overrides")
+        run = copy.deepcopy(experiment)
+        try:
+            for text in changes:
+                keys, value = parse_override(text)
+                apply_override(run, keys, value)
+            run.update(name=f"{name}-{slug(str(variant.get('name', k)))}",
+                       report_dir=str(folder / "runs" / slug(str(variant.get("name", k)))))
+            variant["experiment"] = validate(ExperimentConfig, run, str(source)).model_dump(mode="json")
+        except ConfigError as error:
+            raise ConfigError(f"variant {variant.get('name', k)!r}: {error}", file=str(path),
+                              field=f"variants.{k}.overrides") from None
+    return validate(StudyConfig, data, str(path))  # type: ignore[return-value]
+
+
+def slug(text: str) -> str:
+    """A file-name form of a row name: lowercase letters, digits and dashes."""
+    return "-".join("".join(ch if ch.isalnum() else " " for ch in text.lower()).split()) or "variant"

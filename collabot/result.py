@@ -64,6 +64,8 @@ class EpisodeResult:
     grasp_sets_tried: int = 0  # 1: the selection's set was planned; more: next-best sets were needed
     max_contact_force_n: float = float("nan")
     grip_force_n: float = float("nan")  # one finger's mean push on the object while carried (rollout)
+    load_share_max: float = float("nan")  # the most-loaded robot's share of the lift while moving (1/N is even)
+    load_shares: str = ""  # every robot's share, in robot order
     sim_time_s: float = float("nan")
     timings: dict[str, float] = field(default_factory=dict)
 

@@ -76,6 +76,7 @@ def _kinds() -> dict[str, tuple]:
     from flows.nightly_benchmark import nightly_benchmark
     from flows.paper_tables import paper_tables
     from flows.prompt_ablation import prompt_ablation_flow
+    from flows.study import run_study
     from flows.train_lognet import train_lognet_flow
 
     def experiment(config):
@@ -99,7 +100,15 @@ def _kinds() -> dict[str, tuple]:
         "NightlyConfig": (nightly_benchmark, _print_nightly),
         "PaperConfig": (paper_tables, _print_paper),
         "DiffusionBaselineConfig": (run_dp_baseline, _print_dp_baseline),
+        "StudyConfig": (run_study, _print_study),
     }
+
+
+def _print_study(config, outcome) -> int:
+    print((config.report_path / "study.md").read_text())
+    _print_states(outcome.task_states, outcome.computed)
+    print(f"report: {config.report_path / 'index.html'}")
+    return 0
 
 
 def _print_experiment(config, outcome) -> int:

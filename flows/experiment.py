@@ -53,7 +53,7 @@ def cached_stages(store: ArtifactStore, call: StateCounter):
     return execute
 
 
-def _run_episode(config: ExperimentConfig, task_index: int, episode_index: int,
+def run_episode_stages(config: ExperimentConfig, task_index: int, episode_index: int,
                  store: ArtifactStore) -> tuple[str, Counter[str]]:
     """Every stage task of one episode (and its visuals): the result's artifact and the stages' states."""
     entry, call = config.tasks[task_index], StateCounter(store)
@@ -68,7 +68,7 @@ def _run_episode(config: ExperimentConfig, task_index: int, episode_index: int,
 
 
 # Not cached itself (its stages are) and not persisted: a rerun asks every stage again.
-episode_task = task(_run_episode, name="episode", task_run_name="episode-{task_index}-{episode_index}",
+episode_task = task(run_episode_stages, name="episode", task_run_name="episode-{task_index}-{episode_index}",
                     cache_policy=NO_CACHE, persist_result=False)
 
 
@@ -94,7 +94,7 @@ def experiment_flow(config: ExperimentConfig) -> ExperimentOutcome:
     if config.runner.kind == "sequential":  # each episode's stages in turn, reported as it ends
         outputs = []
         for key, (t, e) in enumerate(keys):
-            outputs.append(_run_episode(config, t, e, store))
+            outputs.append(run_episode_stages(config, t, e, store))
             finished(key, outputs[-1])
     else:  # every episode is submitted before the first is waited for
         outputs = results_in_order([episode_task.submit(config, t, e, store) for t, e in keys], finished)

@@ -23,6 +23,8 @@ class GraspOptions(StrictModel):
     edge_spacing_m: PositiveFloat = 0.05
     finger_depth_m: PositiveFloat = 0.015  # how far the fingertips reach in from the edge
     friction: PositiveFloat = 0.5  # μ for the friction-cone check
+    # slide the chosen grasps along their edges to balance the object (false: the candidates as chosen)
+    refine: bool = True
 
     @model_validator(mode="after")
     def _checkpoint_given(self) -> GraspOptions:

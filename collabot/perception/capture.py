@@ -15,6 +15,7 @@ from collabot.perception.open_vocab import clipseg_segmenter
 from collabot.perception.options import PerceptionOptions
 from collabot.perception.pose_estimation import pose_errors
 from collabot.perception.segment import geometric_segment, mask_iou, oracle_segmenter
+from collabot.perception.sensor_noise import with_sensor_noise
 from collabot.sim.env import CollaborativeCarryEnv
 
 
@@ -51,16 +52,25 @@ def capture_robot_views(env: CollaborativeCarryEnv, target: np.ndarray, width: i
 
 def perceive_from_cameras(
     env: CollaborativeCarryEnv, T_w_init: np.ndarray, category: str, options: PerceptionOptions,
-    surface: np.ndarray,
+    surface: np.ndarray, rng: np.random.Generator | None = None,
 ) -> tuple[PointCloud, PerceptionReport, list[CameraView]]:
-    """Capture, segment and fuse; quality against the true surface samples (S, 3); the views too."""
+    """Capture, segment and fuse; quality against the true surface samples (S, 3); the views too.
+
+    The options' sensor errors (depth noise, believed camera poses) are drawn from ``rng``; the
+    camera pose error columns then report the believed poses' error.
+    """
     started = time.perf_counter()
     views = capture_robot_views(env, T_w_init[:3, 3], options.image_width, options.image_height, options.fovy_deg,
                                 options.camera_height_m)
-    pose_error = (float("nan"), float("nan"))
+    truth_poses = {view.view_id: view.T_w_c for view in views}
     if options.camera_poses == "colmap":
-        truth_poses = {view.view_id: view.T_w_c for view in views}
         views, _ = localize_robot_views(env, views, T_w_init[:3, 3], options.camera_height_m)
+    noisy = bool(options.depth_noise_std_m or options.camera_pose_noise_m or options.camera_pose_noise_deg)
+    if noisy:
+        views = with_sensor_noise(views, options.depth_noise_std_m, options.camera_pose_noise_m,
+                                  options.camera_pose_noise_deg, rng or np.random.default_rng(0))
+    pose_error = (float("nan"), float("nan"))
+    if options.camera_poses == "colmap" or noisy:
         positions, angles = pose_errors([v.T_w_c for v in views], [truth_poses[v.view_id] for v in views])
         pose_error = (float(np.max(positions)), float(np.max(angles)))
     captured = time.perf_counter()

@@ -34,6 +34,11 @@ class PerceptionOptions(StrictModel):
     camera_poses: Literal["simulator", "colmap"] = "simulator"
     num_points: Annotated[int, Field(ge=100)] = 6000  # mesh source only
     noise_std_m: NonNegativeFloat = 0.002  # mesh source only
+    # sensor errors of the cameras source (robustness studies; collabot/perception/sensor_noise.py):
+    # Gaussian depth noise, and the error of the camera poses the robots believe (per axis, and an angle)
+    depth_noise_std_m: NonNegativeFloat = 0.0
+    camera_pose_noise_m: NonNegativeFloat = 0.0
+    camera_pose_noise_deg: NonNegativeFloat = 0.0
 
     @model_validator(mode="after")
     def _checkpoint_given(self) -> PerceptionOptions:

@@ -6,7 +6,7 @@ from collabot.grasping.options import GraspOptions, SelectionOptions
 from collabot.options import StrictModel
 from collabot.perception.options import PerceptionOptions
 from collabot.planning.options import PlanningOptions
-from collabot.sim.options import SimOptions, SuccessOptions
+from collabot.sim.options import PerturbationOptions, SimOptions, SuccessOptions
 
 
 class StageOptions(StrictModel):
@@ -18,3 +18,4 @@ class StageOptions(StrictModel):
     planning: PlanningOptions = PlanningOptions()
     sim: SimOptions = SimOptions()
     success: SuccessOptions = SuccessOptions()
+    perturbation: PerturbationOptions = PerturbationOptions()

@@ -39,7 +39,8 @@ from collabot.planning.plan import Plan, plan_motion
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
 from collabot.sim.env import CollaborativeCarryEnv, make_env
-from collabot.sim.options import SimOptions
+from collabot.sim.options import PerturbationOptions, SimOptions
+from collabot.sim.perturbation import perturb_object
 from collabot.sim.rollout import ControlObserver, RolloutRecord, rollout
 from collabot.vlm.prompt import grasp_selection_prompt
 from collabot.vlm.providers import ProviderConfig, provider_from_config
@@ -105,7 +106,8 @@ def perceive(scene: Scene, robot: RobotSpecConfig, options: PerceptionOptions, s
     else:
         surface = sample_object_cloud(scene.object, scene.T_w_init, 20000, 0.0, rng).points
         cloud, report, views = perceive_from_cameras(
-            make_env(scene, robot, sim), scene.T_w_init, scene.object.category, options, surface)
+            make_env(scene, robot, sim), scene.T_w_init, scene.object.category, options, surface,
+            np.random.default_rng([scene.seed, 2]))
         cameras = tuple(CameraRecord(view.view_id, view.T_w_c, view.intrinsics,
                                      store_image(png_bytes(view.rgb), ".png") if store_image else "") for view in views)
     if len(cloud.points) == 0:
@@ -231,6 +233,8 @@ def refine(scene: Scene, cloud: PointCloud, com_o: np.ndarray, candidates: list[
     the task turns it over, to put the grasp line over its centre of mass across the turn axis)."""
     by_label = {c.label: c for c in candidates}
     grasps = [by_label[label].grasp for label in labels]
+    if not options.refine:
+        return grasps
     balanced = refine_for_balance(grasps, cloud, scene.T_w_init, com_o, ROBOTIQ_2F85, options.friction)
     axis = turn_axis_o(scene)
     if axis is None:
@@ -279,13 +283,17 @@ def plan(scene: Scene, grasp_sets: list[GraspSet], robot: RobotSpecConfig, plann
 
 def simulate(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: SimOptions,
              video: Path | None = None,
-             observer: Callable[[CollaborativeCarryEnv], ControlObserver] | None = None) -> RolloutRecord:
+             observer: Callable[[CollaborativeCarryEnv], ControlObserver] | None = None,
+             perturbation: PerturbationOptions | None = None) -> RolloutRecord:
     """robosuite physics rollout of the plan, optionally recording a video.
 
     ``observer`` builds the rollout's ``on_control`` observer for the new environment (a
-    demonstration recorder: ``collabot.baselines.demonstrations``).
+    demonstration recorder: ``collabot.baselines.demonstrations``); ``perturbation`` changes the
+    simulated object from the one the plan was made for.
     """
     env = make_env(scene, robot, sim)
+    if perturbation is not None:
+        perturb_object(env, perturbation)
     on_control = observer(env) if observer is not None else None
     if video is None:
         return rollout(env, motion.plan.trajectory, on_control=on_control)

@@ -78,5 +78,7 @@ def summarize(
         planned_chain_error_m=motion.plan.closed_chain_position_error,
         object_path_length_m=motion.plan.object_path_length_m, grasp_sets_tried=motion.grasp_sets_tried,
         max_contact_force_n=record.max_contact_force_n, grip_force_n=record.grip_force_n,
+        load_share_max=max(record.load_shares, default=float("nan")),
+        load_shares=" ".join(f"{share:.3f}" for share in record.load_shares),
         sim_time_s=record.sim_time_s, timings=timings, **common,
     )

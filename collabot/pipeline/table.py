@@ -42,7 +42,7 @@ from collabot.result import EpisodeResult
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene, sample_scene
 from collabot.scene.options import TaskConfig
-from collabot.sim.options import SimOptions
+from collabot.sim.options import PerturbationOptions, SimOptions
 from collabot.sim.rollout import RolloutRecord
 from collabot.store import Loaded
 from collabot.vlm.providers import ProviderConfig
@@ -137,9 +137,10 @@ def _visuals(task: TaskConfig, stages: StageOptions, folder: str, scene: Loaded,
 
 
 def _rollout(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: SimOptions,
-             video: str | None) -> RolloutRecord:
-    """robosuite physics rollout of the plan (recording a video when ``video`` names a file)."""
-    return simulate(scene, motion, robot, sim, Path(video) if video else None)
+             perturbation: PerturbationOptions, video: str | None) -> RolloutRecord:
+    """robosuite physics rollout of the plan (recording a video when ``video`` names a file), on
+    the object as ``perturbation`` changes it (its own part of the key: no earlier stage reads it)."""
+    return simulate(scene, motion, robot, sim, Path(video) if video else None, perturbation=perturbation)
 
 
 def _numbered(scene: Scene, perception: Perception, candidates: list[Candidate],
@@ -152,7 +153,7 @@ STAGES: tuple[Stage, ...] = (
     Stage("scene", "build-scene", _scene, {"task": "task", "seed": "seed", "object_seed": "object_seed"}, Scene, "3"),
     Stage("perception", "perceive-object", perceive,
           {"scene": "scene", "robot": "task.robot", "options": "stages.perception", "sim": "stages.sim"},
-          Perception, "8", images="views"),
+          Perception, "9", images="views"),
     Stage("candidates", "generate-grasp-candidates", _candidates,
           {"scene": "scene", "perception": "perception", "options": "stages.grasping", "count": "task.num_candidates",
            "checkpoint": "checkpoint"}, list[Candidate], "4"),
@@ -169,12 +170,12 @@ STAGES: tuple[Stage, ...] = (
           {"scene": "scene", "grasp_sets": "refine", "robot": "task.robot", "planning": "stages.planning",
            "sim": "stages.sim"}, PlannedMotion, "11"),
     Stage("rollout", "rollout-episode", _rollout,
-          {"scene": "scene", "motion": "motion", "robot": "task.robot", "sim": "stages.sim", "video": "video"},
-          RolloutRecord, "4"),
+          {"scene": "scene", "motion": "motion", "robot": "task.robot", "sim": "stages.sim",
+           "perturbation": "stages.perturbation", "video": "video"}, RolloutRecord, "5"),
     Stage("result", "summarize-episode", _result,
           {"task": "task", "stages": "stages", "episode": "episode", "scene": "scene", "perception": "perception",
            "candidates": "candidates", "numbered": "numbered", "selection": "selection", "refine": "refine",
-           "motion": "motion", "rollout": "rollout"}, EpisodeResult, "7", failures=True),
+           "motion": "motion", "rollout": "rollout"}, EpisodeResult, "8", failures=True),
     Stage("visuals", "record-visuals", _visuals,
           {"task": "task", "stages": "stages", "folder": "folder", "scene": "scene", "motion": "motion",
            "candidates": "candidates", "numbered": "numbered", "result": "result"}, list[str], "3", failures=True),

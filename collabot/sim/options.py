@@ -6,7 +6,7 @@ from typing import Annotated
 
 from pydantic import Field
 
-from collabot.options import PositiveFloat, StrictModel
+from collabot.options import FiniteFloat, PositiveFloat, StrictModel
 
 
 class SimOptions(StrictModel):
@@ -16,6 +16,25 @@ class SimOptions(StrictModel):
     noslip_iterations: Annotated[int, Field(ge=0)] = 10
     grip_close_s: PositiveFloat = 1.5
     settle_s: PositiveFloat = 1.0
+
+
+class PerturbationOptions(StrictModel):
+    """How the simulated object differs from the one every earlier stage knows (robustness studies).
+
+    Applied to the rollout's physics only: perception, grasp selection and planning keep the
+    nominal object, as a real team plans with a model that is off by this much. ``mass_scale``
+    scales mass and inertia; ``com_offset_m`` moves the centre of mass in the object frame;
+    ``friction`` (unset: the object's own) makes the object's contacts, the fingers' included,
+    use this sliding friction (MuJoCo otherwise takes the larger of the two geoms').
+    """
+
+    mass_scale: PositiveFloat = 1.0
+    com_offset_m: tuple[FiniteFloat, FiniteFloat, FiniteFloat] = (0.0, 0.0, 0.0)
+    friction: PositiveFloat | None = None
+
+    @property
+    def nominal(self) -> bool:
+        return self.mass_scale == 1.0 and not any(self.com_offset_m) and self.friction is None
 
 
 class SuccessOptions(StrictModel):

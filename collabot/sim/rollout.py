@@ -46,6 +46,8 @@ class RolloutRecord:
         sim_time_s / wall_time_s: simulated and wall-clock duration.
         grip_force_n: mean squeeze of a gripper on the object during the ``move`` phase (half the
             normal force of its contacts with the object, so one finger's push) [N]; NaN if never held.
+        load_shares: each robot's share of the upward force the grippers put on the object during
+            the ``move`` phase (mean over the phase; they sum to 1); empty if never held.
     """
 
     final_T_w_o: np.ndarray
@@ -60,6 +62,7 @@ class RolloutRecord:
     sim_time_s: float
     wall_time_s: float
     grip_force_n: float = float("nan")
+    load_shares: tuple[float, ...] = ()
 
 
 def rollout(
@@ -169,6 +172,7 @@ class Monitor:
         self.floor_contact = False
         self.force_pair = ""
         self.grip_forces: list[float] = []
+        self.lift_sums: dict[int, float] = {}  # robot -> summed upward force on the object while moving
 
     def observe(self, carrying: bool, T_w_o: np.ndarray, sites: list[np.ndarray], planned: list[np.ndarray],
                 z0: float) -> None:
@@ -194,6 +198,7 @@ class Monitor:
     def observe_contacts(self, model: mujoco.MjModel, data: mujoco.MjData, owners: GeomOwners, moving: bool) -> None:
         force = np.zeros(6)
         squeeze: dict[int, float] = {}
+        lift: dict[int, float] = {}
         for k in range(data.ncon):
             contact = data.contact[k]
             g1, g2 = int(contact.geom1), int(contact.geom2)
@@ -204,7 +209,12 @@ class Monitor:
                 continue
             if OBJECT in (a, b) and max(a, b) >= 0:  # a robot (its fingers) on the object
                 mujoco.mj_contactForce(model, data, k, force)
-                squeeze[max(a, b)] = squeeze.get(max(a, b), 0.0) + 0.5 * float(force[0])
+                robot = max(a, b)
+                squeeze[robot] = squeeze.get(robot, 0.0) + 0.5 * float(force[0])
+                # the contact frame's rows are the normal (geom1 -> geom2) and tangents: the force
+                # on geom2 in the world, on the object with its sign
+                on_object = contact.frame.reshape(3, 3).T @ force[:3] * (1.0 if b == OBJECT else -1.0)
+                lift[robot] = lift.get(robot, 0.0) + float(on_object[2])
                 continue
             if OBJECT in (a, b) or (owners.floor in (g1, g2) and (owners.wheel[g1] or owners.wheel[g2])):
                 continue
@@ -216,6 +226,15 @@ class Monitor:
                 self.force_pair = f"{n1}–{n2}"
         if moving:
             self.grip_forces.extend(squeeze.values())
+            for robot, up in lift.items():
+                self.lift_sums[robot] = self.lift_sums.get(robot, 0.0) + up
+
+    def load_shares(self, num_robots: int) -> tuple[float, ...]:
+        """Each robot's share of the summed upward force while moving (empty if never held)."""
+        total = sum(self.lift_sums.values())
+        if not self.lift_sums or total <= 0:
+            return ()
+        return tuple(self.lift_sums.get(robot, 0.0) / total for robot in range(num_robots))
 
     def record(self, env: CollaborativeCarryEnv, sim_time_s: float, started: float) -> RolloutRecord:
         """The rollout's record: these maxima, the object's final pose and the durations."""
@@ -232,4 +251,5 @@ class Monitor:
             sim_time_s=sim_time_s,
             wall_time_s=time.perf_counter() - started,
             grip_force_n=float(np.mean(self.grip_forces)) if self.grip_forces else float("nan"),
+            load_shares=self.load_shares(len(env.robot_indices)),
         )
