@@ -25,8 +25,8 @@ TORCH := torch==2.13.0
 # comes from PyPI, as pip would take it
 FIND_LINKS := $(or $(PIP_FIND_LINKS),$(shell $(PYTHON) -m pip config get global.find-links 2>/dev/null))
 # Debian packages: open3d needs libusb; MuJoCo's headless rendering needs EGL (Mesa) or OSMesa;
-# OpenCV (pulled in by robosuite) needs libGL and glib.
-APT_PACKAGES := libusb-1.0-0 libegl1 libegl-mesa0 libgl1 libosmesa6 libglib2.0-0
+# OpenCV (pulled in by robosuite) needs libGL and glib; the HTML reports are tested in headless chromium.
+APT_PACKAGES := libusb-1.0-0 libegl1 libegl-mesa0 libgl1 libosmesa6 libglib2.0-0 chromium
 # an installer's chatter goes to the set-up log; on a failure its last lines are shown
 quietly = $(1) >> $(SETUP_LOG) 2>&1 || { tail -n 40 $(SETUP_LOG); exit 1; }
 

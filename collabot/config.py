@@ -341,10 +341,15 @@ class StudyConfig(StrictModel):
         return Path(self.report_dir or f"reports/{self.name}")
 
     def runs(self) -> list[tuple[str, ExperimentConfig]]:
-        """The base and every variant: (row name, its experiment), base first."""
-        return [(self.base_name, self.experiment), *((v.name, v.experiment) for v in self.variants)]
+        """The base and every variant: (row name, its experiment named after the row, its episode
+        report in ``runs/<row>/`` of the study's folder), base first."""
+        rows = [(self.base_name, self.experiment), *((v.name, v.experiment) for v in self.variants)]
+        return [(name, run.model_copy(update={"name": f"{self.name}-{slug(name)}",
+                                              "report_dir": str(self.report_path / "runs" / slug(name))}))
+                for name, run in rows]
 
 
+STUDY_KINDS = ("ablation", "robustness", "scaling")  # also the paper config's optional study sections
 PAPER_SECTIONS = {"table1": "grasp_selection", "table2": "prompt_ablation", "table3": "experiment",
                   "lognet": "training"}
 
@@ -368,7 +373,19 @@ class PaperConfig(StrictModel):
     lognet: TrainingConfig
     # the Diffusion Policy baseline, evaluated on table3's episodes: its row joins Table III
     dp_baseline: DiffusionBaselineConfig | None = None
+    # optional studies, each a section of the index and the HTML page (configs/experiments/*.yaml)
+    ablation: StudyConfig | None = None
+    robustness: StudyConfig | None = None
+    scaling: StudyConfig | None = None
     report_dir: str = Field(default="", description="defaults to reports/<name>")
+
+    @model_validator(mode="after")
+    def _study_kinds(self) -> PaperConfig:
+        for section in STUDY_KINDS:
+            study = getattr(self, section)
+            if study is not None and study.kind != section:
+                raise FieldError(section, f"must be a kind {section} study, got kind {study.kind}")
+        return self
 
     @model_validator(mode="after")
     def _baseline_on_table3(self) -> PaperConfig:
@@ -414,10 +431,8 @@ def _inline_tasks(data: dict, key: str, path: Path) -> None:
                 validate(TaskConfig, entry["task"], str(task_file))  # errors name the task file
 
 
-STUDY_KINDS = ("ablation", "robustness", "scaling")
-
-RunConfig = (StudyConfig | ExperimentConfig | DatasetConfig | TrainingConfig | GraspSelectionConfig | PromptAblationConfig
-             | NightlyConfig | PaperConfig | DiffusionBaselineConfig)
+RunConfig = (StudyConfig | ExperimentConfig | DatasetConfig | TrainingConfig | GraspSelectionConfig
+             | PromptAblationConfig | NightlyConfig | PaperConfig | DiffusionBaselineConfig)
 
 
 def load_run_config(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> RunConfig:
@@ -500,7 +515,7 @@ def load_paper(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Paper
 def _paper(data: dict, path: Path, overrides: list[str] | tuple[str, ...]) -> PaperConfig:
     """Resolve each section to its validated config (errors name the section's file), apply
     ``overrides``, validate the whole."""
-    optional = {"dp_baseline": "dp_baseline"} if "dp_baseline" in data else {}
+    optional = {name: name for name in ("dp_baseline", *STUDY_KINDS) if name in data}
     for section, kind in {**PAPER_SECTIONS, **optional}.items():
         entry = data.get(section)
         if isinstance(entry, str):
@@ -552,12 +567,8 @@ def _study(data: dict, path: Path, overrides: list[str] | tuple[str, ...]) -> St
     for text in overrides:
         keys, value = parse_override(text)
         apply_override(data, keys, value)
-    name = data.get("name", "study")
-    folder = Path(data.get("report_dir") or f"reports/{name}")
     base_slug = slug(str(data.get("base_name", "base")))
-    data["experiment"] = validate(ExperimentConfig, {**experiment, "name": f"{name}-{base_slug}",
-                                                     "report_dir": str(folder / "runs" / base_slug)},
-                                  str(source)).model_dump(mode="json")
+    data["experiment"] = validate(ExperimentConfig, experiment, str(source)).model_dump(mode="json")
     variants = data.get("variants")
     if not isinstance(variants, list) or not variants:
         raise ConfigError("must list at least one variant", file=str(path), field="variants")
@@ -578,8 +589,6 @@ def _study(data: dict, path: Path, overrides: list[str] | tuple[str, ...]) -> St
             for text in changes:
                 keys, value = parse_override(text)
                 apply_override(run, keys, value)
-            run.update(name=f"{name}-{slug(str(variant.get('name', k)))}",
-                       report_dir=str(folder / "runs" / slug(str(variant.get("name", k)))))
             variant["experiment"] = validate(ExperimentConfig, run, str(source)).model_dump(mode="json")
         except ConfigError as error:
             raise ConfigError(f"variant {variant.get('name', k)!r}: {error}", file=str(path),

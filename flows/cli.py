@@ -233,6 +233,16 @@ def cmd_compare(args: argparse.Namespace) -> int:
     return 1 if problems else 0
 
 
+def cmd_html(args: argparse.Namespace) -> int:
+    from collabot.report.html import write_html_report
+
+    folder = Path(args.folder)
+    if not folder.is_dir():
+        raise CollabotError(f"{folder}: not a report folder")
+    print(write_html_report(folder))
+    return 0
+
+
 def cmd_doctor(args: argparse.Namespace) -> int:
     from collabot.doctor import report
 
@@ -266,6 +276,9 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("first")
     compare.add_argument("second")
     compare.set_defaults(handler=cmd_compare)
+    page = commands.add_parser("html", help="(re)write a report folder's index.html from the files it holds")
+    page.add_argument("folder")
+    page.set_defaults(handler=cmd_html)
     doctor = commands.add_parser("doctor", help="rendering backend, package versions, configured providers")
     doctor.set_defaults(handler=cmd_doctor)
     return parser

@@ -31,6 +31,7 @@ from collabot.config import DiffusionBaselineConfig
 from collabot.pipeline import episode_parameters, walk
 from collabot.provenance import write_provenance
 from collabot.report.dp_baseline import write_dp_report
+from collabot.report.html import write_html_report
 from collabot.scene import Scene, experiment_seeds
 from collabot.store import ArtifactStore, load
 from flows.experiment import cached_stages
@@ -186,6 +187,7 @@ def dp_baseline_flow(config: DiffusionBaselineConfig) -> BaselineOutcome:
         logger.info("%s episode %d (seed %d): %s", result.task, result.episode, result.seed, verdict)
     files = write_dp_report(config, attempts, {n: p.summary for n, p in trained.items()}, episodes)
     files.append(write_provenance(config.report_path, {"dp_baseline": config}))
+    files.append(write_html_report(config.report_path))
     logger.info("task runs: %s", dict(states))
     return BaselineOutcome(attempts, trained, episodes, [str(f) for f in files], dict(states))
 

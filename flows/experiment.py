@@ -21,6 +21,7 @@ from collabot.config import ExperimentConfig
 from collabot.pipeline import EPISODE, Stage, episode_parameters, walk
 from collabot.provenance import write_provenance
 from collabot.report import write_episode_report
+from collabot.report.html import write_html_report
 from collabot.result import EpisodeResult
 from collabot.scene import experiment_seeds
 from collabot.store import ArtifactStore
@@ -103,6 +104,7 @@ def experiment_flow(config: ExperimentConfig) -> ExperimentOutcome:
         states.update(episode_states)
     files = write_episode_report(results, config.report_path, config.name, config.layout)
     files.append(write_provenance(config.report_path, {"experiment": config}))
+    files.append(write_html_report(config.report_path))
     logger.info("task runs: %s", dict(states))
     return ExperimentOutcome(results, [str(f) for f in files], dict(states))
 

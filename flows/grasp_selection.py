@@ -24,6 +24,7 @@ from collabot.pipeline import episode_parameters, walk
 from collabot.pipeline.options import StageOptions
 from collabot.provenance import write_provenance
 from collabot.report.grasp_selection import SceneSelections, optimal_violations, write_table1
+from collabot.report.html import write_html_report
 from collabot.scene import Scene
 from collabot.store import ArtifactStore, load
 from collabot.vlm.providers import ProviderConfig, load_provider_config, provider_from_config
@@ -131,6 +132,7 @@ def grasp_selection_flow(config: GraspSelectionConfig) -> GraspSelectionOutcome:
             logger.info("%s %s: labels %s, f_max %.4g (%s)", scene.label, s.selector, s.labels, s.f_max, s.status)
     files = write_table1(scenes, config.report_path, config.name, vlm_used=bool(providers))
     files.append(write_provenance(config.report_path, {"grasp_selection": config}))
+    files.append(write_html_report(config.report_path))
     violations = optimal_violations(scenes)
     for problem in violations:
         logger.error("check failed: %s", problem)

@@ -31,6 +31,7 @@ from prefect.cache_policies import NO_CACHE
 from collabot.benchmarking import MICRO_BENCHMARKS, Figure
 from collabot.config import NightlyConfig, load_nightly
 from collabot.provenance import code_version, write_provenance
+from collabot.report.html import write_html_report
 from collabot.report.nightly import (
     compare,
     comparison_markdown,
@@ -110,6 +111,7 @@ def nightly_benchmark(config: NightlyConfig | str) -> NightlyOutcome:
     markdown = comparison_markdown(table, record, previous)
     files = write_nightly(folder, config.report_path, record, table, markdown)
     files.append(write_provenance(folder, {"nightly": config}))
+    files.append(write_html_report(folder))
     create_markdown_artifact(markdown=markdown, key=artifact_key(config.name),
                              description=f"nightly benchmark {config.name}: comparison with the previous night")
 

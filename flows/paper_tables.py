@@ -20,14 +20,15 @@ from pathlib import Path
 
 import pandas as pd
 from prefect import flow, get_run_logger
-from prefect.artifacts import create_markdown_artifact, create_table_artifact
+from prefect.artifacts import create_link_artifact, create_markdown_artifact, create_table_artifact
 from prefect.runtime import flow_run
 
-from collabot.config import PaperConfig, load_paper
+from collabot.config import STUDY_KINDS, PaperConfig, StudyConfig, load_paper
 from collabot.provenance import code_version, write_provenance
 from collabot.report.dp_baseline import METHOD as DP_METHOD
 from collabot.report.episodes import episodes_frame
 from collabot.report.grasp_selection import selections_frame, table1_frame
+from collabot.report.html import write_html_report
 from collabot.report.paper import (
     TIMING_FOOTER,
     PaperTable,
@@ -38,12 +39,14 @@ from collabot.report.paper import (
 )
 from collabot.report.paper_plots import plot_f_max, plot_success, plot_timings, plot_training
 from collabot.report.prompt_ablation import table2_frame
+from collabot.report.study import FOOTERS, display_frame, study_frame
 from collabot.report.table3 import FAILURE_FOOTER, SUCCESS_FOOTER, failure_layout, measured_success_layout
 from flows.dp_baseline import run_dp_baseline
 from flows.experiment import ExperimentOutcome, run_experiment
 from flows.grasp_selection import GraspSelectionOutcome, grasp_selection_flow, load_providers
 from flows.progress import Tracker
 from flows.prompt_ablation import PromptAblationOutcome, prompt_ablation_flow
+from flows.study import StudyOutcome, run_study
 from flows.train_lognet import train_lognet_flow
 
 
@@ -68,7 +71,22 @@ def sections(config: PaperConfig) -> PaperConfig:
     if config.dp_baseline is not None:  # its row joins this report's Table III, beside table3's
         update["dp_baseline"] = config.dp_baseline.model_copy(
             update={"report_dir": str(folder / "dp_baseline"), "collabot_episodes": ""})
+    for name in STUDY_KINDS:
+        if getattr(config, name) is not None:
+            update[name] = getattr(config, name).model_copy(update={"report_dir": str(folder / name)})
     return config.model_copy(update=update)
+
+
+STUDY_TITLES = {"ablation": "Ablations", "robustness": "Robustness study", "scaling": "Team-size study"}
+
+
+def study_tables(config: StudyConfig, study: StudyOutcome) -> list[PaperTable]:
+    """A study's table (every row over all its tasks) as a section of the paper report."""
+    frame = study_frame(config, study.rows)
+    overall = frame.loc[frame["task"] == "all"] if (frame["task"] == "all").any() else frame
+    table = display_frame(config.kind, overall.reset_index(drop=True))
+    footer = FOOTERS[config.kind] + f" Per task, plots and episodes: `{config.kind}/index.html`."
+    return [PaperTable(config.kind, STUDY_TITLES[config.kind], table, footer)]
 
 
 def table1_tables(table1: GraspSelectionOutcome) -> list[PaperTable]:
@@ -169,7 +187,8 @@ def paper_tables(config: PaperConfig | str) -> PaperOutcome:
                 + f"VLM providers: {', '.join(config.table1.providers + config.table2.providers) or 'none'}. "
                 f"Code {code_version()}; machine, packages and this run's time: `provenance.json`.")
     title = f"{config.name}: the paper's tables"
-    names = ["table1", "table2", "table3", "lognet"] + (["dp_baseline"] if config.dp_baseline else [])
+    studies = [name for name in STUDY_KINDS if getattr(config, name) is not None]
+    names = ["table1", "table2", "table3", "lognet"] + (["dp_baseline"] if config.dp_baseline else []) + studies
     tracker = Tracker(f"{config.name} sections", len(names), "sections")
     done: dict[str, list[PaperTable]] = {}
 
@@ -192,15 +211,20 @@ def paper_tables(config: PaperConfig | str) -> PaperOutcome:
     finished("lognet", lognet_tables(pd.read_csv(config.lognet.report_path / "eval.csv")), lognet.computed == 0)
     baseline = run_dp_baseline(config.dp_baseline) if config.dp_baseline is not None else None
     dp_episodes = pd.DataFrame([dataclasses.asdict(e) for e in baseline.episodes]) if baseline else None
+    if baseline is not None:  # its row joins Table III in the final report
+        finished("dp_baseline", [], baseline.computed == 0)
+    study_runs = {name: run_study(getattr(config, name)) for name in studies}
+    for name, study in study_runs.items():
+        finished(name, study_tables(getattr(config, name), study), study.computed == 0)
     states = Counter(table1.task_states) + Counter(table2.task_states) + Counter(table3.task_states) \
         + Counter(lognet.task_states) + Counter(baseline.task_states if baseline else {})
+    for study in study_runs.values():
+        states += Counter(study.task_states)
     outcome_files = table1.report_files + table2.report_files + table3.report_files + [lognet.report] \
         + (baseline.report_files if baseline else [])
     tables = paper_table_list(config, table1, table2, table3, pd.read_csv(config.lognet.report_path / "eval.csv"),
-                              dp_episodes)
+                              dp_episodes) + [t for name in studies for t in done[name]]
     files = write_paper_tables(tables, folder, title, preamble)
-    if baseline is not None:
-        tracker.tick(baseline.computed == 0, "dp_baseline")
     files += [plot_success(episodes_frame(table3.results), folder / "success_per_task.png"),
               plot_timings(next(t.frame for t in tables if t.key == "timings"), folder / "timings.png"),
               plot_training(pd.read_csv(config.lognet.report_path / "training.csv"), folder / "lognet_training.png")]
@@ -208,7 +232,8 @@ def paper_tables(config: PaperConfig | str) -> PaperOutcome:
         files.append(plot_f_max(selections_frame(table1.scenes), folder / "f_max_per_selector.png"))
     seconds = time.perf_counter() - started
     sections_run = {"paper": config, "table1": config.table1, "table2": config.table2, "table3": config.table3,
-                    "lognet": config.lognet, **({"dp_baseline": config.dp_baseline} if config.dp_baseline else {})}
+                    "lognet": config.lognet, **({"dp_baseline": config.dp_baseline} if config.dp_baseline else {}),
+                    **{name: getattr(config, name) for name in studies}}
     files.append(write_provenance(folder, sections_run,
                                   run={"seconds": round(seconds, 1), "task_runs": dict(states)}))
     for table in tables:
@@ -216,5 +241,10 @@ def paper_tables(config: PaperConfig | str) -> PaperOutcome:
                               description=f"{config.name}: {table.title}")
     create_markdown_artifact(markdown=(folder / "index.md").read_text(), key=artifact_key(config.name, "index"),
                              description=f"{config.name}: every table")
+    page = write_html_report(folder)
+    files.append(page)
+    create_link_artifact(link=page.resolve().as_uri(), link_text=f"{config.name}: the report page (index.html)",
+                         key=artifact_key(config.name, "page"), description=f"{config.name}: every table, plot "
+                         "and episode on one offline page")
     logger.info("paper tables %s in %.0f s; task runs: %s", config.name, seconds, dict(states))
     return PaperOutcome([str(f) for f in files] + outcome_files, dict(states), seconds)

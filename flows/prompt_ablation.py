@@ -15,6 +15,7 @@ from collabot.config import PromptAblationConfig
 from collabot.grasping.scoring import ScoredSelection
 from collabot.pipeline.ik_check import IKCheck
 from collabot.provenance import write_provenance
+from collabot.report.html import write_html_report
 from collabot.report.prompt_ablation import ViewOutcome, write_table2
 from collabot.store import load
 from flows.grasp_selection import copy_numbered_image, load_providers, scene_candidates, slug, unasked_selection
@@ -74,5 +75,6 @@ def prompt_ablation_flow(config: PromptAblationConfig) -> PromptAblationOutcome:
         tracker.tick(all_cached(call.states - before), entry.label)
     files = write_table2(outcomes, config.report_path, config.name, vlm_used=bool(providers))
     files.append(write_provenance(config.report_path, {"prompt_ablation": config}))
+    files.append(write_html_report(config.report_path))
     logger.info("task runs: %s", dict(call.states))
     return PromptAblationOutcome(outcomes, [str(f) for f in files], dict(call.states))

@@ -73,6 +73,7 @@ def study_flow(config: StudyConfig) -> StudyOutcome:
     files: list[Path] = []
     for (name, run), (_, results) in zip(runs, rows, strict=True):
         files += write_episode_report(results, run.report_path, f"{config.name}: {name}", run.layout)
+        files.append(write_html_report(run.report_path))
     files += write_study_report(config, rows, config.report_path)
     files.append(write_provenance(config.report_path, {"study": config},
                                   run={"task_runs": dict(states)}))

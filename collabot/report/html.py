@@ -96,8 +96,8 @@ def write_html_report(folder: Path, title: str = "") -> Path:
     body = MarkdownIt("commonmark", {"html": False}).enable("table").render(markdown)
     heading = title or _first_heading(markdown) or folder.name
     episodes = gallery_frame(folder)
-    sections = [f"<main>{body}</main>", _gallery(episodes, folder) if len(episodes) else "",
-                _provenance(folder), _files(folder)]
+    sections = [f"<main>{body}{_plots(folder, markdown)}{_subreports(folder)}</main>",
+                _gallery(episodes, folder) if len(episodes) else "", _provenance(folder), _files(folder)]
     aliases = {label: task for task, (label, *_rest) in PAPER_TASKS.items()}
     page = (f"<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{html.escape(heading)}</title>"
             f"<style>{_STYLE}</style></head><body><nav><a href=\"#top\">tables</a>"
@@ -193,6 +193,23 @@ def _figures(row: object) -> str:
     return f'<br><small>{" · ".join(parts)}</small>' if parts else ""
 
 
+def _plots(folder: Path, markdown: str) -> str:
+    """The folder's own plots that its Markdown does not show already."""
+    images = [p.name for p in sorted(folder.glob("*.png")) if f"({p.name})" not in markdown]
+    figures = "".join(f'<figure><img src="{html.escape(name)}" alt="{html.escape(name)}">'
+                      f'<figcaption>{html.escape(name)}</figcaption></figure>' for name in images)
+    return f"<h2>Plots</h2>{figures}" if images else ""
+
+
+def _subreports(folder: Path) -> str:
+    """Links to the pages of the sections below (a paper report's ``table3/``, a study's runs)."""
+    pages = sorted(p.relative_to(folder).as_posix() for p in folder.glob("*/index.html"))
+    pages += sorted(p.relative_to(folder).as_posix() for p in folder.glob("runs/*/index.html"))
+    items = "".join(f'<li><a href="{html.escape(page)}">{html.escape(page.removesuffix("/index.html"))}</a></li>'
+                    for page in pages)
+    return f"<h2>Sections</h2><ul>{items}</ul>" if pages else ""
+
+
 def _provenance(folder: Path) -> str:
     path = folder / "provenance.json"
     if not path.is_file():
@@ -206,4 +223,5 @@ def _files(folder: Path) -> str:
     files = sorted(p.relative_to(folder).as_posix() for p in folder.rglob("*")
                    if p.is_file() and p.name != "index.html")
     items = "".join(f'<li><a href="{html.escape(f)}">{html.escape(f)}</a></li>' for f in files)
-    return f'<section id="files"><h2>Files</h2><details><summary>{len(files)} files</summary><ul>{items}</ul></details></section>'
+    return (f'<section id="files"><h2>Files</h2><details><summary>{len(files)} files</summary><ul>{items}</ul>'
+            '</details></section>')

@@ -36,7 +36,8 @@ class Rate:
         """``34/50 · 68 % [54, 79]``: the count, the rate and its interval in percent."""
         if not self.trials:
             return "–"
-        return f"{self.successes}/{self.trials} · {100 * self.value:.0f} % [{100 * self.low:.0f}, {100 * self.high:.0f}]"
+        percent = f"{100 * self.value:.0f} % [{100 * self.low:.0f}, {100 * self.high:.0f}]"
+        return f"{self.successes}/{self.trials} · {percent}"
 
 
 def wilson_interval(successes: int, trials: int, confidence: float = CONFIDENCE) -> Rate:

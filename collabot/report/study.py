@@ -96,7 +96,8 @@ def display_frame(kind: str, frame: pd.DataFrame) -> pd.DataFrame:
         if kind != "scaling":
             base_row = row["variant"] == frame["variant"].iloc[0]
             cells["Δ vs base"] = "–" if base_row else f"{100 * row['difference']:+.0f} pp"
-            cells["McNemar p"] = "–" if base_row else f"{row['mcnemar_p']:.3f} ({int(row['only_base'])}/{int(row['only_variant'])})"
+            discordant = f"({int(row['only_base'])}/{int(row['only_variant'])})" if not base_row else ""
+            cells["McNemar p"] = "–" if base_row else f"{row['mcnemar_p']:.3f} {discordant}"
         else:
             cells["max load share (1/N)"] = (f"{row['load_share_max']:.2f} ({1 / row['robots']:.2f})"
                                             if math.isfinite(row["load_share_max"]) else "–")
