@@ -28,18 +28,20 @@ class Rendered:
     console: list[str]
 
 
-def _run(page: Path, *flags: str) -> subprocess.CompletedProcess:
+def _run(page: Path, fragment: str, *flags: str) -> subprocess.CompletedProcess:
     command = [chromium(), "--headless", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
-               "--allow-file-access-from-files", "--enable-logging=stderr", "--v=0", *flags, page.resolve().as_uri()]
+               "--allow-file-access-from-files", "--enable-logging=stderr", "--v=0", *flags,
+               page.resolve().as_uri() + (f"#{fragment}" if fragment else "")]
     return subprocess.run(command, capture_output=True, text=True, timeout=120, check=False)
 
 
-def render(page: Path, screenshot: Path) -> Rendered:
-    """Load ``page`` twice: once for the DOM and console, once for a 1280-wide screenshot."""
-    loaded = _run(page, "--dump-dom", "--virtual-time-budget=3000")
+def render(page: Path, screenshot: Path, fragment: str = "") -> Rendered:
+    """Load ``page`` (at ``#fragment``) twice: once for the DOM and console, once for a 1280-wide
+    screenshot."""
+    loaded = _run(page, fragment, "--dump-dom", "--virtual-time-budget=3000")
     console = [line for line in loaded.stderr.splitlines() if CONSOLE.search(line)]
     screenshot.parent.mkdir(parents=True, exist_ok=True)
-    _run(page, f"--screenshot={screenshot.resolve()}", "--window-size=1280,2400", "--hide-scrollbars")
+    _run(page, fragment, f"--screenshot={screenshot.resolve()}", "--window-size=1280,2400", "--hide-scrollbars")
     return Rendered(loaded.stdout, console)
 
 

@@ -6,7 +6,8 @@ the visuals stage wrote beside them), ``provenance.json`` and a list of every fi
 fetched from the network: styles and the gallery's filter script are inline, images and videos
 are relative links, so the folder can be copied or opened from a file manager. Clicking a table
 cell filters the gallery to that cell's episodes (its row's variant or method, its column's or
-row's task, the failure category it names).
+row's task, the failure category it names); ``index.html#episodes?task=tbl&outcome=failure`` opens
+the page with the gallery filtered so.
 """
 
 from __future__ import annotations
@@ -38,9 +39,10 @@ img{max-width:100%}nav a{margin-right:1em}
 pre{background:#f7f7f7;padding:.5em;overflow:auto;font-size:.8em}
 """
 
-_SCRIPT = """
+_SCRIPT = r"""
 (function () {
   const cards = Array.from(document.querySelectorAll('#gallery .card'));
+  if (!cards.length) return;  // a report with no episodes: tables only
   const selects = Array.from(document.querySelectorAll('#gallery select'));
   const count = document.getElementById('shown');
   function apply() {
@@ -52,13 +54,15 @@ _SCRIPT = """
     }
     count.textContent = shown + ' of ' + cards.length + ' episodes';
   }
-  function filterTo(wanted) {
+  function filterTo(wanted, scroll) {
     for (const s of selects) {
       const value = wanted[s.name] || '';
       s.value = Array.from(s.options).some(o => o.value === value) ? value : '';
     }
     apply();
-    document.getElementById('gallery').scrollIntoView();
+    const query = new URLSearchParams(Object.entries(wanted).filter(([, v]) => v)).toString();
+    history.replaceState(null, '', '#episodes?' + query);
+    if (scroll) document.getElementById('gallery').scrollIntoView();
   }
   selects.forEach(s => s.addEventListener('change', apply));
   const values = name => new Set(cards.map(c => c.dataset[name]));
@@ -80,11 +84,13 @@ _SCRIPT = """
         if (!wanted.variant && !wanted.task && !wanted.category) return;
         cell.classList.add('linked');
         cell.title = 'show these episodes';
-        cell.addEventListener('click', () => filterTo(wanted));
+        cell.addEventListener('click', () => filterTo(wanted, true));
       });
     }
   }
-  apply();
+  // a link such as index.html#episodes?task=tbl&outcome=failure opens the gallery filtered
+  const hash = location.hash.match(/^#episodes\?(.*)$/);
+  if (hash) filterTo(Object.fromEntries(new URLSearchParams(hash[1])), true); else apply();
 })();
 """
 

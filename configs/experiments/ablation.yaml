@@ -1,0 +1,26 @@
+# Component ablation (reports/ablation/, or the `ablation` section of a paper config): Table III's
+# experiment on the first 4 episodes of each task (the same seeds, instances and placements as
+# Table III's first 4, so the base row is a cache hit after Table III), with one component
+# replaced per variant. Every variant runs the base's 20 episodes; the report pairs them with the
+# base's (exact McNemar) and gives each rate its 95 % Wilson interval.
+kind: ablation
+name: ablation
+base_name: CollaBot (ours)
+experiment: table3.yaml
+experiment_overrides:
+  - name=ablation
+  - videos=0
+  - tasks.0.episodes=4
+  - tasks.1.episodes=4
+  - tasks.2.episodes=4
+  - tasks.3.episodes=4
+  - tasks.4.episodes=4
+  - runner.kind=processes
+  - runner.workers=2
+variants:
+  - {name: no grasp refinement, overrides: [stages.grasping.refine=false]}
+  - {name: no stage-2 replanning, overrides: [stages.planning.stage2_replans=0]}
+  - {name: NEO follower instead of IK, overrides: [stages.planning.follower=neo]}
+  - {name: random selector, overrides: [stages.selection.selector=random]}
+  - {name: straight object path, overrides: [stages.planning.object_path=straight]}
+  - {name: min-jerk timing instead of TOPP-RA, overrides: [stages.planning.timing=min_jerk]}
