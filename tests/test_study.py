@@ -28,10 +28,10 @@ def _study(tmp_path: Path, variants: list[dict], kind: str = "ablation", **extra
 
 
 def test_variants_are_the_base_with_their_overrides(tmp_path):
-    config = load_study(_study(tmp_path, [{"name": "no refinement", "overrides": ["stages.grasping.refine=false"]},
+    config = load_study(_study(tmp_path, [{"name": "no refinement", "overrides": ["stages.refinement.enabled=false"]},
                                           {"name": "random", "overrides": ["stages.selection.selector=random"]}]))
     (base_name, base), (_, no_refine), (_, random) = config.runs()
-    assert base_name == "base" and base.stages.grasping.refine and not no_refine.stages.grasping.refine
+    assert base_name == "base" and base.stages.refinement.enabled and not no_refine.stages.refinement.enabled
     assert random.stages.selection.selector == "random" and random.stages.grasping == base.stages.grasping
     assert [run.tasks[0].episodes for _, run in config.runs()] == [2, 2, 2]
     assert no_refine.report_dir.endswith("runs/no-refinement") and no_refine.name == "tiny-no-refinement"
@@ -46,7 +46,7 @@ def test_the_shipped_studies_load():
 @pytest.mark.parametrize(("variants", "kind", "field"), [
     ([{"name": "fewer", "overrides": ["tasks.0.episodes=1"]}], "ablation", "variants.0.overrides"),
     ([{"name": "reseeded", "overrides": ["seed=3"]}], "scaling", "variants.0.overrides"),
-    ([{"name": "typo", "overrides": ["stages.grasping.refin=false"]}], "ablation", "variants.0.overrides"),
+    ([{"name": "typo", "overrides": ["stages.refinement.enable=false"]}], "ablation", "variants.0.overrides"),
     ([{"name": "x +1"}, {"name": "x 1"}], "robustness", "variants.1.name"),
     ([], "ablation", "variants"),
 ])
@@ -101,7 +101,7 @@ def test_a_study_shares_stages_and_renders(tmp_path: Path, run_cli: CliRunner) -
     no refinement recomputes from refinement on; the page renders in Chromium with its gallery."""
     study = _study(tmp_path, [{"name": "heavier", "factor": "mass", "level": 1.3,
                                "overrides": ["stages.perturbation.mass_scale=1.3"]},
-                              {"name": "no refinement", "overrides": ["stages.grasping.refine=false"]}],
+                              {"name": "no refinement", "overrides": ["stages.refinement.enabled=false"]}],
                    kind="robustness", experiment_overrides=["tasks.0.episodes=1", "stages.perception.source=mesh"],
                    nominal={"mass": 1.0})
     report = tmp_path / "report"

@@ -23,14 +23,20 @@ class GraspOptions(StrictModel):
     edge_spacing_m: PositiveFloat = 0.05
     finger_depth_m: PositiveFloat = 0.015  # how far the fingertips reach in from the edge
     friction: PositiveFloat = 0.5  # μ for the friction-cone check
-    # slide the chosen grasps along their edges to balance the object (false: the candidates as chosen)
-    refine: bool = True
 
     @model_validator(mode="after")
     def _checkpoint_given(self) -> GraspOptions:
         if self.source == "lognet" and not self.checkpoint:
             raise ValueError("source lognet needs checkpoint: the path of a LoGNet best.pt")
         return self
+
+
+class RefinementOptions(StrictModel):
+    """Whether the chosen grasps are slid along their edges to balance the object (and, for a turn
+    over, to put the grasp line over its centre of mass); off, the planner gets the candidates as
+    chosen. Its own group so that switching it (an ablation) leaves the candidates' cache alone."""
+
+    enabled: bool = True
 
 
 PromptVariant = Literal["w/o ABC", "w/o BC", "w/o B", "w/o C", "full"]

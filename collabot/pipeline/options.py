@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collabot.grasping.options import GraspOptions, SelectionOptions
+from collabot.grasping.options import GraspOptions, RefinementOptions, SelectionOptions
 from collabot.options import StrictModel
 from collabot.perception.options import PerceptionOptions
 from collabot.planning.options import PlanningOptions
@@ -15,6 +15,7 @@ class StageOptions(StrictModel):
     perception: PerceptionOptions = PerceptionOptions()
     grasping: GraspOptions = GraspOptions()
     selection: SelectionOptions = SelectionOptions()
+    refinement: RefinementOptions = RefinementOptions()
     planning: PlanningOptions = PlanningOptions()
     sim: SimOptions = SimOptions()
     success: SuccessOptions = SuccessOptions()

@@ -211,29 +211,31 @@ class GraspSet:
 
 
 def refine_sets(scene: Scene, cloud: PointCloud, com_o: np.ndarray, candidates: list[Candidate],
-                selection: Selection, options: GraspOptions) -> list[GraspSet]:
+                selection: Selection, options: GraspOptions, balance: bool = True) -> list[GraspSet]:
     """The ordered grasp sets for the planner: the selection's refined first, then each of its
     next-best label sets refined the same way.
 
     Raises:
         StageFailure: when the selection itself cannot be refined.
     """
-    sets = [GraspSet(selection.labels, tuple(refine(scene, cloud, com_o, candidates, selection.labels, options)))]
+    chosen = refine(scene, cloud, com_o, candidates, selection.labels, options, balance)
+    sets = [GraspSet(selection.labels, tuple(chosen))]
     for labels in selection.alternatives:
         try:
-            sets.append(GraspSet(labels, tuple(refine(scene, cloud, com_o, candidates, labels, options))))
+            sets.append(GraspSet(labels, tuple(refine(scene, cloud, com_o, candidates, labels, options, balance))))
         except StageFailure as failure:
             sets.append(GraspSet(labels, failure_category=failure.category, failure_reason=failure.reason))
     return sets
 
 
 def refine(scene: Scene, cloud: PointCloud, com_o: np.ndarray, candidates: list[Candidate], labels: tuple[int, ...],
-           options: GraspOptions) -> list[GraspPose]:
+           options: GraspOptions, balance: bool = True) -> list[GraspPose]:
     """The labelled candidates' grasps, slid along their edges to balance the object (and, when
-    the task turns it over, to put the grasp line over its centre of mass across the turn axis)."""
+    the task turns it over, to put the grasp line over its centre of mass across the turn axis);
+    with ``balance`` false, as chosen."""
     by_label = {c.label: c for c in candidates}
     grasps = [by_label[label].grasp for label in labels]
-    if not options.refine:
+    if not balance:
         return grasps
     balanced = refine_for_balance(grasps, cloud, scene.T_w_init, com_o, ROBOTIQ_2F85, options.friction)
     axis = turn_axis_o(scene)

@@ -21,7 +21,7 @@ from typing import Any
 
 from collabot.grasping import Candidate, Selection
 from collabot.grasping.numbered_image import NumberedCandidates
-from collabot.grasping.options import GraspOptions, SelectionOptions
+from collabot.grasping.options import GraspOptions, RefinementOptions, SelectionOptions
 from collabot.pipeline.options import StageOptions
 from collabot.pipeline.steps import (
     BlobWriter,
@@ -95,9 +95,11 @@ def _selection(scene: Scene, perception: Perception, candidates: list[Candidate]
 
 
 def _refine(scene: Scene, perception: Perception, candidates: list[Candidate], selection: Selection,
-            options: GraspOptions) -> list[GraspSet]:
-    """The selection's grasps and its next-best sets', slid along their edges to balance the object."""
-    return refine_sets(scene, perception.cloud, perception.center_of_mass_o, candidates, selection, options)
+            options: GraspOptions, refinement: RefinementOptions) -> list[GraspSet]:
+    """The selection's grasps and its next-best sets', slid along their edges to balance the object
+    (unless ``refinement`` is switched off)."""
+    return refine_sets(scene, perception.cloud, perception.center_of_mass_o, candidates, selection, options,
+                       refinement.enabled)
 
 
 def _result(task: TaskConfig, stages: StageOptions, episode: int, scene: Loaded, perception: Loaded,
@@ -165,7 +167,7 @@ STAGES: tuple[Stage, ...] = (
            "options": "stages.selection", "provider": "provider"}, Selection, "5"),
     Stage("refine", "refine-grasps", _refine,
           {"scene": "scene", "perception": "perception", "candidates": "candidates", "selection": "selection",
-           "options": "stages.grasping"}, list[GraspSet], "5"),
+           "options": "stages.grasping", "refinement": "stages.refinement"}, list[GraspSet], "6"),
     Stage("motion", "plan-motion", plan,
           {"scene": "scene", "grasp_sets": "refine", "robot": "task.robot", "planning": "stages.planning",
            "sim": "stages.sim"}, PlannedMotion, "11"),

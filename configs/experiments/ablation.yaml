@@ -18,7 +18,7 @@ experiment_overrides:
   - runner.kind=processes
   - runner.workers=2
 variants:
-  - {name: no grasp refinement, overrides: [stages.grasping.refine=false]}
+  - {name: no grasp refinement, overrides: [stages.refinement.enabled=false]}
   - {name: no stage-2 replanning, overrides: [stages.planning.stage2_replans=0]}
   - {name: NEO follower instead of IK, overrides: [stages.planning.follower=neo]}
   - {name: random selector, overrides: [stages.selection.selector=random]}
