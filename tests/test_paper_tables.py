@@ -171,8 +171,14 @@ def _tiny_paper(tmp_path: Path) -> Path:
                           "output_dir": str(tmp_path / "models")}
     for name, data in sections.items():
         (tmp_path / f"{name}.yaml").write_text(yaml.safe_dump(data))
+    # a robustness section on table3's episode: its base row is table3's, cached; the level reruns the rollout
+    robustness = {"kind": "robustness", "name": "rob", "experiment": str(tmp_path / "table3.yaml"),
+                  "nominal": {"friction": 1.0},
+                  "variants": [{"name": "friction 0.5", "factor": "friction", "level": 0.5,
+                                "overrides": ["stages.perturbation.friction=0.5"]}]}
+    (tmp_path / "robustness.yaml").write_text(yaml.safe_dump(robustness))
     paper = {"kind": "paper", "name": "tiny_paper", "report_dir": str(tmp_path / "report"),
-             **{name: f"{name}.yaml" for name in ("table1", "table2", "table3", "lognet")}}
+             **{name: f"{name}.yaml" for name in ("table1", "table2", "table3", "lognet", "robustness")}}
     (tmp_path / "paper.yaml").write_text(yaml.safe_dump(paper))
     return tmp_path / "paper.yaml"
 
@@ -205,9 +211,9 @@ def test_a_tiny_paper_run_writes_every_table_then_recomputes_nothing(tmp_path: P
             time.sleep(0.2)
     first = (tmp_path / "console.txt").read_text()
     assert running.returncode == 0, first[-3000:]
-    partial = [text for text in seen if "*Partial report: still running table3, lognet.*" in text]
+    partial = [text for text in seen if "*Partial report: still running table3, lognet, robustness.*" in text]
     assert partial and all("## Table II:" in text and "## Table III" not in text for text in partial)
-    assert "[tiny_paper sections] 4/4 sections (0 cached)" in first and "[t3 table2] 1/1 episodes" in first
+    assert "[tiny_paper sections] 5/5 sections (0 cached)" in first and "[t3 table2] 1/1 episodes" in first
     assert "Partial report" not in (report / "index.md").read_text()
     for key in ("table1", "table2", "table3", "failures", "timings", "lognet"):
         for suffix in ("md", "csv", "tex"):
@@ -218,10 +224,15 @@ def test_a_tiny_paper_run_writes_every_table_then_recomputes_nothing(tmp_path: P
         assert (report / section).is_file(), section
     index = (report / "index.md").read_text()
     assert "## Table I:" in index and "## Component timings" in index and "## LoGNet" in index
+    assert "## Robustness study" in index and "[95 % CI]" in index
+    robustness = pd.read_csv(report / "robustness" / "episodes.csv")
+    assert robustness["variant"].tolist() == ["base", "friction 0.5"]
+    assert robustness["selected_labels"].nunique() == 1  # the base row is table3's episode
+    assert (report / "index.html").is_file() and (report / "robustness" / "index.html").is_file()
     assert "nothing recomputed" not in first
     provenance = json.loads((report / "provenance.json").read_text())
     assert provenance["run"]["task_runs"]["Completed"] > 0 and provenance["run"]["seconds"] > 0
-    assert set(provenance["configs"]) == {"paper", "table1", "table2", "table3", "lognet"}
+    assert set(provenance["configs"]) == {"paper", "table1", "table2", "table3", "lognet", "robustness"}
     success = pd.read_csv(report / "table3.csv")
     assert success["method"].tolist()[-1] == "CollaBot (ours)" and success["table2"].iloc[-1] in ("0/1", "1/1")
 
@@ -234,8 +245,11 @@ def test_a_tiny_paper_run_writes_every_table_then_recomputes_nothing(tmp_path: P
                           text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-3000:]
     artifacts = json.loads(done.stdout.strip().splitlines()[-1])
-    assert {f"tiny-paper-{key}" for key in ("table1", "table2", "table3", "failures", "timings", "lognet", "index")} \
+    assert {f"tiny-paper-{key}" for key in ("table1", "table2", "table3", "failures", "timings", "lognet", "index",
+                                            "robustness", "page")} \
         <= set(artifacts)
     assert artifacts["tiny-paper-table3"]["type"] == "table"
+    assert artifacts["tiny-paper-page"]["type"] == "link"
+    assert artifacts["tiny-paper-page"]["data"] == (report / "index.html").resolve().as_uri()
     rows = json.loads(artifacts["tiny-paper-table3"]["data"])
     assert rows[-1]["method"] == "CollaBot (ours)"
