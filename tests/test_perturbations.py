@@ -6,7 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from collabot.errors import StageFailure
 from collabot.geometry.se3 import angle_between_rotations
+from collabot.grasping.candidates import top_slab
 from collabot.perception.camera import CameraIntrinsics, CameraView, look_at
 from collabot.perception.sensor_noise import misplaced_camera, noisy_depth, with_sensor_noise
 from collabot.sim.env import make_env
@@ -86,3 +88,11 @@ def test_load_shares_split_the_summed_lift():
     assert monitor.load_shares(2) == ()
     monitor.lift_sums = {0: 30.0, 1: 10.0}
     assert monitor.load_shares(3) == pytest.approx((0.75, 0.25, 0.0))
+
+
+def test_a_top_too_sparse_to_outline_is_a_stage_failure():
+    """Depth noise of 2 cm left one up-facing point on a table top: a failed episode, not a crash."""
+    points = np.array([[0.0, 0.0, 0.75], [0.1, 0.0, 0.4], [0.2, 0.0, 0.3]])
+    normals = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    with pytest.raises(StageFailure, match="too few to outline"):
+        top_slab(points, normals)

@@ -13,7 +13,7 @@ open gripper collides with no point of the cloud.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import ConvexHull, cKDTree
+from scipy.spatial import ConvexHull, QhullError, cKDTree
 
 from collabot.errors import StageFailure
 from collabot.geometry import invert_transform, make_transform, rotation_from_approach_closing
@@ -114,7 +114,11 @@ def top_slab(points: np.ndarray, normals: np.ndarray) -> tuple[float, float, boo
     if np.count_nonzero(down) >= 10:
         return z_top, float(np.median(points[down, 2])), True
     top_xy = _top_points(points, normals, z_top)
-    rim_z = points[rim_mask(points, top_xy[ConvexHull(top_xy).vertices], z_top, z_top - 0.1), 2]
+    try:  # a noisy cloud can leave too few top points, or all on a line, to outline the top
+        outline = top_xy[ConvexHull(top_xy).vertices]
+    except (QhullError, ValueError):
+        raise StageFailure("local_grasp", f"{len(top_xy)} points on the top: too few to outline it") from None
+    rim_z = points[rim_mask(points, outline, z_top, z_top - 0.1), 2]
     if len(rim_z) < 10:
         raise StageFailure("local_grasp", "neither the underside nor the rim of the top is visible")
     return z_top, rim_bottom(rim_z, z_top), False
