@@ -35,10 +35,15 @@ _HOLD_SIM_S = 1.0  # simulated seconds per rollout repeat
 
 @dataclass(frozen=True)
 class Figure:
-    """One measured number of a nightly run and which way is better (``DIRECTIONS[kind]``)."""
+    """One measured number of a nightly run and which way is better (``DIRECTIONS[kind]``).
+
+    A success rate keeps its episodes' ``outcomes`` (in task, episode order), so that two nights of
+    the same suite are compared episode by episode, not by their rates alone.
+    """
 
     value: float
     kind: FigureKind
+    outcomes: tuple[bool, ...] = ()
 
     @property
     def direction(self) -> Literal["lower", "higher"]:

@@ -216,12 +216,19 @@ MicroBenchmark = Literal["grasp_metrics", "object_path", "toppra", "rollout"]  #
 class NightlyThresholds(StrictModel):
     """How much worse than the previous nightly run a figure must be to count as a regression.
 
+    A success rate regresses when it dropped by more than ``success_drop`` *and* the drop is outside
+    the noise of its episodes (``significance``; ``collabot.report.nightly.is_regression`` says which
+    test decided).
+
     ``min_time_increase_s`` keeps millisecond stages (scene, selection) from flagging on clock
     noise: a time must also have grown by this many seconds. Real-time factors (higher is better)
     use ``time_increase`` on the time they stand for: a drop from 5× to 4× is a 25% increase.
     """
 
     success_drop: Annotated[float, Field(ge=0, le=1)] = 0.1  # absolute drop of a success rate
+    # ... that must also be outside the noise: the exact McNemar test on the two nights' episodes
+    # (or, without the previous night's episodes, the current rate's Wilson interval) at this level
+    significance: Annotated[float, Field(gt=0, lt=1)] = 0.05
     time_increase: PositiveFloat = 0.25  # relative increase of a time
     min_time_increase_s: NonNegativeFloat = 0.05
 

@@ -58,6 +58,36 @@ def test_compare_flags_drops_and_slowdowns_beyond_the_thresholds_only():
     assert rows.loc["micro/rollout", "direction"] == "higher" and rows.loc["time/a/ik", "direction"] == "lower"
 
 
+def _rate(successes: int, episodes: int, first: bool = True) -> Figure:
+    """A success rate over ``episodes`` with its outcomes: the first (or last) ``successes`` succeed."""
+    outcomes = [k < successes for k in range(episodes)]
+    return Figure(successes / episodes, "success", tuple(outcomes if first else outcomes[::-1]))
+
+
+def test_a_success_drop_must_be_outside_the_noise_and_the_test_is_named():
+    previous = {"success_rate/small": _rate(9, 10), "success_rate/large": _rate(45, 50),
+                "success_rate/shuffled": _rate(8, 10), "success_rate/old": Figure(0.9, "success")}
+    current = {"success_rate/small": _rate(7, 10),  # -20 points, but only 2 episodes lost: p = 0.5
+               "success_rate/large": _rate(30, 50),  # 15 lost: p = 2 · 0.5^15
+               "success_rate/shuffled": _rate(6, 10, first=False),  # 4 lost, 2 gained: p = 0.6875
+               "success_rate/old": _rate(2, 10)}  # the baseline has no episodes: tonight's interval decides
+    table = compare(current, previous, NightlyThresholds()).set_index("name")
+    assert table["regression"].to_dict() == {"success_rate/small": False, "success_rate/large": True,
+                                             "success_rate/shuffled": False, "success_rate/old": True}
+    assert table.loc["success_rate/large", "test"] == f"exact McNemar p={2 * 0.5 ** 15:.3g} (15 lost, 0 gained)"
+    assert table.loc["success_rate/small", "test"] == "exact McNemar p=0.5 (2 lost, 0 gained)"
+    assert table.loc["success_rate/shuffled", "test"] == "exact McNemar p=0.688 (4 lost, 2 gained)"
+    assert table.loc["success_rate/old", "test"] == "Wilson 95 % interval [6, 51] %"
+    assert table.loc["success_rate/large", "interval"] == "[46, 72] %"
+
+
+def test_figures_keep_their_outcomes_through_the_record():
+    figures = {"success_rate/tbl": _rate(2, 3), "time/tbl/rollout": Figure(1.0, "seconds")}
+    record = json.loads(json.dumps(figures_record("n", "suite", "code", MIDNIGHT, figures)))
+    assert figures_of(record) == figures
+    assert "outcomes" not in record["figures"]["time/tbl/rollout"]
+
+
 def test_compare_without_a_previous_run_or_with_figures_on_one_side_only_flags_nothing():
     current = {"time/a/rollout": Figure(13.0, "seconds"), "micro/new": Figure(1.0, "seconds")}
     first = compare(current, None, NightlyThresholds())
@@ -96,9 +126,10 @@ def test_episode_figures_average_each_stage_over_the_episodes_that_ran_it() -> N
                _episode("tbl", False, {"scene": 3.0, "ik": 4.0, "rollout": math.nan}),  # failed before its rollout
                _episode("chr", False, {"scene": 0.5})]
     figures = episode_figures(results)
-    assert figures == {"success_rate/tbl": Figure(0.5, "success"), "time/tbl/scene": Figure(2.0, "seconds"),
-                       "time/tbl/ik": Figure(3.0, "seconds"), "time/tbl/rollout": Figure(10.0, "seconds"),
-                       "success_rate/chr": Figure(0.0, "success"), "time/chr/scene": Figure(0.5, "seconds")}
+    assert figures == {"success_rate/tbl": Figure(0.5, "success", (True, False)),
+                       "time/tbl/scene": Figure(2.0, "seconds"), "time/tbl/ik": Figure(3.0, "seconds"),
+                       "time/tbl/rollout": Figure(10.0, "seconds"),
+                       "success_rate/chr": Figure(0.0, "success", (False,)), "time/chr/scene": Figure(0.5, "seconds")}
     assert list(figures)[:4] == ["success_rate/tbl", "time/tbl/scene", "time/tbl/ik", "time/tbl/rollout"]
 
 

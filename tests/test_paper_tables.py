@@ -88,6 +88,7 @@ def test_the_diffusion_policy_section_must_evaluate_table3s_episodes(tmp_path):
 
 def test_cells_are_read_as_the_numbers_they_stand_for():
     assert cell_value("7/10") == 0.7 and cell_value("68 %") == 0.68
+    assert cell_value("7/10 [40, 89]") == 0.7 and cell_value("68 % [54, 79]") == 0.68
     assert cell_value("0.32 / 0.035 / 1.85") == 1.85 and cell_value("1.49 ± 0.61 (3/3)") == 1.49
     assert math.isnan(cell_value("infeasible")) and math.isnan(cell_value("–"))
     frame = pd.DataFrame({"scene": ["a", "b"], "x": ["0.1 / 0.2 / 3.00", "0.1 / 0.2 / 1.00"],
@@ -234,7 +235,8 @@ def test_a_tiny_paper_run_writes_every_table_then_recomputes_nothing(tmp_path: P
     assert provenance["run"]["task_runs"]["Completed"] > 0 and provenance["run"]["seconds"] > 0
     assert set(provenance["configs"]) == {"paper", "table1", "table2", "table3", "lognet", "robustness"}
     success = pd.read_csv(report / "table3.csv")
-    assert success["method"].tolist()[-1] == "CollaBot (ours)" and success["table2"].iloc[-1] in ("0/1", "1/1")
+    assert success["method"].tolist()[-1] == "CollaBot (ours)"
+    assert success["table2"].iloc[-1] in ("0/1 [0, 79]", "1/1 [21, 100]")
 
     second = run_cli("run", config, timeout=1200).stdout
     assert "nothing recomputed: every task result came from the cache" in second

@@ -142,13 +142,14 @@ def test_table3_layout_puts_ours_beside_the_paper(tmp_path):
                _result("tilted_table", 0, False, "pose_error")]
     success = success_layout(results)
     assert list(success.columns) == ["method", "Tbl", "Flip Chr", "tilted_table", "overall"]
-    assert list(success["Tbl"]) == ["8/10", "0/10", "1/2"]
-    assert list(success["tilted_table"]) == ["–", "–", "0/1"]
-    assert success["overall"].iloc[0] == "70 %" and success["overall"].iloc[2] == "40 %"
+    assert list(success["Tbl"]) == ["8/10", "0/10", "1/2 [9, 91]"]  # ours with its 95 % Wilson interval
+    assert list(success["tilted_table"]) == ["–", "–", "0/1 [0, 79]"]
+    assert success["overall"].iloc[0] == "70 %" and success["overall"].iloc[2] == "40 % [12, 77]"
     failures = failure_layout(results).set_index("paper cause")
     assert failures.loc["unstable local grasp", "ours"] == 1 and failures.loc["unstable local grasp", "paper"] == 3
     assert failures.loc["other", "our categories"] == "pose_error ×1"
     assert failures.loc["total", "ours"] == 3 and failures.loc["total", "paper"] == 14
+    assert failures.loc["total", "ours, of episodes [95 % CI]"] == "60 % [23, 88]"
     files = write_table3(results, tmp_path, "demo")
     assert sorted(f.name for f in files) == ["failures.csv", "failures.md", "success.csv", "success.md", "success.tex"]
     tex = (tmp_path / "success.tex").read_text()

@@ -23,9 +23,10 @@ from collabot.artifacts import atomic_write_text
 from collabot.benchmarking import Figure
 from collabot.config import NightlyThresholds
 from collabot.report.markdown import write_csv
+from collabot.report.statistics import mcnemar_exact, wilson_interval
 from collabot.result import STAGES, EpisodeResult
 
-COLUMNS = ["name", "previous", "current", "change", "direction", "regression"]
+COLUMNS = ["name", "previous", "current", "change", "direction", "interval", "regression", "test"]
 
 
 def episode_figures(results: Sequence[EpisodeResult]) -> dict[str, Figure]:
@@ -34,7 +35,8 @@ def episode_figures(results: Sequence[EpisodeResult]) -> dict[str, Figure]:
     figures: dict[str, Figure] = {}
     for task in dict.fromkeys(r.task for r in results):
         episodes = [r for r in results if r.task == task]
-        figures[f"success_rate/{task}"] = Figure(float(np.mean([r.success for r in episodes])), "success")
+        figures[f"success_rate/{task}"] = Figure(float(np.mean([r.success for r in episodes])), "success",
+                                                 tuple(bool(r.success) for r in episodes))
         for stage in STAGES:
             times = [r.timings[stage] for r in episodes if math.isfinite(r.timings.get(stage, math.nan))]
             if times:
@@ -44,7 +46,8 @@ def episode_figures(results: Sequence[EpisodeResult]) -> dict[str, Figure]:
 
 def is_regression(kind: str, previous: float, current: float, thresholds: NightlyThresholds) -> bool:
     """Whether ``current`` is worse than ``previous`` beyond the thresholds (see
-    ``collabot.config.NightlyThresholds``); a figure missing on either side is no regression."""
+    ``collabot.config.NightlyThresholds``); a figure missing on either side is no regression. For a
+    success rate this is the threshold alone; ``success_regression`` adds the test of its noise."""
     if not (math.isfinite(previous) and math.isfinite(current)):
         return False
     if kind == "success":  # rounded: 0.8 - 0.7 must not count as more than a 0.1 drop
@@ -53,6 +56,27 @@ def is_regression(kind: str, previous: float, current: float, thresholds: Nightl
         return (current > previous * (1 + thresholds.time_increase)
                 and current - previous > thresholds.min_time_increase_s)
     return previous > current * (1 + thresholds.time_increase)  # speed: the time it stands for grew
+
+
+def success_regression(previous: Figure, current: Figure, thresholds: NightlyThresholds) -> tuple[bool, str]:
+    """Whether a success rate regressed, and the test that decided.
+
+    The drop must pass ``success_drop`` and be outside the noise: with both nights' episode outcomes
+    of the same suite (paired), the exact McNemar test (p < ``significance``); with only tonight's,
+    the previous rate above tonight's Wilson interval; with neither, the threshold alone decides.
+    """
+    beyond = is_regression("success", previous.value, current.value, thresholds)
+    if previous.outcomes and len(previous.outcomes) == len(current.outcomes):
+        only_previous = sum(p and not c for p, c in zip(previous.outcomes, current.outcomes, strict=True))
+        only_current = sum(c and not p for p, c in zip(previous.outcomes, current.outcomes, strict=True))
+        p_value = mcnemar_exact(only_previous, only_current)
+        return beyond and p_value < thresholds.significance, \
+            f"exact McNemar p={p_value:.3g} ({only_previous} lost, {only_current} gained)"
+    if current.outcomes:
+        rate = wilson_interval(sum(current.outcomes), len(current.outcomes), 1 - thresholds.significance)
+        return beyond and previous.value > rate.high, \
+            f"Wilson {100 * (1 - thresholds.significance):.0f} % interval {rate.bracket()} %"
+    return beyond, "threshold only (no episode outcomes)"
 
 
 def compare(current: dict[str, Figure], previous: dict[str, Figure] | None,
@@ -71,9 +95,13 @@ def compare(current: dict[str, Figure], previous: dict[str, Figure] | None,
         old = previous[name].value if name in previous else math.nan
         new = current[name].value if name in current else math.nan
         change = new - old if figure.kind == "success" else (new / old - 1 if old else math.nan)
+        regression, test = is_regression(figure.kind, old, new, thresholds), ""
+        if figure.kind == "success" and name in previous and name in current:
+            regression, test = success_regression(previous[name], current[name], thresholds)
+        outcomes = current[name].outcomes if name in current else ()
+        interval = wilson_interval(sum(outcomes), len(outcomes)).bracket() + " %" if outcomes else ""
         rows.append({"name": name, "previous": old, "current": new, "change": change,
-                     "direction": figure.direction,
-                     "regression": is_regression(figure.kind, old, new, thresholds)})
+                     "direction": figure.direction, "interval": interval, "regression": regression, "test": test})
     return pd.DataFrame(rows, columns=COLUMNS)
 
 
@@ -95,12 +123,15 @@ def figures_record(name: str, suite: str, code_version: str, created: datetime,
     """The JSON of ``figures.json``: what was measured, for which suite and code, and when."""
     return {"name": name, "suite": suite, "code_version": code_version,
             "created": created.astimezone(UTC).isoformat(timespec="microseconds"),
-            "figures": {key: {"value": f.value, "kind": f.kind} for key, f in figures.items()}}
+            "figures": {key: {"value": f.value, "kind": f.kind,
+                              **({"outcomes": list(f.outcomes)} if f.outcomes else {})}
+                        for key, f in figures.items()}}
 
 
 def figures_of(record: dict) -> dict[str, Figure]:
     """The figures of a ``figures.json`` record."""
-    return {key: Figure(float(f["value"]), f["kind"]) for key, f in record["figures"].items()}
+    return {key: Figure(float(f["value"]), f["kind"], tuple(bool(o) for o in f.get("outcomes", ())))
+            for key, f in record["figures"].items()}
 
 
 def previous_run(history: Path, name: str, before: str) -> tuple[Path, dict] | None:
@@ -131,7 +162,9 @@ def comparison_markdown(table: pd.DataFrame, record: dict, previous: tuple[Path,
     verdict = f"Regressions: {', '.join(regressions)}." if regressions else "No regressions."
     footer = (f"{verdict} {baseline}\n\nchange: the absolute difference for success rates, the relative "
               "change (current / previous − 1) for times [s] and speeds (real-time factor); direction: which "
-              "way is better.")
+              "way is better; interval: tonight's success rate's 95 % Wilson interval. A success rate "
+              "regresses only when it dropped by more than the threshold and the drop is outside the noise; "
+              "test: what decided (the exact McNemar test on the two nights' episodes, or the interval).")
     body = table.to_markdown(index=False, floatfmt=".4g")
     return f"# {heading}\n\n{body}\n\n{footer}\n"
 

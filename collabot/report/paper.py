@@ -78,8 +78,8 @@ def _mean_times(episodes: Sequence[EpisodeResult]) -> dict[str, float]:
 
 def cell_value(cell: object) -> float:
     """The number a cell stands for: ``k/n`` as a rate, ``p %``, ``a / b / f`` (Table I) as its f_max,
-    ``m ± s (k/n)`` as its mean; NaN for text."""
-    text = str(cell).strip()
+    ``m ± s (k/n)`` as its mean (an interval after a rate, ``[lo, hi]``, is left aside); NaN for text."""
+    text = re.sub(r"\s*\[[^\]]*\]$", "", str(cell).strip())
     if re.fullmatch(r"\d+/\d+", text):
         k, n = text.split("/")
         return float(k) / float(n) if float(n) else math.nan

@@ -34,10 +34,18 @@ class Rate:
 
     def text(self) -> str:
         """``34/50 · 68 % [54, 79]``: the count, the rate and its interval in percent."""
-        if not self.trials:
-            return "–"
-        percent = f"{100 * self.value:.0f} % [{100 * self.low:.0f}, {100 * self.high:.0f}]"
-        return f"{self.successes}/{self.trials} · {percent}"
+        return f"{self.successes}/{self.trials} · {self.percent_text()}" if self.trials else "–"
+
+    def percent_text(self) -> str:
+        """``68 % [54, 79]``: the rate and its interval in percent."""
+        return f"{100 * self.value:.0f} % {self.bracket()}" if self.trials else "–"
+
+    def count_text(self) -> str:
+        """``9/10 [60, 98]``: the count and the interval in percent."""
+        return f"{self.successes}/{self.trials} {self.bracket()}" if self.trials else "–"
+
+    def bracket(self) -> str:
+        return f"[{100 * self.low:.0f}, {100 * self.high:.0f}]"
 
 
 def wilson_interval(successes: int, trials: int, confidence: float = CONFIDENCE) -> Rate:

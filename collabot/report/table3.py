@@ -17,6 +17,7 @@ from collabot.artifacts import atomic_write_text
 from collabot.report.episodes import episodes_frame
 from collabot.report.latex import write_latex_table
 from collabot.report.markdown import write_csv
+from collabot.report.statistics import wilson_interval
 from collabot.result import EpisodeResult
 
 # task config name -> (the paper's column, CollaBot's successes out of 10, Diffusion Policy's)
@@ -56,11 +57,11 @@ def measured_success_layout(measured: Sequence[tuple[str, pd.DataFrame]]) -> pd.
         total = sum(PAPER_TASKS[t][index] for t in known)
         cells["overall"] = f"{100 * total / (PAPER_EPISODES * len(known)):.0f} %" if known else "–"
         rows.append({"method": name, **cells})
-    for method, frame in measured:
+    for method, frame in measured:  # measured rows carry their 95 % Wilson intervals
         ours = {_column(t): "–" for t in tasks}
         for task, group in frame.groupby("task", sort=False):
-            ours[_column(task)] = f"{int(group['success'].sum())}/{len(group)}"
-        ours["overall"] = f"{100 * frame['success'].mean():.0f} %"
+            ours[_column(task)] = wilson_interval(int(group["success"].sum()), len(group)).count_text()
+        ours["overall"] = wilson_interval(int(frame["success"].sum()), len(frame)).percent_text()
         rows.append({"method": method, **ours})
     return pd.DataFrame(rows, columns=["method", *columns, "overall"])
 
@@ -70,6 +71,7 @@ def failure_layout(results: Sequence[EpisodeResult]) -> pd.DataFrame:
     frame = episodes_frame(results)
     failed = frame.loc[~frame["success"]]
     counts = failed["failure_category"].value_counts()
+    episodes = len(frame)
     rows = []
     for cause, paper in PAPER_FAILURES.items():
         categories = [c for c, mapped in PAPER_CAUSES.items() if mapped == cause]
@@ -77,19 +79,24 @@ def failure_layout(results: Sequence[EpisodeResult]) -> pd.DataFrame:
         per_task = failed.loc[failed["failure_category"].isin(categories)].groupby("task", sort=False).size()
         rows.append({
             "paper cause": cause, "paper": paper, "ours": sum(ours.values()),
+            "ours, of episodes [95 % CI]": wilson_interval(sum(ours.values()), episodes).percent_text(),
             "our categories": ", ".join(f"{c} ×{n}" for c, n in ours.items() if n) or "–",
             "tasks": ", ".join(f"{_column(t)} ×{n}" for t, n in per_task.items()) or "–",
         })
     rows.append({"paper cause": "total", "paper": sum(PAPER_FAILURES.values()), "ours": len(failed),
+                 "ours, of episodes [95 % CI]": wilson_interval(len(failed), episodes).percent_text(),
                  "our categories": "", "tasks": ""})
     return pd.DataFrame(rows)
 
 
 SUCCESS_FOOTER = ("Successes out of the episodes run per task (PROTOCOL.md: 10 = 5 object instances × 2 robot "
-                  "placements) and the overall rate. The paper's rows are its Table III; ours come from "
-                  "`episodes.csv` of this run (checks and their order: PROTOCOL.md).")
+                  "placements) and the overall rate. The paper's rows are its Table III, which gives no "
+                  "intervals; ours come from `episodes.csv` of this run (checks and their order: PROTOCOL.md), "
+                  "each with its 95 % Wilson interval in percent in brackets (10 episodes leave a task's rate "
+                  "uncertain by about ±25 points, 50 the overall one by about ±13).")
 FAILURE_FOOTER = ("Each failed episode counts once, under the first check it failed (PROTOCOL.md's order); our "
-                  "categories are mapped to the paper's four causes. `planning (collision)` includes plans that "
+                  "categories are mapped to the paper's four causes; *of episodes*: our count as a share of all "
+                  "episodes with its 95 % Wilson interval. `planning (collision)` includes plans that "
                   "were not found and contacts over 50 N in simulation. The reasons per episode are in "
                   "`episodes.csv` (`failure_reason`).")
 
@@ -112,8 +119,10 @@ def write_table3(results: Sequence[EpisodeResult], folder: Path, title: str) -> 
 
 
 def best_row(table: pd.DataFrame, column: str) -> int:
-    """Row position of the highest success in ``column`` (``k/n`` or ``p %``; ``–`` counts as none)."""
+    """Row position of the highest success in ``column`` (``k/n`` or ``p %``, an interval after it
+    in brackets; ``–`` counts as none)."""
     def value(cell: str) -> float:
+        cell = cell.split(" [")[0]
         if "/" in cell:
             k, n = cell.split("/")
             return float(k) / float(n)
