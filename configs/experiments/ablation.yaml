@@ -1,8 +1,10 @@
 # Component ablation (reports/ablation/, or the `ablation` section of a paper config): Table III's
 # experiment on the first 4 episodes of each task (the same seeds, instances and placements as
 # Table III's first 4, so the base row is a cache hit after Table III), with one component
-# replaced per variant. Every variant runs the base's 20 episodes; the report pairs them with the
-# base's (exact McNemar) and gives each rate its 95 % Wilson interval.
+# replaced per variant: the grasps' balance refinement, stage-2 replanning, the IK follower (the
+# closed-chain NEO controller instead), the geometric selector (a random one instead). Every variant
+# runs the base's 20 episodes; the report pairs them with the base's (exact McNemar) and gives each
+# rate its 95 % Wilson interval. About 40 minutes on 2 cores beyond Table III.
 kind: ablation
 name: ablation
 base_name: CollaBot (ours)
@@ -22,5 +24,5 @@ variants:
   - {name: no stage-2 replanning, overrides: [stages.planning.stage2_replans=0]}
   - {name: NEO follower instead of IK, overrides: [stages.planning.follower=neo]}
   - {name: random selector, overrides: [stages.selection.selector=random]}
-  - {name: straight object path, overrides: [stages.planning.object_path=straight]}
-  - {name: min-jerk timing instead of TOPP-RA, overrides: [stages.planning.timing=min_jerk]}
+# more components are one line each, e.g. {name: straight object path, overrides:
+# [stages.planning.object_path=straight]} or {name: min-jerk timing, overrides: [stages.planning.timing=min_jerk]}

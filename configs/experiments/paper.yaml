@@ -18,3 +18,5 @@ table3:
 lognet: ../training/small.yaml
 # the Diffusion Policy baseline on table3's episodes (its own report in reports/paper/dp_baseline/)
 dp_baseline: ../baselines/dp_cpu.yaml
+# component ablations on Table III's first 4 episodes per task, paired with ours (reports/paper/ablation/)
+ablation: ablation.yaml
