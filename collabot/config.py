@@ -18,9 +18,9 @@ from collabot.baselines.diffusion_policy.configuration import DiffusionPolicyCon
 from collabot.baselines.options import DemonstrationOptions, DiffusionTrainingOptions, PolicyEvaluationOptions
 from collabot.data.options import ObjectSources, SampleOptions
 from collabot.errors import ConfigError
+from collabot.experiment_options import ExperimentConfig, RunnerOptions, task_objects
 from collabot.grasping.options import AnnotationOptions, PromptVariant
 from collabot.lognet.options import TrainingConfig
-from collabot.objects.options import ObjectSpec
 from collabot.options import (
     FieldError,
     NonNegativeFloat,
@@ -34,97 +34,7 @@ from collabot.options import (
 from collabot.perception.options import check_segmenter
 from collabot.pipeline.options import StageOptions
 from collabot.scene.options import TaskConfig
-
-
-def _task_objects(key: str, entries: list[TaskEntry] | list[SceneEntry]) -> dict[str, ObjectSpec]:
-    """Each entry's object by its field path (``tasks.0.task.object``), for the checks that span sections."""
-    return {f"{key}.{k}.task.object": entry.task.object for k, entry in enumerate(entries)}
-
-
-class TaskEntry(StrictModel):
-    """One task of an experiment and how many episodes to run on it.
-
-    ``instances``: how many object instances the episodes share (PROTOCOL.md: 10 episodes =
-    5 instances × 2 robot placements; episode k uses instance k mod instances); unset, every
-    episode draws its own instance.
-    """
-
-    task: TaskConfig
-    episodes: Annotated[int, Field(ge=1)] = 10
-    instances: Annotated[int, Field(ge=1)] | None = None
-
-
-class RunnerOptions(StrictModel):
-    """Where a flow's task runs execute (``flows/runners.py``); results do not depend on it.
-
-    ``sequential`` runs one episode after another in the flow's process (physics and planning
-    share few cores); ``threads`` and ``processes`` run ``workers`` episodes at once on this
-    machine; ``dask`` sends them to the dask.distributed scheduler at ``address`` (e.g.
-    ``tcp://host:8786``) or, with no address, to a ``LocalCluster`` of ``workers`` processes
-    started for the run; ``ray`` to the Ray cluster at ``address`` (``ray://host:10001``, ``auto``).
-
-    Every worker must see the same artifact store and Prefect result storage: a worker that cannot
-    read an upstream stage's file cannot run the next stage. The flow builds its store once
-    (``flows.runners.artifact_store``) and passes it to every task it runs, so a worker writes
-    where the flow reads whatever its own environment says. ``result_storage`` names one folder on
-    storage that every worker mounts (a path or a ``file://`` URL); the run then keeps its
-    artifacts in ``<folder>/artifacts`` and Prefect's results in ``<folder>/results``. Left empty,
-    the store is ``COLLABOT_ARTIFACTS`` or ``<COLLABOT_STATE>/artifacts`` as an absolute path,
-    which is enough on one machine (a LocalCluster) or where that path is a shared mount. The flow's
-    Prefect settings go to the workers with each task, ``PREFECT_API_URL`` included: without one
-    (the embedded default) each worker process starts a temporary server of its own, which on a
-    remote cluster keeps its task runs in that worker's ``PREFECT_HOME``.
-    """
-
-    kind: Literal["sequential", "threads", "processes", "dask", "ray"] = "sequential"
-    workers: Annotated[int, Field(ge=1)] | None = None  # threads, processes, dask LocalCluster
-    address: str = ""
-    result_storage: str = ""
-
-    @model_validator(mode="after")
-    def _consistent(self) -> RunnerOptions:
-        if self.address and self.kind not in ("dask", "ray"):
-            raise ValueError(f"address is for kind dask or ray, not {self.kind}")
-        if self.kind == "ray" and not self.address:
-            raise ValueError("kind ray needs address: a Ray cluster such as ray://host:10001 or auto")
-        if self.workers is not None and (self.kind in ("sequential", "ray") or self.address):
-            raise ValueError("workers sizes a local pool (threads, processes, dask without address); "
-                             "a running cluster has its own")
-        scheme, sep, _ = self.result_storage.partition("://")
-        if sep and scheme != "file":
-            raise ValueError(f"result_storage {scheme}:// is not supported: the artifact store is a folder, "
-                             "give a path or file:// URL on storage every worker mounts")
-        return self
-
-    @property
-    def storage_path(self) -> Path | None:
-        """The shared folder of ``result_storage`` as an absolute path (None when not set)."""
-        if not self.result_storage:
-            return None
-        return Path(self.result_storage.removeprefix("file://")).expanduser().resolve()
-
-
-class ExperimentConfig(StrictModel):
-    """Root config of a `collabot run`: tasks, episode counts, seed, stage options, report folder."""
-
-    name: str
-    seed: Annotated[int, Field(ge=0)] = 0
-    tasks: list[TaskEntry]
-    stages: StageOptions = StageOptions()
-    runner: RunnerOptions = RunnerOptions()
-    report_dir: str = Field(default="", description="defaults to reports/<name>")
-    # ``table3``: the success and failure tables in the paper's layout, beside its numbers
-    layout: Literal["tasks", "table3"] = "tasks"
-    videos: Annotated[int, Field(ge=0)] = 0  # the first this many episodes of each task get a video and image sheet
-
-    @model_validator(mode="after")
-    def _segmentable(self) -> ExperimentConfig:
-        check_segmenter(self.stages.perception, _task_objects("tasks", self.tasks))
-        return self
-
-    @property
-    def report_path(self) -> Path:
-        return Path(self.report_dir or f"reports/{self.name}")
+from collabot.study_options import STUDY_KINDS, StudyConfig, slug
 
 
 class SceneEntry(StrictModel):
@@ -154,7 +64,7 @@ class GraspSelectionConfig(StrictModel):
 
     @model_validator(mode="after")
     def _segmentable(self) -> GraspSelectionConfig:
-        check_segmenter(self.stages.perception, _task_objects("scenes", self.scenes))
+        check_segmenter(self.stages.perception, task_objects("scenes", self.scenes))
         return self
 
     @property
@@ -182,7 +92,7 @@ class PromptAblationConfig(StrictModel):
 
     @model_validator(mode="after")
     def _segmentable(self) -> PromptAblationConfig:
-        check_segmenter(self.stages.perception, _task_objects("views", self.views))
+        check_segmenter(self.stages.perception, task_objects("views", self.views))
         return self
 
     @property
@@ -288,75 +198,6 @@ class DiffusionBaselineConfig(StrictModel):
         return Path(self.report_dir or f"reports/{self.name}")
 
 
-class StudyVariant(StrictModel):
-    """One row of a study: the base experiment changed by ``overrides`` (``--set`` syntax).
-
-    ``factor`` and ``level`` place it on a robustness curve (``friction`` at 0.5) or a team-size
-    axis (``robots`` at 4); an ablation leaves them unset. ``experiment`` is filled when the study
-    is loaded: the base with the overrides applied, validated like any experiment.
-    """
-
-    name: str
-    overrides: list[str] = Field(default_factory=list)
-    factor: str = ""
-    level: float | None = None
-    experiment: ExperimentConfig | None = None
-
-
-class StudyConfig(StrictModel):
-    """Root config of a study over one base experiment (``kind: ablation``, ``robustness`` or ``scaling``).
-
-    Every variant runs the base's episodes: the same seed, so the same object instances and robot
-    placements wherever its overrides leave the task alone, and every stage its overrides do not
-    touch is a cache hit on the base's. An ablation or a robustness study must keep the base's
-    tasks and episode counts (its rows are compared episode by episode, McNemar's test); a scaling
-    study changes the tasks (team size, object size) and keeps the seed. ``base_name`` names the
-    base's own row; ``nominal`` gives, per factor, the level the base stands at on its curve.
-    """
-
-    kind: Literal["ablation", "robustness", "scaling"]
-    name: str
-    experiment: ExperimentConfig
-    base_name: str = "base"
-    variants: list[StudyVariant]
-    nominal: dict[str, float] = Field(default_factory=dict)
-    report_dir: str = Field(default="", description="defaults to reports/<name>")
-
-    @model_validator(mode="after")
-    def _same_episodes(self) -> StudyConfig:
-        names = [self.base_name, *(v.name for v in self.variants)]
-        if len(set(names)) != len(names):
-            raise FieldError("variants", f"variant names must differ from each other and base_name: {names}")
-        base = self.experiment
-        for k, variant in enumerate(self.variants):
-            run = variant.experiment
-            if run is None:
-                raise FieldError(f"variants.{k}", "was not resolved against the experiment")
-            if run.seed != base.seed:
-                raise FieldError(f"variants.{k}.overrides", "must keep the experiment's seed (the same episodes)")
-            if self.kind == "scaling":
-                continue
-            shape = [(t.task.name, t.episodes, t.instances) for t in run.tasks]
-            if shape != [(t.task.name, t.episodes, t.instances) for t in base.tasks]:
-                raise FieldError(f"variants.{k}.overrides",
-                                 f"an {self.kind} variant must keep the experiment's tasks, episode and instance "
-                                 "counts (its episodes are compared one by one with the base's)")
-        return self
-
-    @property
-    def report_path(self) -> Path:
-        return Path(self.report_dir or f"reports/{self.name}")
-
-    def runs(self) -> list[tuple[str, ExperimentConfig]]:
-        """The base and every variant: (row name, its experiment named after the row, its episode
-        report in ``runs/<row>/`` of the study's folder), base first."""
-        rows = [(self.base_name, self.experiment), *((v.name, v.experiment) for v in self.variants)]
-        return [(name, run.model_copy(update={"name": f"{self.name}-{slug(name)}",
-                                              "report_dir": str(self.report_path / "runs" / slug(name))}))
-                for name, run in rows]
-
-
-STUDY_KINDS = ("ablation", "robustness", "scaling")  # also the paper config's optional study sections
 PAPER_SECTIONS = {"table1": "grasp_selection", "table2": "prompt_ablation", "table3": "experiment",
                   "lognet": "training"}
 
@@ -601,8 +442,3 @@ def _study(data: dict, path: Path, overrides: list[str] | tuple[str, ...]) -> St
             raise ConfigError(f"variant {variant.get('name', k)!r}: {error}", file=str(path),
                               field=f"variants.{k}.overrides") from None
     return validate(StudyConfig, data, str(path))  # type: ignore[return-value]
-
-
-def slug(text: str) -> str:
-    """A file-name form of a row name: lowercase letters, digits and dashes."""
-    return "-".join("".join(ch if ch.isalnum() else " " for ch in text.lower()).split()) or "variant"

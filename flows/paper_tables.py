@@ -23,7 +23,7 @@ from prefect import flow, get_run_logger
 from prefect.artifacts import create_link_artifact, create_markdown_artifact, create_table_artifact
 from prefect.runtime import flow_run
 
-from collabot.config import STUDY_KINDS, PaperConfig, StudyConfig, load_paper
+from collabot.config import PaperConfig, load_paper
 from collabot.provenance import code_version, write_provenance
 from collabot.report.dp_baseline import METHOD as DP_METHOD
 from collabot.report.episodes import episodes_frame
@@ -41,6 +41,7 @@ from collabot.report.paper_plots import plot_f_max, plot_success, plot_timings, 
 from collabot.report.prompt_ablation import table2_frame
 from collabot.report.study import FOOTERS, display_frame, study_frame
 from collabot.report.table3 import FAILURE_FOOTER, SUCCESS_FOOTER, failure_layout, measured_success_layout
+from collabot.study_options import STUDY_KINDS, StudyConfig
 from flows.dp_baseline import run_dp_baseline
 from flows.experiment import ExperimentOutcome, run_experiment
 from flows.grasp_selection import GraspSelectionOutcome, grasp_selection_flow, load_providers

@@ -15,8 +15,8 @@ from typing import Any, TypeVar
 from prefect import Flow
 from prefect.task_runners import ProcessPoolTaskRunner, TaskRunner, ThreadPoolTaskRunner
 
-from collabot.config import RunnerOptions
 from collabot.errors import ConfigError
+from collabot.experiment_options import RunnerOptions
 from collabot.store import ArtifactStore
 
 R = TypeVar("R")

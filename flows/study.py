@@ -17,12 +17,13 @@ from pathlib import Path
 
 from prefect import flow, get_run_logger
 
-from collabot.config import StudyConfig, load_study
+from collabot.config import load_study
 from collabot.provenance import write_provenance
 from collabot.report import write_episode_report
 from collabot.report.html import write_html_report
 from collabot.report.study import write_study_report
 from collabot.result import EpisodeResult
+from collabot.study_options import StudyConfig
 from flows.experiment import episode_task, run_episode_stages
 from flows.progress import Tracker, all_cached, results_in_order
 from flows.runners import artifact_store, run_flow

@@ -76,6 +76,7 @@ def test_the_diffusion_policy_section_must_evaluate_table3s_episodes(tmp_path):
                  and isinstance(value, str)}, lognet=str(ROOT / "configs/training/small.yaml"),
                 dp_baseline={"file": str(ROOT / "configs/baselines/dp_cpu.yaml"), "overrides": ["experiment.seed=5"]})
     data["table3"]["file"] = str(folder / "table3.yaml")
+    data["ablation"] = str(folder / "ablation.yaml")
     (tmp_path / "other_seed.yaml").write_text(yaml.safe_dump(data))
     with pytest.raises(ConfigError, match="table3's episodes"):
         load_paper(tmp_path / "other_seed.yaml")

@@ -19,8 +19,9 @@ from prefect.cache_policies import NO_CACHE
 from prefect.task_runners import ProcessPoolTaskRunner, ThreadPoolTaskRunner
 from prefect.testing.utilities import prefect_test_harness
 
-from collabot.config import RunnerOptions, load_experiment
+from collabot.config import load_experiment
 from collabot.errors import ConfigError
+from collabot.experiment_options import RunnerOptions
 from flows.runners import run_flow, task_runner_for
 
 SMOKE = Path(__file__).resolve().parents[1] / "configs" / "experiments" / "smoke.yaml"

@@ -21,12 +21,12 @@ import numpy as np
 import pandas as pd
 
 from collabot.artifacts import atomic_path, atomic_write_text
-from collabot.config import StudyConfig
 from collabot.report.episodes import episodes_frame
 from collabot.report.latex import write_latex_table
 from collabot.report.markdown import write_csv
 from collabot.report.statistics import paired_comparison, wilson_interval
 from collabot.result import EpisodeResult
+from collabot.study_options import StudyConfig
 
 # the study's stage-time columns and the EpisodeResult timings each adds up
 STAGE_TIMES = {"perception [s]": ("perception",), "grasps [s]": ("candidates", "selection", "refine"),
