@@ -1,7 +1,10 @@
 # Team-size study (reports/scaling/): N = 2 … 6 robots carry a four-leg table sized for N (the top's
 # length and the mass grow with N, K = 5 N candidates) with the Tbl motion, RGB-D from the robots'
-# cameras, geometric segmentation and selector. 4 episodes per N (2 instances × 2 placements). The
+# cameras, the geometric selector. 4 episodes per N (2 instances × 2 placements). The
 # report gives success, stage times, the most-loaded robot's share of the lift and f_max against N.
+# Perception takes the simulator's masks (segmenter: oracle): the geometric segmenter's table prior
+# ends at 2.4 m (collabot/perception/segment.py), shorter than the N = 5 and 6 tables, and the study
+# is about the team, not the segmenter (with `geometric`, N = 5 and 6 fail every episode there).
 kind: scaling
 name: scaling
 base_name: N=2
@@ -27,7 +30,7 @@ experiment:
       episodes: 4
       instances: 2
   stages:
-    perception: {source: cameras, segmenter: geometric, image_width: 320, image_height: 240}
+    perception: {source: cameras, segmenter: oracle, image_width: 320, image_height: 240}
     grasping: {friction: 0.5}
     selection: {selector: geometric}
   runner: {kind: processes, workers: 2}
