@@ -67,7 +67,7 @@ def _group_figures(group: Sequence[EpisodeResult], base: dict[tuple[str, int], b
         totals = [sum(r.timings.get(s, 0.0) for s in stages) for r in group
                   if any(math.isfinite(r.timings.get(s, math.nan)) for s in stages)]
         figures[column] = float(np.mean(totals)) if totals else math.nan
-    figures.update(load_share_max=_mean(frame["load_share_max"]), f_max_n=_median(frame["grasp_f_max"]),
+    figures.update(load_share_max=_mean(frame["load_share_max"]), f_max=_median(frame["grasp_f_max"]),
                    grip_force_n=_mean(frame["grip_force_n"]))
     return figures
 
@@ -101,7 +101,7 @@ def display_frame(kind: str, frame: pd.DataFrame) -> pd.DataFrame:
         else:
             cells["max load share (1/N)"] = (f"{row['load_share_max']:.2f} ({1 / row['robots']:.2f})"
                                             if math.isfinite(row["load_share_max"]) else "–")
-            cells["f_max [N]"] = _number(row["f_max_n"])
+            cells["f_max [× weight]"] = _number(row["f_max"])
             cells["squeeze [N]"] = _number(row["grip_force_n"])
         cells["failures"] = row["failures"]
         cells.update({column: _number(row[column]) for column in STAGE_TIMES})
@@ -131,7 +131,8 @@ FOOTERS = {
     "scaling": ("One row per team size N on objects sized for it (the seeds are shared; the tasks are not, so "
                 "rows are not paired). *max load share*: the most-loaded robot's share of the grippers' upward "
                 "force while carried, mean over the row's carried episodes (1/N is an even split); *f_max*: "
-                "median of the executed grasps' f_max; *squeeze*: mean push of one finger while carried."),
+                "median of the executed grasps' f_max (the largest contact force the SOCP needs, per object "
+                "weight); *squeeze*: mean push of one finger while carried."),
 }
 
 
@@ -223,8 +224,8 @@ def plot_scaling(frame: pd.DataFrame, path: Path) -> Path:
     axes[0].plot(rows["robots"], 1 / rows["robots"], "k--", label="even split 1/N")
     axes[0].set_ylabel("share of the lift")
     axes[0].legend(fontsize=8)
-    axes[1].plot(rows["robots"], rows["f_max_n"], "o-")
-    axes[1].set_ylabel("f_max [N] (median)")
+    axes[1].plot(rows["robots"], rows["f_max"], "o-")
+    axes[1].set_ylabel("f_max [× weight] (median)")
     bottom = np.zeros(len(rows))
     for column in STAGE_TIMES:
         values = rows[column].fillna(0.0).to_numpy()
