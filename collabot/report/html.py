@@ -22,6 +22,7 @@ from markdown_it import MarkdownIt
 
 from collabot.artifacts import atomic_write_text
 from collabot.report.table3 import PAPER_TASKS
+from collabot.study_options import slug
 
 MAX_GALLERY_DEPTH = 3  # episodes.csv files this deep under the folder join the gallery
 
@@ -149,12 +150,8 @@ def gallery_frame(folder: Path) -> pd.DataFrame:
 def _visual(folder: Path, source: str, variant: str, task: str, episode: int, suffix: str) -> str:
     """The relative path of an episode's sheet or video, if the visuals stage wrote one."""
     stem = f"{task}-{episode}{suffix}"
-    places = [Path(source) / "episodes", Path(source) / "runs" / _slug(variant) / "episodes"]
+    places = [Path(source) / "episodes", Path(source) / "runs" / slug(variant) / "episodes"]
     return next((p.joinpath(stem).as_posix() for p in places if (folder / p / stem).is_file()), "")
-
-
-def _slug(text: str) -> str:
-    return "-".join("".join(ch if ch.isalnum() else " " for ch in str(text).lower()).split()) or "variant"
 
 
 def _gallery(episodes: pd.DataFrame, folder: Path) -> str:
