@@ -252,7 +252,7 @@ def test_a_tiny_paper_run_writes_every_table_then_recomputes_nothing(tmp_path: P
                                             "robustness", "page")} \
         <= set(artifacts)
     assert artifacts["tiny-paper-table3"]["type"] == "table"
-    assert artifacts["tiny-paper-page"]["type"] == "link"
-    assert artifacts["tiny-paper-page"]["data"] == (report / "index.html").resolve().as_uri()
+    # a link artifact (Prefect stores it as Markdown): the page, by its file URI
+    assert f"({(report / 'index.html').resolve().as_uri()})" in artifacts["tiny-paper-page"]["data"]
     rows = json.loads(artifacts["tiny-paper-table3"]["data"])
     assert rows[-1]["method"] == "CollaBot (ours)"
