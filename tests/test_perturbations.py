@@ -3,6 +3,7 @@ heavier, off-centre or more slippery than the model every earlier stage keeps.""
 
 from __future__ import annotations
 
+import mujoco
 import numpy as np
 import pytest
 
@@ -67,10 +68,13 @@ def test_perturbation_changes_only_the_simulated_object(scene, task_config, stag
     assert model.body_mass[body] == pytest.approx(1.3 * mass)
     np.testing.assert_allclose(model.body_inertia[body], 1.3 * inertia)
     np.testing.assert_allclose(model.body_ipos[body], ipos + np.array([0.1, 0.0, -0.02]))
-    geoms = np.flatnonzero(model.geom_bodyid == body)
-    assert np.all(model.geom_friction[geoms, 0] == 0.4)
-    others = np.setdiff1d(np.arange(model.ngeom), geoms)
-    assert model.geom_priority[geoms].min() > model.geom_priority[others].max()  # its friction wins every contact
+    pads = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"gripper{r}_right_{side}_fingerpad_collision")
+            for r in range(len(env.robots)) for side in ("left", "right")]
+    geoms = [*np.flatnonzero(model.geom_bodyid == body), *pads]
+    assert min(pads) >= 0 and np.all(model.geom_friction[geoms, 0] == 0.4)  # both sides of a finger contact
+    assert not model.geom_priority.any()  # the contacts' stiffness still mixes both geoms'
+    floor = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "floor")
+    assert floor < 0 or model.geom_friction[floor, 0] != 0.4
     np.testing.assert_array_equal(env.mj_data.qpos, qpos)  # the state is where the reset left it
     assert scene.object.mass == pytest.approx(mass)  # the model the planner keeps is nominal
 

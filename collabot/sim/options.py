@@ -24,8 +24,9 @@ class PerturbationOptions(StrictModel):
     Applied to the rollout's physics only: perception, grasp selection and planning keep the
     nominal object, as a real team plans with a model that is off by this much. ``mass_scale``
     scales mass and inertia; ``com_offset_m`` moves the centre of mass in the object frame;
-    ``friction`` (unset: the object's own) makes the object's contacts, the fingers' included,
-    use this sliding friction (MuJoCo otherwise takes the larger of the two geoms').
+    ``friction`` (unset: as modelled, MuJoCo's larger of the object's 0.8 and the pads' 1.0) is
+    the sliding friction of the fingers on the object (set on both sides of those contacts; their
+    stiffness is left as it was).
     """
 
     mass_scale: PositiveFloat = 1.0

@@ -22,9 +22,13 @@ def perturb_object(env: CollaborativeCarryEnv, options: PerturbationOptions) -> 
     model.body_inertia[body] *= options.mass_scale
     model.body_ipos[body] += np.asarray(options.com_offset_m, dtype=float)
     if options.friction is not None:
-        geoms = np.flatnonzero(model.geom_bodyid == body)
+        # MuJoCo takes the larger sliding friction of a contact's two geoms: set both sides, the
+        # object's geoms and every finger geom, and leave the contacts' stiffness (solref, solimp)
+        # mixed as before, so that only the friction changes
+        fingers = [name for robot in env.robots for gripper in robot.gripper.values() for name in gripper.contact_geoms]
+        geoms = [*np.flatnonzero(model.geom_bodyid == body),
+                 *(mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, name) for name in fingers)]
         model.geom_friction[geoms, 0] = options.friction
-        model.geom_priority[geoms] = 1 + int(model.geom_priority.max())
     state = data.qpos.copy(), data.qvel.copy()
     mujoco.mj_setConst(model, data)  # uses ``data`` as scratch at qpos0
     data.qpos[:], data.qvel[:] = state
