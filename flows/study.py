@@ -11,6 +11,7 @@ and the row) and a rerun recomputes nothing. Each variant keeps its own episode 
 
 from __future__ import annotations
 
+import time
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
@@ -47,6 +48,7 @@ class StudyOutcome:
 def study_flow(config: StudyConfig) -> StudyOutcome:
     """Run the base and every variant on their episodes (at once on the runner), then report."""
     logger = get_run_logger()
+    started = time.perf_counter()
     store = artifact_store(config.experiment.runner)
     runs = config.runs()
     keys = [(r, t, e) for r, (_, run) in enumerate(runs) for t, entry in enumerate(run.tasks)
@@ -77,7 +79,7 @@ def study_flow(config: StudyConfig) -> StudyOutcome:
         files.append(write_html_report(run.report_path))
     files += write_study_report(config, rows, config.report_path)
     files.append(write_provenance(config.report_path, {"study": config},
-                                  run={"task_runs": dict(states)}))
+                                  run={"seconds": round(time.perf_counter() - started, 1), "task_runs": dict(states)}))
     files.append(write_html_report(config.report_path))
     logger.info("study %s: task runs: %s", config.name, dict(states))
     return StudyOutcome(rows, [str(f) for f in files], dict(states))
