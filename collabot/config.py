@@ -322,11 +322,10 @@ def load_nightly(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> Nig
     return _with_experiment(read_yaml(path), path, overrides)
 
 
-def _with_experiment(data: dict, path: Path, overrides: list[str] | tuple[str, ...],
-                     model: type[NightlyConfig | DiffusionBaselineConfig] = NightlyConfig,
-                     ) -> NightlyConfig | DiffusionBaselineConfig:
-    """Inline the experiment (its errors name the experiment file), apply both override lists, validate
-    as ``model`` (a nightly or a Diffusion Policy baseline: both wrap one experiment)."""
+def _wrapped_experiment(data: dict, path: Path) -> tuple[dict, Path]:
+    """The experiment a wrapping config names (a file, relative to it, or a mapping) with its task
+    files inlined and ``experiment_overrides`` applied (popped from ``data``), and the file its
+    errors are to name."""
     experiment, source = data.get("experiment"), path
     if isinstance(experiment, str):
         source = _resolve(experiment, path.parent)
@@ -341,6 +340,15 @@ def _with_experiment(data: dict, path: Path, overrides: list[str] | tuple[str, .
     for text in shrink:
         keys, value = parse_override(text)
         apply_override(experiment, keys, value)
+    return experiment, source
+
+
+def _with_experiment(data: dict, path: Path, overrides: list[str] | tuple[str, ...],
+                     model: type[NightlyConfig | DiffusionBaselineConfig] = NightlyConfig,
+                     ) -> NightlyConfig | DiffusionBaselineConfig:
+    """Inline the experiment (its errors name the experiment file), apply both override lists, validate
+    as ``model`` (a nightly or a Diffusion Policy baseline: both wrap one experiment)."""
+    experiment, source = _wrapped_experiment(data, path)
     validate(ExperimentConfig, experiment, str(source))
     data["experiment"] = experiment
     if isinstance(data.get("collabot_episodes"), str) and data["collabot_episodes"]:
@@ -397,20 +405,7 @@ def _study(data: dict, path: Path, overrides: list[str] | tuple[str, ...]) -> St
     """Inline the experiment and apply ``experiment_overrides`` and ``overrides`` (which may reach
     into ``experiment.`` and ``variants.``), then build each variant's experiment from the base's
     data with its own overrides. Errors name the variant whose overrides fail."""
-    experiment, source = data.get("experiment"), path
-    if isinstance(experiment, str):
-        source = _resolve(experiment, path.parent)
-        experiment = read_yaml(source)
-    if not isinstance(experiment, dict):
-        raise ConfigError("must name an experiment file or hold an experiment mapping", file=str(path),
-                          field="experiment")
-    _inline_tasks(experiment, "tasks", source)
-    shrink = data.pop("experiment_overrides", [])
-    if not isinstance(shrink, list) or not all(isinstance(text, str) for text in shrink):
-        raise ConfigError("must be a list of key=value strings", file=str(path), field="experiment_overrides")
-    for text in shrink:
-        keys, value = parse_override(text)
-        apply_override(experiment, keys, value)
+    experiment, source = _wrapped_experiment(data, path)
     data["experiment"] = experiment
     for text in overrides:
         keys, value = parse_override(text)

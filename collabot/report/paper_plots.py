@@ -19,10 +19,11 @@ from collabot.report.paper import TIMING_COLUMNS
 from collabot.report.table3 import PAPER_EPISODES, PAPER_TASKS
 
 
-def _save(figure: plt.Figure, path: Path) -> Path:
+def save_figure(figure: plt.Figure, path: Path, dpi: int = 120) -> Path:
+    """Lay out, write atomically as PNG and close ``figure``."""
     figure.tight_layout()
     with atomic_path(path) as target:
-        figure.savefig(target, dpi=120, format="png")
+        figure.savefig(target, dpi=dpi, format="png")
     plt.close(figure)
     return path
 
@@ -45,7 +46,7 @@ def plot_success(episodes: pd.DataFrame, path: Path) -> Path:
     ax.set_ylim(0, 1.1)
     ax.set_ylabel("success rate")
     ax.legend(loc="upper left", bbox_to_anchor=(1.0, 1.0), fontsize=8)
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def plot_timings(timings: pd.DataFrame, path: Path) -> Path:
@@ -60,7 +61,7 @@ def plot_timings(timings: pd.DataFrame, path: Path) -> Path:
     ax.invert_yaxis()
     ax.set_xlabel("mean time per episode [s]")
     ax.legend(fontsize=7, ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.25 if len(timings) < 5 else -0.12))
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def plot_f_max(selections: pd.DataFrame, path: Path) -> Path:
@@ -77,7 +78,7 @@ def plot_f_max(selections: pd.DataFrame, path: Path) -> Path:
     ax.set_yscale("log")
     ax.set_ylabel("f_max / weight (lower is better)")
     ax.legend(fontsize=8)
-    return _save(figure, path)
+    return save_figure(figure, path)
 
 
 def plot_training(curves: pd.DataFrame, path: Path) -> Path:
@@ -89,4 +90,4 @@ def plot_training(curves: pd.DataFrame, path: Path) -> Path:
     ax.set_xlabel("epoch")
     ax.set_ylabel("loss (Eq. 4)")
     ax.legend(fontsize=7)
-    return _save(figure, path)
+    return save_figure(figure, path)

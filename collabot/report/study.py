@@ -20,10 +20,11 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 
-from collabot.artifacts import atomic_path, atomic_write_text
+from collabot.artifacts import atomic_write_text
 from collabot.report.episodes import episodes_frame
 from collabot.report.latex import write_latex_table
 from collabot.report.markdown import write_csv
+from collabot.report.paper_plots import save_figure
 from collabot.report.statistics import paired_comparison, wilson_interval
 from collabot.result import EpisodeResult
 from collabot.study_options import StudyConfig
@@ -169,14 +170,6 @@ def write_study_report(config: StudyConfig, rows: Sequence[tuple[str, Sequence[E
     ]
 
 
-def _save(figure: plt.Figure, path: Path) -> Path:
-    figure.tight_layout()
-    with atomic_path(path) as target:
-        figure.savefig(target, dpi=110, format="png")
-    plt.close(figure)
-    return path
-
-
 def _error_bars(rows: pd.DataFrame) -> np.ndarray:
     return np.vstack([rows["rate"] - rows["ci_low"], rows["ci_high"] - rows["rate"]]).clip(min=0)
 
@@ -213,7 +206,7 @@ def plot_rates(kind: str, frame: pd.DataFrame, path: Path) -> Path:
         ax.set_yticks(y, overall["variant"])
         ax.set_xlim(-0.05, 1.05)
         ax.set_xlabel("success (95 % CI)")
-    return _save(figure, path)
+    return save_figure(figure, path, dpi=110)
 
 
 def plot_scaling(frame: pd.DataFrame, path: Path) -> Path:
@@ -235,4 +228,4 @@ def plot_scaling(frame: pd.DataFrame, path: Path) -> Path:
     axes[2].legend(fontsize=8)
     for ax in axes:
         ax.set_xlabel("robots N")
-    return _save(figure, path)
+    return save_figure(figure, path, dpi=110)
