@@ -249,6 +249,20 @@ class PaperConfig(StrictModel):
         return Path(self.report_dir or f"reports/{self.name}")
 
 
+def _apply(data: dict, overrides: list[str] | tuple[str, ...]) -> None:
+    """Apply ``key=value`` overrides (``--set`` syntax) to ``data`` in order."""
+    for text in overrides:
+        keys, value = parse_override(text)
+        apply_override(data, keys, value)
+
+
+def _override_list(value: object, path: Path, field: str) -> list[str]:
+    """``value`` if it is a list of override strings, else a one-line error naming ``field``."""
+    if not isinstance(value, list) or not all(isinstance(text, str) for text in value):
+        raise ConfigError("must be a list of key=value strings", file=str(path), field=field)
+    return value
+
+
 def load_task(path: Path) -> TaskConfig:
     """Load and validate one task file."""
     return validate(TaskConfig, read_yaml(path), str(path))  # type: ignore[return-value]
@@ -262,9 +276,7 @@ def load_experiment(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> 
     """
     data = read_yaml(path)
     _inline_tasks(data, "tasks", path)
-    for text in overrides:
-        keys, value = parse_override(text)
-        apply_override(data, keys, value)
+    _apply(data, overrides)
     return validate(ExperimentConfig, data, str(path))  # type: ignore[return-value]
 
 
@@ -304,9 +316,7 @@ def load_run_config(path: Path, overrides: list[str] | tuple[str, ...] = ()) -> 
         if isinstance(data.get("providers"), list):  # provider files, like task files, relative to this one
             data["providers"] = [str(_resolve(p, path.parent)) if isinstance(p, str) else p
                                  for p in data["providers"]]
-        for text in overrides:
-            keys, value = parse_override(text)
-            apply_override(data, keys, value)
+        _apply(data, overrides)
         return validate(kinds[data["kind"]], data, str(path))  # type: ignore[return-value]
     return load_experiment(path, overrides)
 
@@ -334,12 +344,8 @@ def _wrapped_experiment(data: dict, path: Path) -> tuple[dict, Path]:
         raise ConfigError("must name an experiment file or hold an experiment mapping", file=str(path),
                           field="experiment")
     _inline_tasks(experiment, "tasks", source)
-    shrink = data.pop("experiment_overrides", [])
-    if not isinstance(shrink, list) or not all(isinstance(text, str) for text in shrink):
-        raise ConfigError("must be a list of key=value strings", file=str(path), field="experiment_overrides")
-    for text in shrink:
-        keys, value = parse_override(text)
-        apply_override(experiment, keys, value)
+    shrink = _override_list(data.pop("experiment_overrides", []), path, "experiment_overrides")
+    _apply(experiment, shrink)
     return experiment, source
 
 
@@ -356,9 +362,7 @@ def _with_experiment(data: dict, path: Path, overrides: list[str] | tuple[str, .
         if not episodes.is_file():
             raise ConfigError(f"file not found: {data['collabot_episodes']}", file=str(path), field="collabot_episodes")
         data["collabot_episodes"] = str(episodes)
-    for text in overrides:
-        keys, value = parse_override(text)
-        apply_override(data, keys, value)
+    _apply(data, overrides)
     return validate(model, data, str(path))  # type: ignore[return-value]
 
 
@@ -380,9 +384,7 @@ def _paper(data: dict, path: Path, overrides: list[str] | tuple[str, ...]) -> Pa
                 set(entry) - {"file", "overrides"}:
             raise ConfigError("must be a config file or {file: ..., overrides: [...]}", file=str(path),
                               field=section)
-        shrink = entry.get("overrides", [])
-        if not isinstance(shrink, list) or not all(isinstance(text, str) for text in shrink):
-            raise ConfigError("must be a list of key=value strings", file=str(path), field=f"{section}.overrides")
+        shrink = _override_list(entry.get("overrides", []), path, f"{section}.overrides")
         source = _resolve(entry["file"], path.parent)
         loaded = load_run_config(source, shrink)
         found = getattr(loaded, "kind", "experiment")
@@ -390,9 +392,7 @@ def _paper(data: dict, path: Path, overrides: list[str] | tuple[str, ...]) -> Pa
             raise ConfigError(f"{source} is a {found} config, {section} needs kind {kind}", file=str(path),
                               field=section)
         data[section] = loaded.model_dump(mode="json")
-    for text in overrides:
-        keys, value = parse_override(text)
-        apply_override(data, keys, value)
+    _apply(data, overrides)
     return validate(PaperConfig, data, str(path))  # type: ignore[return-value]
 
 
@@ -405,33 +405,27 @@ def _study(data: dict, path: Path, overrides: list[str] | tuple[str, ...]) -> St
     """Inline the experiment and apply ``experiment_overrides`` and ``overrides`` (which may reach
     into ``experiment.`` and ``variants.``), then build each variant's experiment from the base's
     data with its own overrides. Errors name the variant whose overrides fail."""
-    experiment, source = _wrapped_experiment(data, path)
-    data["experiment"] = experiment
-    for text in overrides:
-        keys, value = parse_override(text)
-        apply_override(data, keys, value)
-    base_slug = slug(str(data.get("base_name", "base")))
+    data["experiment"], source = _wrapped_experiment(data, path)
+    _apply(data, overrides)  # may replace the experiment or reach into it
+    experiment = data["experiment"]
     data["experiment"] = validate(ExperimentConfig, experiment, str(source)).model_dump(mode="json")
     variants = data.get("variants")
     if not isinstance(variants, list) or not variants:
         raise ConfigError("must list at least one variant", file=str(path), field="variants")
-    folders = {base_slug}
+    folders = {slug(str(data.get("base_name", "base")))}
     for k, variant in enumerate(variants):
         if not isinstance(variant, dict):
             raise ConfigError("must be a mapping with name and overrides", file=str(path), field=f"variants.{k}")
-        if slug(str(variant.get("name", k))) in folders:
+        folder = slug(str(variant.get("name", k)))
+        if folder in folders:
             raise ConfigError(f"{variant.get('name')!r} names the same report folder as an earlier row "
-                              f"(runs/{slug(str(variant.get('name', k)))}): give rows names that differ in "
-                              "letters or digits", file=str(path), field=f"variants.{k}.name")
-        folders.add(slug(str(variant.get("name", k))))
-        changes = variant.get("overrides", [])
-        if not isinstance(changes, list) or not all(isinstance(text, str) for text in changes):
-            raise ConfigError("must be a list of key=value strings", file=str(path), field=f"variants.{k}.overrides")
+                              f"(runs/{folder}): give rows names that differ in letters or digits", file=str(path),
+                              field=f"variants.{k}.name")
+        folders.add(folder)
+        changes = _override_list(variant.get("overrides", []), path, f"variants.{k}.overrides")
         run = copy.deepcopy(experiment)
         try:
-            for text in changes:
-                keys, value = parse_override(text)
-                apply_override(run, keys, value)
+            _apply(run, changes)
             variant["experiment"] = validate(ExperimentConfig, run, str(source)).model_dump(mode="json")
         except ConfigError as error:
             raise ConfigError(f"variant {variant.get('name', k)!r}: {error}", file=str(path),

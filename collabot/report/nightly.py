@@ -23,7 +23,7 @@ from collabot.artifacts import atomic_write_text
 from collabot.benchmarking import Figure
 from collabot.config import NightlyThresholds
 from collabot.report.markdown import write_csv
-from collabot.report.statistics import mcnemar_exact, wilson_interval
+from collabot.report.statistics import paired_comparison, wilson_interval
 from collabot.result import STAGES, EpisodeResult
 
 COLUMNS = ["name", "previous", "current", "change", "direction", "interval", "regression", "test"]
@@ -67,11 +67,9 @@ def success_regression(previous: Figure, current: Figure, thresholds: NightlyThr
     """
     beyond = is_regression("success", previous.value, current.value, thresholds)
     if previous.outcomes and len(previous.outcomes) == len(current.outcomes):
-        only_previous = sum(p and not c for p, c in zip(previous.outcomes, current.outcomes, strict=True))
-        only_current = sum(c and not p for p, c in zip(previous.outcomes, current.outcomes, strict=True))
-        p_value = mcnemar_exact(only_previous, only_current)
-        return beyond and p_value < thresholds.significance, \
-            f"exact McNemar p={p_value:.3g} ({only_previous} lost, {only_current} gained)"
+        paired = paired_comparison(dict(enumerate(previous.outcomes)), dict(enumerate(current.outcomes)))
+        return beyond and paired.p_value < thresholds.significance, \
+            f"exact McNemar p={paired.p_value:.3g} ({paired.only_base} lost, {paired.only_variant} gained)"
     if current.outcomes:
         rate = wilson_interval(sum(current.outcomes), len(current.outcomes), 1 - thresholds.significance)
         return beyond and previous.value > rate.high, \
