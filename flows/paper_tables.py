@@ -39,7 +39,7 @@ from collabot.report.paper import (
 )
 from collabot.report.paper_plots import plot_f_max, plot_success, plot_timings, plot_training
 from collabot.report.prompt_ablation import table2_frame
-from collabot.report.study import FOOTERS, display_frame, study_frame
+from collabot.report.study import FOOTERS, display_frame
 from collabot.report.table3 import FAILURE_FOOTER, SUCCESS_FOOTER, failure_layout, measured_success_layout
 from collabot.study_options import STUDY_KINDS, StudyConfig
 from flows.dp_baseline import run_dp_baseline
@@ -83,7 +83,7 @@ STUDY_TITLES = {"ablation": "Ablations", "robustness": "Robustness study", "scal
 
 def study_tables(config: StudyConfig, study: StudyOutcome) -> list[PaperTable]:
     """A study's table (every row over all its tasks) as a section of the paper report."""
-    frame = study_frame(config, study.rows)
+    frame = study.frame
     overall = frame.loc[frame["task"] == "all"] if (frame["task"] == "all").any() else frame
     table = display_frame(config.kind, overall.reset_index(drop=True))
     footer = FOOTERS[config.kind] + f" Per task, plots and episodes: `{config.kind}/index.html`."

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -59,17 +59,20 @@ def timing_table(results: Sequence[EpisodeResult]) -> pd.DataFrame:
     groups: dict[str, list[EpisodeResult]] = {}
     for result in results:
         groups.setdefault(result.task, []).append(result)
-    rows = [{"task": task, "episodes": len(episodes), **_mean_times(episodes)} for task, episodes in groups.items()]
-    rows.append({"task": "all", "episodes": len(results), **_mean_times(results)})
+    rows = [{"task": task, "episodes": len(episodes), **mean_stage_times(episodes)}
+            for task, episodes in groups.items()]
+    rows.append({"task": "all", "episodes": len(results), **mean_stage_times(results)})
     rows.append({"task": "paper (Align)", "episodes": "–",
                  **{column: PAPER_TIMINGS.get(column, math.nan) for column in TIMING_COLUMNS}})
     return pd.DataFrame(rows, columns=["task", "episodes", *TIMING_COLUMNS])
 
 
-def _mean_times(episodes: Sequence[EpisodeResult]) -> dict[str, float]:
-    """Per column, the mean over episodes of the sum of its stages (an episode counts when one ran)."""
+def mean_stage_times(episodes: Sequence[EpisodeResult],
+                     columns: Mapping[str, Sequence[str]] = TIMING_COLUMNS) -> dict[str, float]:
+    """Per column, the mean over episodes of the sum of its stages' wall times (an episode counts
+    when one of them ran)."""
     means = {}
-    for column, stages in TIMING_COLUMNS.items():
+    for column, stages in columns.items():
         totals = [sum(r.timings[s] for s in stages if math.isfinite(r.timings.get(s, math.nan))) for r in episodes
                   if any(math.isfinite(r.timings.get(s, math.nan)) for s in stages)]
         means[column] = float(np.mean(totals)) if totals else math.nan

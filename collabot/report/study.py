@@ -10,7 +10,7 @@ LaTeX (booktabs) and plots of the rates with their intervals.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -24,6 +24,7 @@ from collabot.artifacts import atomic_write_text
 from collabot.report.episodes import episodes_frame
 from collabot.report.latex import write_latex_table
 from collabot.report.markdown import write_csv
+from collabot.report.paper import mean_stage_times
 from collabot.report.paper_plots import save_figure
 from collabot.report.statistics import paired_comparison, wilson_interval
 from collabot.result import EpisodeResult
@@ -47,9 +48,7 @@ def study_frame(config: StudyConfig, rows: Sequence[tuple[str, Sequence[EpisodeR
         for task, group in groups:
             records.append({"variant": name, "factor": factors[name][0], "level": factors[name][1], "task": task,
                             **_group_figures(group, base, config.kind != "scaling")})
-    frame = pd.DataFrame(records)
-    frame.attrs["nominal"] = dict(config.nominal)  # where the base sits on each robustness curve
-    return frame
+    return pd.DataFrame(records)
 
 
 def _group_figures(group: Sequence[EpisodeResult], base: dict[tuple[str, int], bool], paired: bool) -> dict:
@@ -57,30 +56,17 @@ def _group_figures(group: Sequence[EpisodeResult], base: dict[tuple[str, int], b
     rate = wilson_interval(int(frame["success"].sum()), len(frame))
     figures = {"robots": int(frame["num_robots"].iloc[0]), "episodes": rate.trials, "successes": rate.successes,
                "rate": rate.value, "ci_low": rate.low, "ci_high": rate.high}
-    if paired:
-        comparison = paired_comparison({k: v for k, v in base.items() if k[0] in set(frame["task"])},
-                                       {(r.task, r.episode): r.success for r in group})
+    if paired:  # over the episodes both ran: this group's
+        comparison = paired_comparison(base, {(r.task, r.episode): r.success for r in group})
         figures.update(difference=comparison.difference, only_base=comparison.only_base,
                        only_variant=comparison.only_variant, mcnemar_p=comparison.p_value)
     failed = frame.loc[~frame["success"], "failure_category"].value_counts()
     figures["failures"] = ", ".join(f"{k} ×{v}" for k, v in failed.items()) or "–"
-    for column, stages in STAGE_TIMES.items():
-        totals = [sum(r.timings.get(s, 0.0) for s in stages) for r in group
-                  if any(math.isfinite(r.timings.get(s, math.nan)) for s in stages)]
-        figures[column] = float(np.mean(totals)) if totals else math.nan
-    figures.update(load_share_max=_mean(frame["load_share_max"]), f_max=_median(frame["grasp_f_max"]),
-                   grip_force_n=_mean(frame["grip_force_n"]))
+    figures.update(mean_stage_times(group, STAGE_TIMES))
+    # pandas skips NaN (episodes never carried, infeasible metrics): NaN only when none has a value
+    figures.update(load_share_max=float(frame["load_share_max"].mean()), f_max=float(frame["grasp_f_max"].median()),
+                   grip_force_n=float(frame["grip_force_n"].mean()))
     return figures
-
-
-def _mean(values: pd.Series) -> float:
-    finite = values[np.isfinite(values.astype(float))]
-    return float(finite.mean()) if len(finite) else math.nan
-
-
-def _median(values: pd.Series) -> float:
-    finite = values[np.isfinite(values.astype(float))]
-    return float(finite.median()) if len(finite) else math.nan
 
 
 def display_frame(kind: str, frame: pd.DataFrame) -> pd.DataFrame:
@@ -138,11 +124,10 @@ FOOTERS = {
 
 
 def write_study_report(config: StudyConfig, rows: Sequence[tuple[str, Sequence[EpisodeResult]]],
-                       folder: Path) -> list[Path]:
-    """``study.{md,csv,tex}``, ``episodes.csv`` (every row's episodes, with a ``variant`` column),
-    ``rates.png`` (and, for a team-size study, ``scaling.png``) and ``index.md``."""
+                       numbers: pd.DataFrame, folder: Path) -> list[Path]:
+    """``study.{md,csv,tex}`` from ``numbers`` (``study_frame``), ``episodes.csv`` (every row's
+    episodes, with a ``variant`` column) and ``rates.png`` (and, for a team-size study, ``scaling.png``)."""
     folder = Path(folder)
-    numbers = study_frame(config, rows)
     table = display_frame(config.kind, numbers)
     title = f"{config.name}: {config.kind} study"
     base = config.experiment
@@ -153,7 +138,7 @@ def write_study_report(config: StudyConfig, rows: Sequence[tuple[str, Sequence[E
     overrides = "\n".join(f"- **{v.name}**: " + (", ".join(f"`{o}`" for o in v.overrides) or "no overrides")
                           for v in config.variants)
     markdown = table.to_markdown(index=False)
-    plots = [plot_rates(config.kind, numbers, folder / "rates.png")]
+    plots = [plot_rates(config.kind, numbers, folder / "rates.png", config.nominal)]
     if config.kind == "scaling":
         plots.append(plot_scaling(numbers, folder / "scaling.png"))
     images = "\n".join(f"![{p.stem}]({p.name})" for p in plots)
@@ -162,7 +147,6 @@ def write_study_report(config: StudyConfig, rows: Sequence[tuple[str, Sequence[E
     long = pd.concat([episodes_frame(results).assign(variant=name) for name, results in rows], ignore_index=True)
     return [
         atomic_write_text(folder / "study.md", text),
-        atomic_write_text(folder / "index.md", text),
         write_csv(folder / "study.csv", numbers),
         write_latex_table(folder / "study.tex", table, title, f"tab:{config.name}"),
         write_csv(folder / "episodes.csv", long),
@@ -174,9 +158,10 @@ def _error_bars(rows: pd.DataFrame) -> np.ndarray:
     return np.vstack([rows["rate"] - rows["ci_low"], rows["ci_high"] - rows["rate"]]).clip(min=0)
 
 
-def plot_rates(kind: str, frame: pd.DataFrame, path: Path) -> Path:
+def plot_rates(kind: str, frame: pd.DataFrame, path: Path, nominal: Mapping[str, float] | None = None) -> Path:
     """Success rates with their 95 % intervals: one curve per factor over its levels (robustness,
-    the base at its nominal level), success against N (scaling), or one bar per variant (ablation)."""
+    the base at its ``nominal`` level of the factor), success against N (scaling), or one bar per
+    variant (ablation)."""
     overall = frame.loc[frame["task"] == "all"] if (frame["task"] == "all").any() else frame
     if kind == "robustness":
         factors = [f for f in dict.fromkeys(overall["factor"]) if f]
@@ -185,9 +170,8 @@ def plot_rates(kind: str, frame: pd.DataFrame, path: Path) -> Path:
         base = overall.iloc[[0]]
         for ax, factor in zip(axes[0], factors, strict=False):
             rows = overall.loc[overall["factor"] == factor]
-            nominal = frame.attrs.get("nominal", {}).get(factor)
-            if nominal is not None:
-                rows = pd.concat([rows, base.assign(level=nominal)]).sort_values("level")
+            if nominal and factor in nominal:
+                rows = pd.concat([rows, base.assign(level=nominal[factor])]).sort_values("level")
             ax.errorbar(rows["level"], rows["rate"], yerr=_error_bars(rows), marker="o", capsize=3)
             ax.set_title(factor)
             ax.set_xlabel("level")

@@ -8,6 +8,7 @@ both, so nothing is hidden in a merged count.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -17,6 +18,7 @@ from collabot.artifacts import atomic_write_text
 from collabot.report.episodes import episodes_frame
 from collabot.report.latex import write_latex_table
 from collabot.report.markdown import write_csv
+from collabot.report.paper import cell_value
 from collabot.report.statistics import wilson_interval
 from collabot.result import EpisodeResult
 
@@ -121,10 +123,7 @@ def write_table3(results: Sequence[EpisodeResult], folder: Path, title: str) -> 
 def best_row(table: pd.DataFrame, column: str) -> int:
     """Row position of the highest success in ``column`` (``k/n`` or ``p %``, an interval after it
     in brackets; ``–`` counts as none)."""
-    def value(cell: str) -> float:
-        cell = cell.split(" [")[0]
-        if "/" in cell:
-            k, n = cell.split("/")
-            return float(k) / float(n)
-        return float(cell.rstrip(" %")) / 100 if cell.endswith("%") else -1.0
-    return int(max(range(len(table)), key=lambda r: value(str(table[column].iloc[r]))))
+    def value(row: int) -> float:
+        rate = cell_value(table[column].iloc[row])
+        return rate if math.isfinite(rate) else -1.0
+    return int(max(range(len(table)), key=value))
