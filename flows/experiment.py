@@ -10,6 +10,7 @@ either way, so the report does not depend on the runner.
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -72,6 +73,23 @@ def run_episode_stages(config: ExperimentConfig, task_index: int, episode_index:
 episode_task = task(run_episode_stages, name="episode", task_run_name="episode-{task_index}-{episode_index}",
                     cache_policy=NO_CACHE, persist_result=False)
 
+EpisodeOutput = tuple[str, Counter[str]]
+
+
+def run_episodes(jobs: Sequence[tuple[ExperimentConfig, int, int]], store: ArtifactStore, sequential: bool,
+                 finished: Callable[[int, EpisodeOutput], None]) -> list[EpisodeOutput]:
+    """Every (experiment, task index, episode index) job's stages: one job after another in this
+    process when ``sequential``, else one submitted ``episode`` task per job, all submitted before
+    the first is waited for. ``finished(k, output)`` is called as job k ends; the outputs come back
+    in job order either way."""
+    if not sequential:
+        return results_in_order([episode_task.submit(*job, store) for job in jobs], finished)
+    outputs = []
+    for key, job in enumerate(jobs):
+        outputs.append(run_episode_stages(*job, store))
+        finished(key, outputs[-1])
+    return outputs
+
 
 @flow(name="experiment", flow_run_name="experiment-{config.name}", log_prints=True)
 def experiment_flow(config: ExperimentConfig) -> ExperimentOutcome:
@@ -92,13 +110,7 @@ def experiment_flow(config: ExperimentConfig) -> ExperimentOutcome:
         trackers[keys[key][0]].tick(all_cached(episode_states), f"episode {result.episode}: "
                              + ("success" if result.success else result.failure_category))
 
-    if config.runner.kind == "sequential":  # each episode's stages in turn, reported as it ends
-        outputs = []
-        for key, (t, e) in enumerate(keys):
-            outputs.append(run_episode_stages(config, t, e, store))
-            finished(key, outputs[-1])
-    else:  # every episode is submitted before the first is waited for
-        outputs = results_in_order([episode_task.submit(config, t, e, store) for t, e in keys], finished)
+    outputs = run_episodes([(config, t, e) for t, e in keys], store, config.runner.kind == "sequential", finished)
     for result_path, episode_states in outputs:
         results.append(load_result(result_path))
         states.update(episode_states)

@@ -16,17 +16,18 @@ from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
+import pandas as pd
 from prefect import flow, get_run_logger
 
 from collabot.config import load_study
 from collabot.provenance import write_provenance
 from collabot.report import write_episode_report
 from collabot.report.html import write_html_report
-from collabot.report.study import write_study_report
+from collabot.report.study import study_frame, write_study_report
 from collabot.result import EpisodeResult
 from collabot.study_options import StudyConfig
-from flows.experiment import episode_task, run_episode_stages
-from flows.progress import Tracker, all_cached, results_in_order
+from flows.experiment import run_episodes
+from flows.progress import Tracker, all_cached
 from flows.runners import artifact_store, run_flow
 from tasks.episode import load_result
 
@@ -36,6 +37,7 @@ class StudyOutcome:
     """Every row's episode results (base first), the files written and the task-run states."""
 
     rows: list[tuple[str, list[EpisodeResult]]]
+    frame: pd.DataFrame  # collabot.report.study.study_frame of the rows
     report_files: list[str]
     task_states: dict[str, int]
 
@@ -61,13 +63,8 @@ def study_flow(config: StudyConfig) -> StudyOutcome:
         trackers[keys[key][0]].tick(all_cached(output[1]), f"{result.task} {result.episode}: "
                                     + ("success" if result.success else result.failure_category))
 
-    if config.experiment.runner.kind == "sequential":
-        outputs = []
-        for key, (r, t, e) in enumerate(keys):
-            outputs.append(run_episode_stages(runs[r][1], t, e, store))
-            finished(key, outputs[-1])
-    else:
-        outputs = results_in_order([episode_task.submit(runs[r][1], t, e, store) for r, t, e in keys], finished)
+    outputs = run_episodes([(runs[r][1], t, e) for r, t, e in keys], store,
+                           config.experiment.runner.kind == "sequential", finished)
     states: Counter[str] = Counter()
     rows: list[tuple[str, list[EpisodeResult]]] = [(name, []) for name, _ in runs]
     for (r, _, _), (path, episode_states) in zip(keys, outputs, strict=True):
@@ -77,12 +74,13 @@ def study_flow(config: StudyConfig) -> StudyOutcome:
     for (name, run), (_, results) in zip(runs, rows, strict=True):
         files += write_episode_report(results, run.report_path, f"{config.name}: {name}", run.layout)
         files.append(write_html_report(run.report_path))
-    files += write_study_report(config, rows, config.report_path)
+    numbers = study_frame(config, rows)
+    files += write_study_report(config, rows, numbers, config.report_path)
     files.append(write_provenance(config.report_path, {"study": config},
                                   run={"seconds": round(time.perf_counter() - started, 1), "task_runs": dict(states)}))
     files.append(write_html_report(config.report_path))
     logger.info("study %s: task runs: %s", config.name, dict(states))
-    return StudyOutcome(rows, [str(f) for f in files], dict(states))
+    return StudyOutcome(rows, numbers, [str(f) for f in files], dict(states))
 
 
 def run_study(config: StudyConfig | str) -> StudyOutcome:
