@@ -30,7 +30,7 @@ from collabot.provenance import code_version, package_versions
 from collabot.store import ArtifactStore, load
 from tasks.cache import cached_task_options
 
-STAGE_VERSIONS = {"dataset-object": "1", "dataset-grasps": "2", "dataset-view": "1", "dataset": "1"}
+STAGE_VERSIONS = {"dataset-object": "1", "dataset-grasps": "3", "dataset-view": "1", "dataset": "1"}
 
 
 @dataclass(frozen=True)
@@ -94,10 +94,12 @@ def annotate_object(store: ArtifactStore, object_path: str, options: AnnotationO
 
     def annotate() -> GraspRecord:
         value = obj.value
-        grasps = annotate_grasps(load_mesh_file(value.mesh_file), options, derived_rng(seed, "grasps", value.id),
-                                 value.center_of_mass, value.mass_kg)
+        mesh = load_mesh_file(value.mesh_file)
+        grasps = annotate_grasps(mesh, options, derived_rng(seed, "grasps", value.id), value.center_of_mass,
+                                 value.mass_kg)
         with tempfile.TemporaryDirectory() as folder:
-            path = write_da2(Path(folder) / "grasps.h5", grasps, f"meshes/{_file_stem(value.id)}.ply", value.scale)
+            path = write_da2(Path(folder) / "grasps.h5", grasps, f"meshes/{_file_stem(value.id)}.ply", value.scale,
+                             mesh_centroid=mesh.centroid)
             da2_file = store.write_blob("dataset-da2", path.read_bytes(), ".h5")
         return GraspRecord(value.id, da2_file, len(grasps), len(grasps.pairs))
     return store.pass_failure("dataset-grasps", obj) or store.run("dataset-grasps", annotate)

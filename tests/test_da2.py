@@ -1,4 +1,7 @@
-"""DA²-layout grasp files: lossless round trip, real DA² files (pairs only), named errors, file names."""
+"""DA²-layout grasp files: lossless round trip, real DA² files (pairs only), named errors, file names.
+
+DA²'s loader conventions and quality scores on real annotated objects: ``test_da2_conventions.py``.
+"""
 
 from __future__ import annotations
 
@@ -7,8 +10,11 @@ import numpy as np
 import pytest
 
 from collabot.data.da2 import (
+    DA2_QUALITY_FIELDS,
+    FORMAT_VERSION,
     T_MESH_GRIPPER,
     da2_filename,
+    da2_qualities,
     find_da2_files,
     parse_da2_name,
     read_da2,
@@ -20,6 +26,7 @@ from collabot.errors import ArtifactError, ConfigError
 # DA²'s scripts/grippers/robotiq_85/T_mesh_gripper.tf, as autolab_core reads it: translation, then rotation rows.
 _TF_TRANSLATION = np.array([0.0, 0.0675, 0.0])
 _TF_ROTATION = np.array([[0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, -1.0]])
+_CENTROID = np.array([0.02, -0.05, 0.61])  # a floor-origin mesh's centroid: DA²'s origin in our frame
 
 
 def _random_rotation(rng: np.random.Generator) -> np.ndarray:
@@ -46,9 +53,10 @@ def _grasp_set(rng: np.random.Generator, n: int = 6, m: int = 5) -> GraspSet:
 
 def test_round_trip_keeps_every_array(tmp_path):
     grasps = _grasp_set(np.random.default_rng(0))
-    path = write_da2(tmp_path / da2_filename("abc123", 0.8125), grasps, "abc123.obj", 0.8125)
+    path = write_da2(tmp_path / da2_filename("abc123", 0.8125), grasps, "abc123.obj", 0.8125, mesh_centroid=_CENTROID)
     back = read_da2(path)
     assert back.collabot_format and back.object_file == "abc123.obj" and back.scale == 0.8125
+    np.testing.assert_array_equal(back.da2_origin, _CENTROID)
     for name in ("transforms", "contacts", "normals", "widths", "pairs"):
         a, b = getattr(grasps, name), getattr(back.grasps, name)
         assert a.dtype == b.dtype and np.array_equal(a, b), name
@@ -60,7 +68,7 @@ def test_round_trip_keeps_every_array(tmp_path):
 
 def test_written_file_has_da2_keys_in_da2_frame(tmp_path):
     grasps = _grasp_set(np.random.default_rng(1))
-    path = write_da2(tmp_path / "g_1.0.h5", grasps, "g.obj", 1.0)
+    path = write_da2(tmp_path / "g_0.5.h5", grasps, "g.ply", 0.5, mesh_centroid=_CENTROID)
     with h5py.File(path, "r") as h5:
         m = len(grasps.pairs)
         shapes = {
@@ -73,16 +81,28 @@ def test_written_file_has_da2_keys_in_da2_frame(tmp_path):
             assert h5[key].shape == shape, key
         T_da2 = h5["grasps/transforms"][()]
         angle, axis, center = h5["grasps/angle"][()], h5["grasps/axis"][()], h5["grasps/center"][()]
-        assert h5["object/file"][()].decode() == "g.obj"
+        points, ends = h5["grasps/grasp_points"][()], h5["grasps/end_points"][()]
+        qualities = {name: h5[f"grasps/qualities/{name}"][()][:, 0] for name in DA2_QUALITY_FIELDS.values()}
+        assert h5["object/file"][()].decode() == "g.ply"
+        assert h5["object/scale"][()] == 1.0  # the mesh file is already scaled: DA²'s loader must not scale again
     ours = grasps.transforms[grasps.pairs]
+    # DA²'s object frame: ours shifted so that the mesh centroid is the origin
+    np.testing.assert_allclose(points, grasps.contacts[grasps.pairs].reshape(-1, 4, 3) - _CENTROID, atol=1e-12)
+    np.testing.assert_allclose(center, ours[..., :3, 3] - _CENTROID, atol=1e-12)
+    np.testing.assert_allclose(ends.mean(axis=2), center, atol=1e-12)
     # DA²'s marker frame: x = closing axis, y = approach, origin 0.0675 m behind the contacts
     np.testing.assert_allclose(T_da2[..., :3, 0], ours[..., :3, 1], atol=1e-12)
     np.testing.assert_allclose(T_da2[..., :3, 1], ours[..., :3, 0], atol=1e-12)
-    np.testing.assert_allclose(T_da2[..., :3, 3], ours[..., :3, 3] - 0.0675 * ours[..., :3, 0], atol=1e-12)
+    np.testing.assert_allclose(T_da2[..., :3, 3], center - 0.0675 * ours[..., :3, 0], atol=1e-12)
     # Dex-Net rebuilds the approach from axis and angle: that must give our approach back
     rebuilt = np.array([_dexnet_rotation(a, t) for a, t in zip(axis.reshape(-1, 3), angle.reshape(-1), strict=True)])
     np.testing.assert_allclose(rebuilt, ours.reshape(-1, 4, 4)[:, :3, :3], atol=1e-9)
-    np.testing.assert_allclose(center, ours[..., :3, 3])
+    # DA²'s scores of the contacts in its frame, not our figures (those stay under collabot/)
+    expected = da2_qualities(points, grasps.normals[grasps.pairs].reshape(-1, 4, 3))
+    for name, values in qualities.items():
+        np.testing.assert_allclose(values, expected[name], err_msg=name)
+    for key, name in DA2_QUALITY_FIELDS.items():
+        assert not np.allclose(qualities[name], grasps.pair_quality[key]), name
 
 
 def _dexnet_rotation(axis: np.ndarray, angle: float) -> np.ndarray:
@@ -146,7 +166,8 @@ def test_real_da2_file_reads_into_consistent_grasp_set(tmp_path):
     np.testing.assert_allclose(grasps.pair_quality["force_closure"], [0.9, 0.5, 0.7])
     np.testing.assert_allclose(grasps.pair_quality["torque_optimization"], [1.0, 2.0, 3.0])
     # and writing it back reproduces DA²'s own transforms
-    out = write_da2(tmp_path / "again_1.0.h5", grasps, file.object_file, file.scale)
+    np.testing.assert_array_equal(file.da2_origin, np.zeros(3))  # DA²'s grasps are in its centred frame already
+    out = write_da2(tmp_path / "again_1.0.h5", grasps, file.object_file, file.scale, mesh_centroid=file.da2_origin)
     with h5py.File(out, "r") as h5, h5py.File(path, "r") as original:
         np.testing.assert_allclose(h5["grasps/transforms"][()], original["grasps/transforms"][()], atol=1e-12)
         np.testing.assert_allclose(h5["grasps/grasp_points"][()], original["grasps/grasp_points"][()])
@@ -178,11 +199,27 @@ def test_unreadable_files_raise_artifact_error(tmp_path):
         read_da2(tmp_path / "junk_1.h5")
 
 
+def test_version_1_file_is_refused_in_one_line_naming_the_file(tmp_path):
+    path = write_da2(tmp_path / "old_1.0.h5", _grasp_set(np.random.default_rng(3)), "old.ply", 1.0,
+                     mesh_centroid=_CENTROID)
+    with h5py.File(path, "r+") as h5:
+        h5["collabot"].attrs["version"] = 1
+    with pytest.raises(ArtifactError, match=f"old_1.0.h5: collabot-da2 v1 file .* needs v{FORMAT_VERSION}") as error:
+        read_da2(path)
+    assert "\n" not in str(error.value)
+
+
+@pytest.mark.parametrize("centroid", [np.zeros(2), np.array([0.0, np.nan, 0.0])])
+def test_bad_mesh_centroid_is_refused(tmp_path, centroid):
+    with pytest.raises(ArtifactError, match="mesh_centroid must be a finite 3-vector"):
+        write_da2(tmp_path / "c_1.0.h5", _grasp_set(np.random.default_rng(4)), "c.ply", 1.0, mesh_centroid=centroid)
+
+
 def test_empty_pairs_round_trip(tmp_path):
     grasps = _grasp_set(np.random.default_rng(2), m=0)
     grasps = GraspSet(grasps.transforms, grasps.contacts, grasps.normals, grasps.widths,
                       np.zeros((0, 2), dtype=np.int64), {})
-    back = read_da2(write_da2(tmp_path / "e_1.0.h5", grasps, "e.obj", 1.0)).grasps
+    back = read_da2(write_da2(tmp_path / "e_1.0.h5", grasps, "e.obj", 1.0, mesh_centroid=_CENTROID)).grasps
     assert back.pairs.shape == (0, 2) and len(back) == len(grasps) and back.pair_quality == {}
 
 
