@@ -35,7 +35,7 @@ def main() -> None:
     rows = []
     for index in range(args.episodes):
         scene = sample_scene(task, episode_seed(config.seed, 0, index))
-        report = perceive(scene, task.robot, options, stages.sim).report
+        report = perceive(scene, task.object, task.start, task.robot, options, stages.sim).report
         rows.append(report)
         quality = report.quality
         print(f"{index:<8}{report.capture_s:>12.3f}{report.capture_s / task.num_robots:>10.3f}"

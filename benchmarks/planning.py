@@ -60,7 +60,7 @@ def main() -> None:
 
 def _run(label: str, task, seed: int, stages: StageOptions) -> tuple[float, float, float] | None:
     scene = sample_scene(task, seed)
-    perception = steps.perceive(scene, task.robot, stages.perception, stages.sim)
+    perception = steps.perceive(scene, task.object, task.start, task.robot, stages.perception, stages.sim)
     candidates = steps.propose_candidates(scene, perception.cloud, stages.grasping, task.num_candidates)
     prefix = f"{label:<15}{task.num_robots:>3}{seed:>6}"
     try:

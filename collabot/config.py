@@ -18,7 +18,7 @@ from collabot.baselines.diffusion_policy.configuration import DiffusionPolicyCon
 from collabot.baselines.options import DemonstrationOptions, DiffusionTrainingOptions, PolicyEvaluationOptions
 from collabot.data.options import ObjectSources, SampleOptions
 from collabot.errors import ConfigError
-from collabot.experiment_options import ExperimentConfig, RunnerOptions, task_objects
+from collabot.experiment_options import ExperimentConfig, RunnerOptions
 from collabot.grasping.options import AnnotationOptions, PromptVariant
 from collabot.lognet.options import TrainingConfig
 from collabot.options import (
@@ -31,7 +31,6 @@ from collabot.options import (
     read_yaml,
     validate,
 )
-from collabot.perception.options import check_segmenter
 from collabot.pipeline.options import StageOptions
 from collabot.scene.options import TaskConfig
 from collabot.study_options import STUDY_KINDS, StudyConfig, slug
@@ -62,11 +61,6 @@ class GraspSelectionConfig(StrictModel):
     stages: StageOptions = StageOptions()
     report_dir: str = Field(default="", description="defaults to reports/<name>")
 
-    @model_validator(mode="after")
-    def _segmentable(self) -> GraspSelectionConfig:
-        check_segmenter(self.stages.perception, task_objects("scenes", self.scenes))
-        return self
-
     @property
     def report_path(self) -> Path:
         return Path(self.report_dir or f"reports/{self.name}")
@@ -89,11 +83,6 @@ class PromptAblationConfig(StrictModel):
     selectors: list[Literal["geometric", "random", "optimal"]] = ["geometric", "optimal", "random"]
     stages: StageOptions = StageOptions()
     report_dir: str = Field(default="", description="defaults to reports/<name>")
-
-    @model_validator(mode="after")
-    def _segmentable(self) -> PromptAblationConfig:
-        check_segmenter(self.stages.perception, task_objects("views", self.views))
-        return self
 
     @property
     def report_path(self) -> Path:

@@ -6,23 +6,15 @@ nightly benchmark, the Diffusion Policy baseline and the paper tables all wrap o
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import Field, model_validator
 
-from collabot.objects.options import ObjectSpec
-from collabot.options import StrictModel
-from collabot.perception.options import check_segmenter
+from collabot.options import FieldError, StrictModel
 from collabot.pipeline.options import StageOptions
+from collabot.scene import experiment_seeds
 from collabot.scene.options import TaskConfig
-
-
-def task_objects(key: str, entries: Sequence[Any]) -> dict[str, ObjectSpec]:
-    """Each entry's object (an entry with a ``task``) by its field path (``tasks.0.task.object``), for
-    the checks that span sections."""
-    return {f"{key}.{k}.task.object": entry.task.object for k, entry in enumerate(entries)}
 
 
 class TaskEntry(StrictModel):
@@ -31,11 +23,38 @@ class TaskEntry(StrictModel):
     ``instances``: how many object instances the episodes share (PROTOCOL.md: 10 episodes =
     5 instances × 2 robot placements; episode k uses instance k mod instances); unset, every
     episode draws its own instance.
+
+    ``seeds``: the episodes' scene seeds, one per episode (a result row's ``seed`` reruns its
+    scene); unset, episode k's seed derives from the experiment's seed, the task's index and k.
     """
 
     task: TaskConfig
     episodes: Annotated[int, Field(ge=1)] = 10
     instances: Annotated[int, Field(ge=1)] | None = None
+    seeds: Annotated[list[Annotated[int, Field(ge=0, lt=2**32)]], Field(min_length=1)] | None = None
+
+    @model_validator(mode="before")
+    @classmethod
+    def _seeds_count_the_episodes(cls, data: Any) -> Any:
+        if not isinstance(data, dict) or not isinstance(data.get("seeds"), list) or not data["seeds"]:
+            return data
+        count = len(data["seeds"])
+        if "episodes" in data and data["episodes"] != count:
+            raise FieldError("episodes", f"{data['episodes']} episodes but {count} seeds: give one or the other, "
+                                         "or as many seeds as episodes")
+        return {**data, "episodes": count}
+
+    @model_validator(mode="after")
+    def _a_seed_per_episode(self) -> TaskEntry:
+        if self.seeds is not None and len(set(self.seeds)) != len(self.seeds):
+            raise FieldError("seeds", "each episode needs its own seed: the list repeats one")
+        return self
+
+    def episode_seeds(self, experiment_seed: int, task_index: int, episode_index: int) -> tuple[int, int | None]:
+        """(scene seed, object seed) of episode ``episode_index`` (``collabot.scene.experiment_seeds``,
+        the scene seed taken from ``seeds`` when they are listed)."""
+        seed, object_seed = experiment_seeds(experiment_seed, task_index, episode_index, self.instances)
+        return (self.seeds[episode_index] if self.seeds else seed), object_seed
 
 
 class RunnerOptions(StrictModel):
@@ -100,11 +119,6 @@ class ExperimentConfig(StrictModel):
     # ``table3``: the success and failure tables in the paper's layout, beside its numbers
     layout: Literal["tasks", "table3"] = "tasks"
     videos: Annotated[int, Field(ge=0)] = 0  # the first this many episodes of each task get a video and image sheet
-
-    @model_validator(mode="after")
-    def _segmentable(self) -> ExperimentConfig:
-        check_segmenter(self.stages.perception, task_objects("tasks", self.tasks))
-        return self
 
     @property
     def report_path(self) -> Path:

@@ -182,7 +182,6 @@ def cmd_episode(args: argparse.Namespace) -> int:
     from collabot.config import load_experiment, load_task
     from collabot.pipeline import run_episode
     from collabot.pipeline.options import StageOptions
-    from collabot.scene import experiment_seeds
     from flows.runners import artifact_store
 
     if args.experiment:  # episode k of a task of an experiment: its stages, seed and object instance
@@ -193,7 +192,7 @@ def cmd_episode(args: argparse.Namespace) -> int:
         index = names.index(args.task)
         entry, stages = config.tasks[index], config.stages
         task = entry.task
-        seed, object_seed = experiment_seeds(config.seed, index, args.episode, entry.instances)
+        seed, object_seed = entry.episode_seeds(config.seed, index, args.episode)
     else:
         task, stages, seed, object_seed = load_task(Path(args.task)), StageOptions(), args.seed, None
     store = artifact_store(config.runner if args.experiment else None)

@@ -32,7 +32,7 @@ from collabot.pipeline import episode_parameters, walk
 from collabot.provenance import write_provenance
 from collabot.report.dp_baseline import write_dp_report
 from collabot.report.html import write_html_report
-from collabot.scene import Scene, experiment_seeds
+from collabot.scene import Scene
 from collabot.store import ArtifactStore, load
 from flows.experiment import cached_stages
 from flows.progress import Tracker, all_cached, results_in_order
@@ -89,7 +89,7 @@ def _evaluate(config: DiffusionBaselineConfig, task_index: int, episode: int, po
               store: ArtifactStore) -> tuple[str, Counter]:
     experiment, call = config.experiment, StateCounter(store)
     entry = experiment.tasks[task_index]
-    seed, object_seed = experiment_seeds(experiment.seed, task_index, episode, entry.instances)
+    seed, object_seed = entry.episode_seeds(experiment.seed, task_index, episode)
     scene = walk(["scene"], episode_parameters(entry.task, experiment.stages, seed, object_seed, episode),
                  cached_stages(store, call))["scene"]
     path = call(evaluate_episode, store, policy_path, scene, entry.task, experiment.stages, episode, duration_s,

@@ -24,7 +24,6 @@ from collabot.provenance import write_provenance
 from collabot.report import write_episode_report
 from collabot.report.html import write_html_report
 from collabot.result import EpisodeResult
-from collabot.scene import experiment_seeds
 from collabot.store import ArtifactStore
 from collabot.vlm.providers import load_provider_config, provider_from_config
 from flows.progress import Tracker, all_cached, results_in_order
@@ -59,7 +58,7 @@ def run_episode_stages(config: ExperimentConfig, task_index: int, episode_index:
                  store: ArtifactStore) -> tuple[str, Counter[str]]:
     """Every stage task of one episode (and its visuals): the result's artifact and the stages' states."""
     entry, call = config.tasks[task_index], StateCounter(store)
-    seed, object_seed = experiment_seeds(config.seed, task_index, episode_index, entry.instances)
+    seed, object_seed = entry.episode_seeds(config.seed, task_index, episode_index)
     parameters = episode_parameters(entry.task, config.stages, seed, object_seed, episode_index)
     parameters["folder"] = str(config.report_path / "episodes")
     execute = cached_stages(store, call)

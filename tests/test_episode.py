@@ -51,7 +51,7 @@ def test_episode_lifts_and_carries_the_table_by_friction(smoke, tmp_path):
 def test_planning_is_deterministic(smoke):
     task, stages = smoke.tasks[0].task, smoke.stages
     scene = sample_scene(task, episode_seed(smoke.seed, 0, 2))
-    perception = steps.perceive(scene, task.robot, stages.perception, stages.sim)
+    perception = steps.perceive(scene, task.object, task.start, task.robot, stages.perception, stages.sim)
     cloud = perception.cloud
     candidates = steps.propose_candidates(scene, cloud, stages.grasping, task.num_candidates)
     selection = steps.choose_grasps(scene, perception.center_of_mass_o, candidates, stages.selection)

@@ -18,7 +18,7 @@ from collabot.errors import ConfigError
 from collabot.objects import FAMILIES, BoxPart, CylinderPart, ObjectModel, family_ranges, sample_family, sample_table
 from collabot.objects.options import TableFamily
 from collabot.objects.registry import register
-from collabot.planning.approach import object_footprint
+from collabot.planning.floor_obstacles import object_footprint
 from collabot.sim.object_xml import object_mjcf
 
 SEEDS = range(20)

@@ -7,12 +7,18 @@ import numpy as np
 import pytest
 
 from collabot.errors import ConfigError
+from collabot.objects.options import LibraryObject, TableFamily
 from collabot.perception.camera import CameraIntrinsics, CameraView, SceneRenderer, back_project, look_at, project
 from collabot.perception.fuse import cloud_quality, fuse_views
 from collabot.perception.open_vocab import clipseg_segmenter
 from collabot.perception.segment import geometric_segment, mask_iou, oracle_segmenter
+from collabot.perception.size_prior import size_prior
+from collabot.scene.options import StartPose
 
 K = CameraIntrinsics.from_fovy(160, 120, 45.0)
+# the priors of the episode table's and the chair family's default ranges, upright
+PRIOR = {"table": size_prior(TableFamily(), StartPose()),
+         "chair": size_prior(LibraryObject(family="chair"), StartPose())}
 
 
 def test_project_then_back_project_returns_the_point():
@@ -88,16 +94,13 @@ def test_rendered_depth_back_projects_onto_the_floor(rendered):
 def test_geometric_segmenter_picks_the_table_not_the_crate(rendered):
     view, table_geoms = rendered
     truth = oracle_segmenter(table_geoms)(view, "table")
-    mask = geometric_segment(view, "table")
+    mask = geometric_segment(view, PRIOR["table"])
     assert mask_iou(mask, truth) > 0.9
     crate = view.geom_ids == max(g for g in range(8))
     assert not np.any(mask & crate)
 
 
-def test_unknown_category_and_missing_open_vocabulary_checkpoint_are_clear_errors(rendered, tmp_path):
-    view, _ = rendered
-    with pytest.raises(ConfigError, match="no size prior for category 'sofa'"):
-        geometric_segment(view, "sofa")
+def test_missing_open_vocabulary_checkpoint_is_a_clear_error(tmp_path):
     missing = tmp_path / "clipseg"
     with pytest.raises(ConfigError, match="CLIPSeg checkpoint folder not found") as error:
         clipseg_segmenter(str(missing))
@@ -138,6 +141,6 @@ def test_geometric_segmenter_picks_the_named_object_among_two(category):
     renderer.close()
     geoms = {g for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name == category}
     other = {g for g in range(model.ngeom) if model.body(model.geom_bodyid[g]).name not in (category, "world")}
-    mask = geometric_segment(view, category)
+    mask = geometric_segment(view, PRIOR[category])
     assert mask_iou(mask, oracle_segmenter(geoms)(view, category)) > 0.9
     assert not np.any(mask & np.isin(view.geom_ids, sorted(other)))

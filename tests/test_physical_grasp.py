@@ -35,7 +35,7 @@ def lift_in_place():
     task = TaskConfig(name="hold", instruction="Lift the table.", motion=Motion(translate_m=0.0, yaw_deg=0.0))
     stages = StageOptions(perception=PerceptionOptions(source="mesh"))
     scene = sample_scene(task, seed=3)
-    perception = steps.perceive(scene, task.robot, stages.perception, stages.sim)
+    perception = steps.perceive(scene, task.object, task.start, task.robot, stages.perception, stages.sim)
     candidates = steps.propose_candidates(scene, perception.cloud, stages.grasping, task.num_candidates)
     selection = steps.choose_grasps(scene, perception.center_of_mass_o, candidates, stages.selection)
     grasps = steps.refine(scene, perception.cloud, perception.center_of_mass_o, candidates, selection.labels,
@@ -108,7 +108,7 @@ def test_a_fingertip_grasp_slips_and_is_classified_as_slip_or_drop(lift_in_place
     task, stages, scene, selection, grasps = lift_in_place
     bad = [fingertip_grasp(g, stages.grasping.finger_depth_m, -0.006) for g in grasps]
     record, *_ = _hold(task, stages, scene, selection, bad)
-    verdict = judge_rollout(record, scene.T_w_init, stages.success, keep_level=True)
+    verdict = judge_rollout(record, scene.T_w_init, stages.success, tilt_limit_deg=10.0)
     assert not verdict.success
     assert verdict.category == "slip_or_drop" and "slipped" in verdict.reason, verdict.reason
     # it was a grasp: the fingers pressed on the edge and lifted the table before it slid out

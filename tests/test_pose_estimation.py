@@ -163,7 +163,8 @@ def test_the_pipeline_fuses_with_estimated_camera_poses():
     task = load_task(Path(__file__).resolve().parents[1] / "configs/tasks/table2.yaml")
     scene = sample_scene(task, 3)
     sim = StageOptions().sim
-    estimated = perceive(scene, task.robot, PerceptionOptions(camera_poses="colmap"), sim).report
-    known = perceive(scene, task.robot, PerceptionOptions(), sim).report
+    estimated = perceive(scene, task.object, task.start, task.robot, PerceptionOptions(camera_poses="colmap"),
+                         sim).report
+    known = perceive(scene, task.object, task.start, task.robot, PerceptionOptions(), sim).report
     assert estimated.pose_position_error_m < 0.05 and estimated.pose_rotation_error_deg < 2.0
     assert abs(estimated.quality["chamfer_visible_m"] - known.quality["chamfer_visible_m"]) < 0.002

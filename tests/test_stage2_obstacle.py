@@ -27,7 +27,7 @@ STAGES = StageOptions(perception=PerceptionOptions(source="mesh", num_points=200
 
 
 def _grasps(task, scene):
-    perception = steps.perceive(scene, task.robot, STAGES.perception, STAGES.sim)
+    perception = steps.perceive(scene, task.object, task.start, task.robot, STAGES.perception, STAGES.sim)
     candidates = steps.propose_candidates(scene, perception.cloud, STAGES.grasping, task.num_candidates)
     selection = steps.choose_grasps(scene, perception.center_of_mass_o, candidates, STAGES.selection)
     return steps.refine(scene, perception.cloud, perception.center_of_mass_o, candidates, selection.labels,

@@ -146,25 +146,17 @@ def test_an_accepted_task_draws_only_scenes_inside_the_room(start, translate, ti
 
 
 @pytest.mark.parametrize("family", sorted(FAMILIES))
-def test_the_largest_bounds_hold_every_draw_of_a_family(family):
-    """The room checks size an object by ``largest_bounds``: no draw may reach beyond them."""
+def test_the_bounds_hold_every_draw_of_a_family(family):
+    """The room checks size an object by ``largest_bounds``: no draw may reach beyond them; and
+    ``smallest_bounds`` lies inside every draw."""
     lower, upper = LibraryObject(family=family).largest_bounds()
+    inner_lower, inner_upper = LibraryObject(family=family).smallest_bounds()
     rng = np.random.default_rng(0)
     for _ in range(40):
         bounds = sample_family(family, rng).bounds
         assert np.all(bounds[0] >= lower - 1e-9) and np.all(bounds[1] <= upper + 1e-9)
-
-
-def test_a_family_the_segmenter_cannot_find_is_refused_naming_it():
-    error = _refused(SMOKE, "tasks.0.task.object={family: stool}")
-    assert error.field == "tasks.0.task.object.family"
-    assert "geometric segmenter" in str(error) and "chair and table objects only" in str(error)
-    assert "table_rect" in str(error) and "oracle and clipseg" in str(error)
-    scene_error = _refused(TABLE1, "scenes.3.task.object={family: crate}")
-    assert scene_error.field == "scenes.3.task.object.family"
-    # the oracle finds any object, and the mesh source segments nothing
-    load_run_config(SMOKE, ["tasks.0.task.object={family: stool}", "stages.perception.segmenter=oracle"])
-    load_run_config(SMOKE, ["tasks.0.task.object={family: stool}", "stages.perception.source=mesh"])
+        # the segmenter's size prior starts from the smallest object: every draw holds it
+        assert np.all(bounds[0] <= inner_lower + 1e-9) and np.all(bounds[1] >= inner_upper - 1e-9)
 
 
 def test_clipseg_without_a_checkpoint_is_refused():
@@ -200,7 +192,7 @@ def test_a_dataset_needs_objects_of_known_families(override, field, message):
         (SMOKE, "tasks.0.task.object.top_length_m=-1", "tasks.0.task.object.top_length_m"),
         (SMOKE, "tasks.0.task.placement.radius_m=[-3, -1]", "tasks.0.task.placement.radius_m"),
         (SMOKE, "tasks.0.task.motion.translate_m=9", "tasks.0.task.motion.translate_m"),
-        (SMOKE, "tasks.0.task.object={family: stool}", "tasks.0.task.object.family"),
+        (SMOKE, "tasks.0.task.object={family: sofa}", "tasks.0.task.object.family"),
         (SMOKE, "tasks.0.episodes=[1", "tasks.0.episodes"),
         (SMALL_DATASET, "objects.families={}", "objects.families"),
     ],

@@ -8,6 +8,7 @@ from; and the frame drawn for the constraints prompt must sit where the object's
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -152,6 +153,9 @@ def test_rules_read_the_task_instructions(task, target, constraints):
     ("The stool fell over. Stand it up.", "stool", SET_UPRIGHT),
     ("Take the crate next to the flipchart.", "crate", KEEP_LEVEL),
     ("Put the boxes onto the table.", "box", KEEP_LEVEL),
+    ("Carry the table level, within 5° of horizontal.", "table", replace(KEEP_LEVEL, tilt_tolerance_deg=5.0)),
+    ("Move the desk, tilting it no more than 2.5 degrees.", "desk", replace(KEEP_LEVEL, tilt_tolerance_deg=2.5)),
+    ("Flip the bench within 5° of the wall.", "bench", LAY_ON_BACK),
 ])
 def test_rules_on_more_phrases(instruction, target, constraints):
     assert rule_based_target(instruction) == target

@@ -172,10 +172,14 @@ def _outline_distance(xy: np.ndarray, ring: np.ndarray) -> np.ndarray:
 # a chair's centre of mass lies at most this fraction of the seat's depth behind the seat's centre
 # (the library's chairs: 0.12–0.16; PROTOCOL.md's seat and back ranges)
 BACK_SHIFT_LIMIT = 0.18
+# a desk's centre of mass lies at most this fraction of the top's half-length from its centre (the
+# library's desks: 0.3–0.4)
+PEDESTAL_SHIFT_LIMIT = 0.5
+CENTROID_VOXEL_M = 0.02
 
 
 def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray, flat_top: bool = True,
-                            depth_from_cloud: bool = False) -> np.ndarray:
+                            depth_from_cloud: bool = False, length_from_cloud: bool = False) -> np.ndarray:
     """(3,) centre of mass in the object frame, estimated from the cloud alone.
 
     The cloud is taken into the object frame first (p_init is part of the task), so a tilted
@@ -194,6 +198,13 @@ def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray, flat_top: bool
     the centroid lies behind the true centre (five Chr scenes: 1.3–5.0 cm; in two Chr episodes more
     than 10 cm, which failed the perception check). With the bound the five were 0.7–1.7 cm off; the seat's centre
     alone is 5.6–7.1 cm off.
+
+    ``length_from_cloud`` (desks, a drawer pedestal at one end): the length (object x) is the
+    voxelled cloud's centroid, kept within ``PEDESTAL_SHIFT_LIMIT`` of the top's half-length from
+    its centre. The pedestal puts the centre of mass 18–22 cm from the top's centre (six desk
+    scenes), which the outline misses by as much; the voxelled centroid was 1–6 cm off there (the
+    raw points' 3–14 cm: the cameras stand at different distances). The depth stays the outline's:
+    the cameras see a desk's front, and its centroid lies 7–8 cm in front of the true centre.
     """
     R, t = T_w_o[:3, :3], T_w_o[:3, 3]
     points, normals = (cloud.points - t) @ R, cloud.normals @ R
@@ -215,7 +226,13 @@ def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray, flat_top: bool
     if depth_from_cloud:
         behind = BACK_SHIFT_LIMIT * float(np.ptp(ring[:, 1]))
         depth = float(np.clip(points[:, 1].mean(), center[1] - behind, center[1]))
-    return np.array([center[0], depth, points[:, 2].mean()])
+    length = center[0]
+    if length_from_cloud:
+        reach = PEDESTAL_SHIFT_LIMIT * float(np.ptp(ring[:, 0])) / 2
+        # voxelled, so that each surface counts by its area, not by how close a camera stood to it
+        cells = np.unique(np.floor(points / CENTROID_VOXEL_M), axis=0)
+        length = float(np.clip((cells[:, 0].mean() + 0.5) * CENTROID_VOXEL_M, center[0] - reach, center[0] + reach))
+    return np.array([length, depth, points[:, 2].mean()])
 
 
 def _corners(xy: np.ndarray, min_turn_deg: float = 30.0) -> np.ndarray:

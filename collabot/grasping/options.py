@@ -54,6 +54,9 @@ class SelectionOptions(StrictModel):
     provider: str = ""
     prompt_variant: PromptVariant = "full"
     friction: PositiveFloat = 0.5  # μ of the contact-force problem (the optimal selector)
+    # the selection's grasp set and up to grasp_sets − 1 next-best ones, which the planner tries in
+    # turn when IK, stage 1 or stage 2 fails on one (model-free selectors; a VLM answers one set)
+    grasp_sets: Annotated[int, Field(ge=1)] = 3
 
 
 class AnnotationOptions(StrictModel):

@@ -18,12 +18,12 @@ from collabot.errors import StageFailure
 from collabot.grasping.grasp import Candidate, Selection
 from collabot.grasping.metrics import evaluate_grasps
 
-Selector = Callable[[Sequence[Candidate], int, np.ndarray, np.random.Generator, float], Selection]
+Selector = Callable[[Sequence[Candidate], int, np.ndarray, np.random.Generator, float, int], Selection]
 SELECTORS: dict[str, Selector] = {}
 
 STABLE_MARGIN = 0.15  # [m] edge margin beyond which a rim grasp counts as fully stable
 COM_WEIGHT = 10.0  # score lost per metre the centre of mass lies outside the grasp hull
-ALTERNATIVES = 2  # next-best label sets a selection carries for the planner to fall back on
+ALTERNATIVES = 2  # next-best label sets a selection carries for the planner to fall back on, by default
 
 
 def register(name: str) -> Callable[[Selector], Selector]:
@@ -40,7 +40,7 @@ def register(name: str) -> Callable[[Selector], Selector]:
 
 def select_grasps(
     name: str, candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator,
-    friction: float = 0.5,
+    friction: float = 0.5, alternatives: int = ALTERNATIVES,
 ) -> Selection:
     """Run the selector ``name``.
 
@@ -51,6 +51,7 @@ def select_grasps(
         com_o: (3,) centre of mass in the object frame [m].
         rng: random generator (only stochastic selectors use it).
         friction: contact μ (only selectors that solve for contact forces use it).
+        alternatives: how many next-best label sets the selection carries for the planner.
 
     Raises:
         StageFailure: ``local_grasp`` when fewer than N candidates exist.
@@ -59,7 +60,7 @@ def select_grasps(
         raise KeyError(f"selector {name!r} not found; available: {', '.join(sorted(SELECTORS))}")
     if len(candidates) < num_robots:
         raise StageFailure("local_grasp", f"{len(candidates)} collision-free candidates for {num_robots} robots")
-    return SELECTORS[name](candidates, num_robots, com_o, rng, friction)
+    return SELECTORS[name](candidates, num_robots, com_o, rng, friction, alternatives)
 
 
 def hull_distance(point: np.ndarray, vertices: np.ndarray) -> float:
@@ -115,33 +116,36 @@ def geometric_score(chosen: Sequence[Candidate], com_o: np.ndarray) -> float:
 
 @register("geometric")
 def select_geometric(
-    candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float
+    candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float,
+    alternatives: int,
 ) -> Selection:
     """Exhaustive search over label sets for the best ``geometric_score`` (ties: lowest labels)."""
     ranked = sorted(itertools.combinations(candidates, num_robots), key=lambda s: -geometric_score(s, com_o))
     best = ranked[0]
     labels = tuple(c.label for c in best)
     return Selection(labels, "geometric", f"labels {list(labels)}", "ok", geometric_score(best, com_o),
-                     _labels(ranked[1:1 + ALTERNATIVES]))
+                     _labels(ranked[1:1 + alternatives]))
 
 
 @register("random")
 def select_random(
-    candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float
+    candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float,
+    alternatives: int,
 ) -> Selection:
     """N distinct labels uniformly at random."""
     picks = rng.choice(len(candidates), size=num_robots, replace=False)
     chosen = [candidates[int(i)] for i in sorted(picks)]
     labels = tuple(c.label for c in chosen)
     others = [s for s in itertools.combinations(candidates, num_robots) if tuple(c.label for c in s) != labels]
-    order = rng.permutation(len(others))[:ALTERNATIVES]
+    order = rng.permutation(len(others))[:alternatives]
     return Selection(labels, "random", f"labels {list(labels)}", "ok", geometric_score(chosen, com_o),
                      _labels([others[int(i)] for i in order]))
 
 
 @register("optimal")
 def select_optimal(
-    candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float
+    candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float,
+    alternatives: int,
 ) -> Selection:
     """Every N-subset of the K candidates, the one with the lowest f_max (paper Eq. 6) under gravity −z.
 
@@ -162,7 +166,7 @@ def select_optimal(
     best_f, best = feasible[0]
     labels = tuple(c.label for c in best)
     return Selection(labels, "optimal", f"labels {list(labels)}", "ok", -float(best_f),
-                     _labels([subset for _, subset in feasible[1:1 + ALTERNATIVES]]))
+                     _labels([subset for _, subset in feasible[1:1 + alternatives]]))
 
 
 def _labels(sets: Sequence[Sequence[Candidate]]) -> tuple[tuple[int, ...], ...]:

@@ -16,7 +16,7 @@ from collabot.objects import seating, storage, tables  # noqa: F401  (importing 
 from collabot.objects.model import ObjectModel
 from collabot.objects.registry import FAMILIES, Family
 
-__all__ = ["FAMILIES", "Family", "family_ranges", "sample_family"]
+__all__ = ["FAMILIES", "Family", "family_ranges", "sample_family", "with_mass"]
 
 
 def _family(name: str) -> Family:
@@ -71,3 +71,17 @@ def sample_family(name: str, rng: np.random.Generator,
     ranges = family_ranges(name, overrides)
     params = {key: float(rng.uniform(*ranges[key])) for key in sorted(ranges)}
     return FAMILIES[name].build(params)
+
+
+def with_mass(obj: ObjectModel, family: str, mass_kg: float) -> ObjectModel:
+    """``obj`` (an object of ``family``) rebuilt with its density scaled so that it weighs ``mass_kg``:
+    a task may give a family's mass, as it gives the episode table's, instead of its density.
+
+    Raises:
+        ConfigError: ``mass_kg`` is not positive.
+    """
+    if not mass_kg > 0:
+        raise ConfigError(f"must be positive, got {mass_kg}", field="mass_kg")
+    params = dict(obj.params)
+    params["density_kg_m3"] *= mass_kg / obj.mass
+    return FAMILIES[family].build(params)

@@ -66,22 +66,32 @@ class TableFamily(StrictModel):
         half_length, half_width = self.top_length_m.high / 2, self.top_width_m.high / 2
         return np.array([[-half_length, -half_width, 0.0], [half_length, half_width, self.height_m.high]])
 
+    def smallest_bounds(self) -> np.ndarray:
+        """(2, 3) corners [m] of the smallest table the ranges admit (frame as ``largest_bounds``)."""
+        half_length, half_width = self.top_length_m.low / 2, self.top_width_m.low / 2
+        return np.array([[-half_length, -half_width, 0.0], [half_length, half_width, self.height_m.low]])
+
 
 class LibraryObject(StrictModel):
     """An object of any procedural family of the library (``collabot.objects.FAMILIES``: chair,
     bench, desk, ...), each parameter uniform in its range; ``ranges`` overrides some of them
-    (a fixed value is ``[v, v]``; mass follows from ``density_kg_m3``)."""
+    (a fixed value is ``[v, v]``). Mass follows from ``density_kg_m3``, unless ``mass_kg`` is
+    given: then each object's density is scaled so that it weighs a draw of that range."""
 
     family: str
     ranges: dict[str, tuple[FiniteFloat, FiniteFloat]] = Field(default_factory=dict)
+    mass_kg: PositiveRange | None = None
 
     @model_validator(mode="after")
     def _known_and_buildable(self) -> LibraryObject:
         check_family_ranges(self.family, self.ranges)
-        try:
-            self.largest_bounds()
-        except ConfigError as error:
-            raise FieldError("ranges", f"the largest object these ranges admit cannot be built ({error})") from None
+        if self.mass_kg is not None and "density_kg_m3" in self.ranges:
+            raise FieldError("mass_kg", "give the mass or the density (ranges.density_kg_m3), not both")
+        for end, bounds in (("largest", self.largest_bounds), ("smallest", self.smallest_bounds)):
+            try:
+                bounds()
+            except ConfigError as error:
+                raise FieldError("ranges", f"the {end} object these ranges admit cannot be built ({error})") from None
         return self
 
     @property
@@ -99,22 +109,35 @@ class LibraryObject(StrictModel):
         Raises:
             ConfigError: one of these objects cannot be built.
         """
-        return _largest_bounds(self.family, tuple(sorted(self.ranges.items())))
+        return _extreme_bounds(self.family, tuple(sorted(self.ranges.items())), largest=True)
+
+    def smallest_bounds(self) -> np.ndarray:
+        """(2, 3) corners [m] of a box every object the ranges admit holds: as ``largest_bounds``
+        with the ends swapped (each parameter at the end that reaches least, the others low).
+
+        Raises:
+            ConfigError: one of these objects cannot be built.
+        """
+        return _extreme_bounds(self.family, tuple(sorted(self.ranges.items())), largest=False)
 
 
-@lru_cache(maxsize=256)
-def _largest_bounds(family: str, ranges: tuple[tuple[str, tuple[float, float]], ...]) -> np.ndarray:
-    """Cached: a config is validated several times while it loads (task file, experiment, paper)."""
+@lru_cache(maxsize=512)
+def _extreme_bounds(family: str, ranges: tuple[tuple[str, tuple[float, float]], ...], largest: bool) -> np.ndarray:
+    """The largest (or smallest) box of the family's objects; cached: a config is validated several
+    times while it loads (task file, experiment, paper)."""
     build = FAMILIES[family].build
     merged = family_ranges(family, dict(ranges))
-    high = {key: top for key, (_, top) in merged.items()}
-    high_bounds = build(high).bounds
-    farthest = dict(high)
+    sign = 1.0 if largest else -1.0
+    base = {key: (top if largest else low) for key, (low, top) in merged.items()}
+    base_bounds = build(base).bounds
+    extreme = dict(base)
     for key, (low, top) in merged.items():
-        if low < top and np.any(_reach(build({**high, key: low}).bounds) > _reach(high_bounds)):
-            farthest[key] = low
-    far_bounds = build(farthest).bounds
-    bounds = np.array([np.minimum(high_bounds[0], far_bounds[0]), np.maximum(high_bounds[1], far_bounds[1])])
+        other = low if largest else top
+        if low < top and np.any(sign * _reach(build({**base, key: other}).bounds) > sign * _reach(base_bounds)):
+            extreme[key] = other
+    extreme_bounds = build(extreme).bounds
+    pick_low, pick_high = (np.minimum, np.maximum) if largest else (np.maximum, np.minimum)
+    bounds = np.array([pick_low(base_bounds[0], extreme_bounds[0]), pick_high(base_bounds[1], extreme_bounds[1])])
     bounds.flags.writeable = False  # shared by every caller of the cache
     return bounds
 

@@ -14,8 +14,9 @@ from collabot.perception.fuse import cloud_quality, fuse_views, visible_surface
 from collabot.perception.open_vocab import clipseg_segmenter
 from collabot.perception.options import PerceptionOptions
 from collabot.perception.pose_estimation import pose_errors
-from collabot.perception.segment import geometric_segment, mask_iou, oracle_segmenter
+from collabot.perception.segment import geometric_segmenter, mask_iou, oracle_segmenter
 from collabot.perception.sensor_noise import with_sensor_noise
+from collabot.perception.size_prior import SizePrior
 from collabot.sim.env import CollaborativeCarryEnv
 
 
@@ -51,10 +52,13 @@ def capture_robot_views(env: CollaborativeCarryEnv, target: np.ndarray, width: i
 
 
 def perceive_from_cameras(
-    env: CollaborativeCarryEnv, T_w_init: np.ndarray, category: str, options: PerceptionOptions,
+    env: CollaborativeCarryEnv, T_w_init: np.ndarray, category: str, prior: SizePrior, options: PerceptionOptions,
     surface: np.ndarray, rng: np.random.Generator | None = None,
 ) -> tuple[PointCloud, PerceptionReport, list[CameraView]]:
     """Capture, segment and fuse; quality against the true surface samples (S, 3); the views too.
+
+    ``category`` prompts the open-vocabulary segmenter; ``prior`` (the task's object's size) is what
+    the geometric one keeps.
 
     The options' sensor errors (depth noise, believed camera poses) are drawn from ``rng``; the
     camera pose error columns then report the believed poses' error.
@@ -79,7 +83,7 @@ def perceive_from_cameras(
     if options.segmenter == "oracle":
         segment = truth
     elif options.segmenter == "geometric":
-        segment = geometric_segment
+        segment = geometric_segmenter(prior)
     else:
         segment = clipseg_segmenter(options.open_vocab_checkpoint, options.open_vocab_threshold)
     masks = [segment(view, category) for view in views]

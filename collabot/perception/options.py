@@ -1,16 +1,12 @@
-"""How the perception stage obtains the object point cloud, and which objects its segmenter can find."""
+"""How the perception stage obtains the object point cloud."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping
 from typing import Annotated, Literal
 
 from pydantic import Field, model_validator
 
-from collabot.objects import FAMILIES
-from collabot.objects.options import ObjectSpec
 from collabot.options import FieldError, NonNegativeFloat, StrictModel
-from collabot.perception.segment import PRIORS
 
 
 class PerceptionOptions(StrictModel):
@@ -47,29 +43,3 @@ class PerceptionOptions(StrictModel):
             raise FieldError("open_vocab_checkpoint", "segmenter clipseg needs the path of a local CLIPSeg "
                                                       "save_pretrained folder")
         return self
-
-
-def check_segmenter(options: PerceptionOptions, objects: Mapping[str, ObjectSpec]) -> None:
-    """Refuse an object the configured segmenter cannot find, before any episode runs.
-
-    The geometric segmenter keeps the cluster that fits its category's size prior
-    (``collabot.perception.segment.PRIORS``); an object of another category would fail every
-    episode's perception. The oracle and CLIPSeg (prompted with the category) take any object.
-
-    Args:
-        options: the perception options in force.
-        objects: each object by its field path (``tasks.0.task.object``).
-
-    Raises:
-        FieldError: at ``<path>.family``, saying which families the segmenter supports.
-    """
-    if options.source != "cameras" or options.segmenter != "geometric":
-        return
-    for where, spec in objects.items():
-        if spec.category not in PRIORS:
-            supported = ["table", *sorted(name for name, family in FAMILIES.items() if family.category in PRIORS)]
-            raise FieldError(f"{where}.family",
-                             f"the geometric segmenter (stages.perception.segmenter) has no size prior for "
-                             f"{spec.family}, a {spec.category}: it finds {' and '.join(sorted(PRIORS))} objects "
-                             f"only (families {', '.join(supported)}); the oracle and clipseg segmenters take "
-                             "any family")

@@ -2,41 +2,27 @@
 
 - ``oracle``: the simulator's instance ids (an upper bound; every result row says when it ran).
 - ``geometric``: no learned weights. Back-project the view, peel off the floor and walls by plane
-  fitting, cluster the rest, and keep the cluster whose size fits the category's prior, nearest
-  the optical axis (the cameras are aimed at p_init).
+  fitting, cluster the rest, and keep the cluster whose size fits the object's prior (derived from
+  the task's object, ``collabot.perception.size_prior``), nearest the optical axis (the cameras are
+  aimed at p_init).
 - ``clipseg`` (``collabot.perception.open_vocab``): an open-vocabulary model from a local checkpoint.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 import open3d as o3d
 from scipy.spatial import cKDTree
 
-from collabot.errors import ConfigError
 from collabot.perception.camera import CameraView, back_project
 from collabot.perception.planes import fit_plane
+from collabot.perception.size_prior import SizePrior
 
 Segmenter = Callable[[CameraView, str], np.ndarray]
 
-
-@dataclass(frozen=True)
-class CategoryPrior:
-    """Size prior of a category [m]: highest point and horizontal extent of the object."""
-
-    top_height: tuple[float, float]
-    extent: tuple[float, float]
-    on_legs: bool = True  # stands on thin legs: no broad vertical face of it reaches the floor
-
-
-# a table tipped onto a block (Tilted TABLE) reaches about 1.1 m; a chair's back 0.75–1.05 m
-PRIORS = {
-    "table": CategoryPrior(top_height=(0.55, 1.3), extent=(0.6, 2.4)),
-    "chair": CategoryPrior(top_height=(0.65, 1.15), extent=(0.35, 0.9)),
-}
+WALL_MIN_WIDTH_M = 1.5  # a shelf or cabinet is at most 1.0 m wide; a room wall seen from a mast is wider
 
 
 def oracle_segmenter(object_geoms: set[int]) -> Segmenter:
@@ -49,12 +35,17 @@ def oracle_segmenter(object_geoms: set[int]) -> Segmenter:
     return segment
 
 
-def geometric_segment(view: CameraView, category: str, stride: int = 1) -> np.ndarray:
-    """Plane removal + DBSCAN clustering + category size prior; uses depth only (no simulator ids)."""
-    if category not in PRIORS:
-        raise ConfigError(f"no size prior for category {category!r}; known: {', '.join(sorted(PRIORS))}",
-                          field="stages.perception.segmenter")
-    prior = PRIORS[category]
+def geometric_segmenter(prior: SizePrior) -> Segmenter:
+    """``geometric_segment`` with the task's object prior (``collabot.perception.size_prior``)."""
+
+    def segment(view: CameraView, category: str) -> np.ndarray:
+        return geometric_segment(view, prior)
+
+    return segment
+
+
+def geometric_segment(view: CameraView, prior: SizePrior, stride: int = 1) -> np.ndarray:
+    """Plane removal + DBSCAN clustering + the object's size prior; uses depth only (no simulator ids)."""
     valid = view.depth > 0
     sparse = np.zeros_like(valid)
     sparse[::stride, ::stride] = True
@@ -73,9 +64,7 @@ def geometric_segment(view: CameraView, category: str, stride: int = 1) -> np.nd
     axis_origin, axis = view.T_w_c[:3, 3], view.T_w_c[:3, 2]
     for label in range(labels.max() + 1):
         member = rest[labels == label]
-        top = float(member[:, 2].max())
-        extent = float(np.max(member[:, :2].max(axis=0) - member[:, :2].min(axis=0)))
-        if not (prior.top_height[0] <= top <= prior.top_height[1] and prior.extent[0] <= extent <= prior.extent[1]):
+        if not prior.admits(float(member[:, 2].max()), float(np.ptp(member[:, :2], axis=0).max())):
             continue
         relative = member.mean(axis=0) - axis_origin
         offset = float(np.linalg.norm(relative - (relative @ axis) * axis))
@@ -113,13 +102,25 @@ def _remove_structural_planes(points: np.ndarray, max_planes: int = 5) -> np.nda
             break
         normal, d, inliers = fit_plane(points[idx], threshold=0.01)
         inlier_points = points[idx[inliers]]
-        spread = np.ptp(inlier_points, axis=0)
         floor = abs(normal[2]) > 0.95 and abs(d / normal[2]) < 0.03
-        wall = abs(normal[2]) < 0.1 and spread[2] > 1.0
+        wall = abs(normal[2]) < 0.1 and _is_wall(inlier_points)
         if not (floor or wall) or len(inliers) < 0.1 * len(idx):
             break
         keep[idx[inliers]] = False
     return keep
+
+
+def _is_wall(plane_points: np.ndarray) -> bool:
+    """Whether the points of a vertical plane hold a wall: one connected patch taller than 1 m and
+    wider than furniture's broad faces (a shelf's side is 2 m by 0.36 m, a cabinet's front 1 m
+    wide). The largest patch is judged, as a cabinet's front and a robot's side may share a plane."""
+    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(plane_points)).voxel_down_sample(0.03)
+    patches = np.asarray(cloud.cluster_dbscan(eps=0.08, min_points=3))
+    if patches.max() < 0:
+        return False
+    patch = np.asarray(cloud.points)[patches == np.bincount(patches[patches >= 0]).argmax()]
+    spread = np.ptp(patch, axis=0)
+    return bool(spread[2] > 1.0 and np.hypot(spread[0], spread[1]) > WALL_MIN_WIDTH_M)
 
 
 def _floor_standing_faces(points: np.ndarray, members: np.ndarray, max_planes: int = 8,

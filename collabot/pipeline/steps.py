@@ -28,16 +28,19 @@ from collabot.grasping.candidates import estimate_center_of_mass
 from collabot.grasping.numbered_image import NumberedCandidates, draw_numbered_candidates, png_bytes, read_png
 from collabot.grasping.options import GraspOptions, SelectionOptions
 from collabot.grasping.refine import align_with_turn_axis, refine_for_balance
+from collabot.objects.options import ObjectSpec
 from collabot.perception import PointCloud, sample_object_cloud
 from collabot.perception.camera import CameraIntrinsics
 from collabot.perception.capture import PerceptionReport, perceive_from_cameras
 from collabot.perception.options import PerceptionOptions
+from collabot.perception.size_prior import size_prior
 from collabot.planning.context import PlanningContext
 from collabot.planning.grasp_ik import GraspConfiguration, GraspIKRequest, solve_grasp_configurations
 from collabot.planning.options import PlanningOptions
 from collabot.planning.plan import Plan, plan_motion
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
+from collabot.scene.options import StartPose
 from collabot.sim.env import CollaborativeCarryEnv, make_env
 from collabot.sim.options import PerturbationOptions, SimOptions
 from collabot.sim.perturbation import perturb_object
@@ -50,10 +53,14 @@ BlobWriter = Callable[[bytes, str], str]
 """Stores binary output (bytes, file suffix) in the stage's blob folder and returns its path."""
 
 PERCEPTION_TOLERANCE_M = 0.10
+PLANNING_FALLBACK = frozenset({"ik_infeasible", "planning_stage1", "planning_stage2"})
+"""Failures of one grasp set after which the planner tries the next-best set."""
 # a dominant flat top (a table's top, a chair's seat) locates the centre of mass
 FLAT_TOP_CATEGORIES = frozenset({"table", "desk", "bench", "chair", "stool"})
 # a back behind the seat (on −y) moves the centre of mass off the seat's centre
 BACK_HEAVY_CATEGORIES = frozenset({"chair"})
+# a drawer pedestal at one end (either) moves it along the top's length
+END_HEAVY_CATEGORIES = frozenset({"desk"})
 
 
 @dataclass(frozen=True)
@@ -92,9 +99,12 @@ class Perception:
     cameras: tuple[CameraRecord, ...] = ()
 
 
-def perceive(scene: Scene, robot: RobotSpecConfig, options: PerceptionOptions, sim: SimOptions,
-             store_image: BlobWriter | None = None) -> Perception:
+def perceive(scene: Scene, obj: ObjectSpec, start: StartPose, robot: RobotSpecConfig, options: PerceptionOptions,
+             sim: SimOptions, store_image: BlobWriter | None = None) -> Perception:
     """The object cloud P_obj; ``perception`` failure if it is empty or off the object.
+
+    ``obj`` and ``start`` are what the task says of the object (its family's ranges, how it rests):
+    the geometric segmenter's size prior, not the instance the scene drew.
 
     ``store_image`` keeps each camera's RGB image as a PNG (returning where it went), for the
     numbered candidate image drawn later; without it the cameras are recorded with no image.
@@ -106,8 +116,8 @@ def perceive(scene: Scene, robot: RobotSpecConfig, options: PerceptionOptions, s
     else:
         surface = sample_object_cloud(scene.object, scene.T_w_init, 20000, 0.0, rng).points
         cloud, report, views = perceive_from_cameras(
-            make_env(scene, robot, sim), scene.T_w_init, scene.object.category, options, surface,
-            np.random.default_rng([scene.seed, 2]))
+            make_env(scene, robot, sim), scene.T_w_init, scene.object.category, size_prior(obj, start), options,
+            surface, np.random.default_rng([scene.seed, 2]))
         cameras = tuple(CameraRecord(view.view_id, view.T_w_c, view.intrinsics,
                                      store_image(png_bytes(view.rgb), ".png") if store_image else "") for view in views)
     if len(cloud.points) == 0:
@@ -117,7 +127,8 @@ def perceive(scene: Scene, robot: RobotSpecConfig, options: PerceptionOptions, s
     try:
         estimate = estimate_center_of_mass(cloud, scene.T_w_init,
                                            flat_top=scene.object.category in FLAT_TOP_CATEGORIES,
-                                           depth_from_cloud=scene.object.category in BACK_HEAVY_CATEGORIES)
+                                           depth_from_cloud=scene.object.category in BACK_HEAVY_CATEGORIES,
+                                           length_from_cloud=scene.object.category in END_HEAVY_CATEGORIES)
     except StageFailure:
         raise StageFailure("perception", "no object top found in the cloud") from None
     if np.linalg.norm(estimate[:2] - scene.object.center_of_mass[:2]) > PERCEPTION_TOLERANCE_M:
@@ -175,7 +186,8 @@ def choose_grasps(scene: Scene, com_o: np.ndarray, candidates: list[Candidate], 
             # the task), so they choose among those when there are enough
             facing = [c for c in candidates if abs(c.grasp.approach @ axis) > 0.9]
             candidates = facing if len(facing) >= scene.num_robots else candidates
-        return select_grasps(options.selector, candidates, scene.num_robots, com_o, rng, options.friction)
+        return select_grasps(options.selector, candidates, scene.num_robots, com_o, rng, options.friction,
+                             options.grasp_sets - 1)
     if len(candidates) < scene.num_robots:
         raise StageFailure("local_grasp", f"{len(candidates)} collision-free candidates for {scene.num_robots} robots")
     if numbered is None:
@@ -257,8 +269,9 @@ def plan(scene: Scene, grasp_sets: list[GraspSet], robot: RobotSpecConfig, plann
     """Multi-robot IK, stage 1 and stage 2 on the simulated model, for the first of the refined
     ``grasp_sets`` that can be planned.
 
-    A set with no IK solution or no carry passes to the next; the first failure is raised if none
-    can be planned, and any other failure (an alternative that could not be refined, say) at once.
+    A set with no IK solution, no approach (stage 1) or no carry (stage 2) passes to the next; the
+    first set's failure is raised if none can be planned, saying how many were tried, and any
+    other failure (an alternative that could not be refined, say) at once.
     """
     started = time.perf_counter()
     ctx = PlanningContext.from_env(make_env(scene, robot, sim))
@@ -275,11 +288,14 @@ def plan(scene: Scene, grasp_sets: list[GraspSet], robot: RobotSpecConfig, plann
             ik_s += time.perf_counter() - started
             motion_plan = plan_motion(ctx, scene, configs, planning, sim.grip_close_s, sim.settle_s)
         except StageFailure as failure:
-            if failure.category not in ("ik_infeasible", "planning_stage2"):
+            if failure.category not in PLANNING_FALLBACK:
                 raise
             first = first or failure
             continue
         return PlannedMotion(tuple(configs), motion_plan, ik_s, model_s, grasp_set.labels, grasp_set.grasps, tried)
+    if len(grasp_sets) > 1:
+        raise StageFailure(first.category, f"{first.reason} (and the {len(grasp_sets) - 1} next-best grasp sets "
+                                           "could not be planned either)", first.pose)
     raise first
 
 

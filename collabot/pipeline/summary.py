@@ -2,38 +2,58 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from collabot.errors import StageFailure
 from collabot.grasping import GraspPose
 from collabot.grasping.metrics import evaluate_grasps
 from collabot.pipeline.options import StageOptions
-from collabot.pipeline.steps import Perception, PlannedMotion
+from collabot.pipeline.steps import PLANNING_FALLBACK, Perception, PlannedMotion
 from collabot.result import EpisodeResult
 from collabot.scene import Scene
 from collabot.scene.options import TaskConfig
 from collabot.sim.outcome import Judgement, judge_rollout
 from collabot.sim.rollout import RolloutRecord
-from collabot.vlm.constraints import rule_based_constraints
+from collabot.vlm.constraints import (
+    DEFAULT_TILT_TOLERANCE_DEG,
+    NO_TILT_LIMIT_DEG,
+    MotionConstraints,
+    rule_based_constraints,
+)
 
 
 def judge(scene: Scene, task: TaskConfig, stages: StageOptions, record: RolloutRecord) -> Judgement:
-    """The rollout checks of PROTOCOL.md with the task's tolerances and its instruction's path constraint
-    (offline rules: the keep-level tasks)."""
+    """The rollout checks of PROTOCOL.md with the task's tolerances and its motion constraints."""
     success = stages.success if task.angle_tolerance_deg is None else \
         stages.success.model_copy(update={"angle_tolerance_deg": task.angle_tolerance_deg})
-    keep_level = rule_based_constraints(task.instruction).keep_level
-    return judge_rollout(record, scene.T_w_end, success, keep_level=keep_level)
+    constraints = task_constraints(task)
+    return judge_rollout(record, scene.T_w_end, success,
+                         tilt_limit_deg=constraints.tilt_tolerance_deg if constraints.keep_level else None)
+
+
+def task_constraints(task: TaskConfig) -> MotionConstraints:
+    """The task's motion constraints: what its file sets (``constraints``; a tilt limit asks for a
+    level carry), the rest from its instruction (the offline rules: a level carry within 10°, or
+    the angle it names, unless it turns the object over or stands it up)."""
+    said, own = rule_based_constraints(task.instruction), task.constraints
+    keep_level = own.keep_level if own.keep_level is not None else (own.tilt_limit_deg is not None or said.keep_level)
+    tilt = own.tilt_limit_deg or (said.tilt_tolerance_deg if said.keep_level else DEFAULT_TILT_TOLERANCE_DEG)
+    if not keep_level:
+        return replace(said, keep_level=False, tilt_tolerance_deg=NO_TILT_LIMIT_DEG)
+    return replace(said, keep_level=True, tilt_tolerance_deg=tilt, keep_z_up=True)
 
 
 def summarize(
     scene: Scene, task: TaskConfig, stages: StageOptions, episode: int, timings: dict[str, float],
     motion: PlannedMotion | None = None, record: RolloutRecord | None = None, failure: StageFailure | None = None,
     num_candidates: int = 0, selected_labels: str = "", perception: Perception | None = None,
-    grasps: list[GraspPose] | None = None, numbered_image: str = "",
+    grasps: list[GraspPose] | None = None, numbered_image: str = "", grasp_sets: int = 0,
 ) -> EpisodeResult:
     """Assemble the EpisodeResult from whatever stages ran (the grasp set planned with, when the
-    planner fell back on a next-best one)."""
+    planner fell back on a next-best one). ``grasp_sets``: how many refined sets the planner had;
+    when planning failed on a set it falls back from, it tried them all."""
     if motion is not None and motion.grasps:
         grasps, selected_labels = list(motion.grasps), " ".join(map(str, motion.labels))
     source = stages.perception.source
@@ -67,8 +87,9 @@ def summarize(
     if failure is not None or motion is None or record is None:
         reason = failure.reason if failure else "incomplete"
         category = failure.category if failure else "planning_stage1"
+        tried = grasp_sets if category in PLANNING_FALLBACK else 0
         return EpisodeResult(success=False, failure_category=category, failure_reason=reason, timings=timings,
-                             **common)
+                             grasp_sets_tried=tried, **common)
     verdict = judge(scene, task, stages, record)
     return EpisodeResult(
         success=verdict.success, failure_category=verdict.category, failure_reason=verdict.reason,

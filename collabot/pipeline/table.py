@@ -122,7 +122,7 @@ def _result(task: TaskConfig, stages: StageOptions, episode: int, scene: Loaded,
         num_candidates=len(candidates.value) if candidates.value else 0,
         selected_labels=" ".join(map(str, selection.value.labels)) if selection.value else "",
         perception=perception.value, grasps=list(sets[0].grasps) if sets else None,
-        numbered_image=numbered.value.png_file if numbered.value else "",
+        numbered_image=numbered.value.png_file if numbered.value else "", grasp_sets=len(sets) if sets else 0,
     )
 
 
@@ -154,8 +154,8 @@ def _numbered(scene: Scene, perception: Perception, candidates: list[Candidate],
 STAGES: tuple[Stage, ...] = (
     Stage("scene", "build-scene", _scene, {"task": "task", "seed": "seed", "object_seed": "object_seed"}, Scene, "3"),
     Stage("perception", "perceive-object", perceive,
-          {"scene": "scene", "robot": "task.robot", "options": "stages.perception", "sim": "stages.sim"},
-          Perception, "9", images="views"),
+          {"scene": "scene", "obj": "task.object", "start": "task.start", "robot": "task.robot",
+           "options": "stages.perception", "sim": "stages.sim"}, Perception, "10", images="views"),
     Stage("candidates", "generate-grasp-candidates", _candidates,
           {"scene": "scene", "perception": "perception", "options": "stages.grasping", "count": "task.num_candidates",
            "checkpoint": "checkpoint"}, list[Candidate], "4"),
@@ -177,7 +177,7 @@ STAGES: tuple[Stage, ...] = (
     Stage("result", "summarize-episode", _result,
           {"task": "task", "stages": "stages", "episode": "episode", "scene": "scene", "perception": "perception",
            "candidates": "candidates", "numbered": "numbered", "selection": "selection", "refine": "refine",
-           "motion": "motion", "rollout": "rollout"}, EpisodeResult, "8", failures=True),
+           "motion": "motion", "rollout": "rollout"}, EpisodeResult, "9", failures=True),
     Stage("visuals", "record-visuals", _visuals,
           {"task": "task", "stages": "stages", "folder": "folder", "scene": "scene", "motion": "motion",
            "candidates": "candidates", "numbered": "numbered", "result": "result"}, list[str], "3", failures=True),

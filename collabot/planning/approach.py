@@ -16,22 +16,24 @@ from collabot.planning.context import PlanningContext
 from collabot.planning.grasp_ik import GraspConfiguration
 from collabot.planning.ik import solve_ik
 
-OTHER_ROBOT_RADIUS = 0.45  # [m] disc of a parked robot's base as seen by the one that moves
-
 
 def plan_base_route(ctx: PlanningContext, i: int, q_base_start: np.ndarray, q_base_goal: np.ndarray,
-                    others: np.ndarray, object_boxes: np.ndarray) -> np.ndarray:
+                    obstacles: FloorObstacles) -> np.ndarray:
     """(K, 3) base joints of robot ``i`` along a collision-free floor route to its grasp base pose.
 
     Args:
         q_base_start / q_base_goal: (3,) base joints at the two ends (goal yaw may be unwrapped).
-        others: (M, 2) pivots of the other robots, parked while this one moves.
-        object_boxes: (B, 5) object footprint rectangles (cx, cy, half_x, half_y, yaw).
+        obstacles: the object, the scene's boxes and the other robots, parked while this one moves
+            (``collabot.planning.floor_obstacles.scene_floor_obstacles``).
+
+    Raises:
+        StageFailure: ``planning_stage1`` naming the robot and what blocks it.
     """
-    obstacles = FloorObstacles(object_boxes, np.column_stack([others.reshape(-1, 2),
-                                                              np.full(len(others), OTHER_ROBOT_RADIUS)]))
     start, goal = ctx.pivot_world(i, q_base_start), ctx.pivot_world(i, q_base_goal)
-    route = plan_floor_route(start, goal, obstacles)
+    try:
+        route = plan_floor_route(start, goal, obstacles)
+    except StageFailure as failure:
+        raise StageFailure(failure.category, f"robot {i}: {failure.reason}") from None
     length = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1))])
     x0_yaw = ctx.base_mounts[i][2]
     yaw_start, yaw_goal = x0_yaw + q_base_start[2], x0_yaw + q_base_goal[2]
@@ -39,21 +41,6 @@ def plan_base_route(ctx: PlanningContext, i: int, q_base_start: np.ndarray, q_ba
     path = np.array([ctx.base_joints_at_pivot(i, p, a) for p, a in zip(route, yaws, strict=True)])
     path[-1] = q_base_goal
     return path
-
-
-def object_footprint(parts, T_w_o: np.ndarray) -> np.ndarray:
-    """(B, 5) floor rectangles of an object's parts at pose ``T_w_o`` (upright objects).
-
-    Each rectangle is the part's object-frame bounding box turned by the object's yaw, so
-    cylinders and rotated boards are covered too (exactly the box itself for an axis-aligned box).
-    """
-    yaw = float(np.arctan2(T_w_o[1, 0], T_w_o[0, 0]))
-    boxes = []
-    for part in parts:
-        center = T_w_o[:3, :3] @ part.center + T_w_o[:3, 3]
-        half = part.half_extents
-        boxes.append([center[0], center[1], half[0], half[1], yaw])
-    return np.array(boxes)
 
 
 def cartesian_approach(ctx: PlanningContext, config: GraspConfiguration, steps: int = 10) -> np.ndarray:

@@ -29,23 +29,40 @@ class FloorObstacles:
     Attributes:
         boxes: (B, 5) rectangles as (cx, cy, half_x, half_y, yaw) [m, rad].
         discs: (D, 3) discs as (cx, cy, radius) [m].
+        names: what each box, then each disc, is ("the object", "obstacle0", "robot 1"), for the
+            failure messages; unnamed ones are "box k" / "disc k".
     """
 
     boxes: np.ndarray
     discs: np.ndarray
+    names: tuple[str, ...] = ()
 
     def clearance(self, points: np.ndarray) -> np.ndarray:
         """(M,) distance [m] from each (M, 2) point to the nearest obstacle or wall (negative inside)."""
-        best = ROOM_HALF - np.max(np.abs(points), axis=1)
+        return self._distances(points).min(axis=1)
+
+    def nearest(self, point: np.ndarray) -> tuple[float, str]:
+        """Clearance [m] of one (2,) point and the name of what it is nearest to (``the wall`` too)."""
+        distances = self._distances(np.reshape(point, (1, 2)))[0]
+        k = int(np.argmin(distances))
+        if k == 0:
+            return float(distances[0]), "the wall"
+        names = self.names or tuple([f"box {j}" for j in range(len(self.boxes))]
+                                    + [f"disc {j}" for j in range(len(self.discs))])
+        return float(distances[k]), names[k - 1]
+
+    def _distances(self, points: np.ndarray) -> np.ndarray:
+        """(M, 1 + B + D) distance of each point to the walls, each box and each disc."""
+        columns = [ROOM_HALF - np.max(np.abs(points), axis=1)]
         for cx, cy, hx, hy, yaw in self.boxes:
             c, s = np.cos(yaw), np.sin(yaw)
             local = (points - [cx, cy]) @ np.array([[c, -s], [s, c]])
             outside = np.maximum(np.abs(local) - [hx, hy], 0.0)
             inside = np.minimum(np.max(np.abs(local) - [hx, hy], axis=1), 0.0)
-            best = np.minimum(best, np.linalg.norm(outside, axis=1) + inside)
+            columns.append(np.linalg.norm(outside, axis=1) + inside)
         for cx, cy, r in self.discs:
-            best = np.minimum(best, np.linalg.norm(points - [cx, cy], axis=1) - r)
-        return best
+            columns.append(np.linalg.norm(points - [cx, cy], axis=1) - r)
+        return np.column_stack(columns)
 
 
 def plan_floor_route(start: np.ndarray, goal: np.ndarray, obstacles: FloorObstacles,
@@ -56,8 +73,10 @@ def plan_floor_route(start: np.ndarray, goal: np.ndarray, obstacles: FloorObstac
         StageFailure: ``planning_stage1`` if the goal is blocked or unreachable.
     """
     needed = radius + CLEARANCE
-    if obstacles.clearance(goal[None])[0] < needed:
-        raise StageFailure("planning_stage1", "the base's goal position is blocked")
+    clearance, nearest = obstacles.nearest(goal)
+    if clearance < needed:
+        raise StageFailure("planning_stage1", f"the base's goal position is blocked by {nearest} (clearance "
+                                              f"{clearance:.2f} m < {needed:.2f} m)")
     cells = int(np.ceil(2 * ROOM_HALF / GRID_STEP)) + 1
     axis = -ROOM_HALF + GRID_STEP * np.arange(cells)
     xx, yy = np.meshgrid(axis, axis, indexing="ij")

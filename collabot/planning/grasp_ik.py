@@ -17,7 +17,9 @@ import numpy as np
 
 from collabot.errors import StageFailure
 from collabot.grasping import GraspPose
+from collabot.planning.base_route import FloorObstacles
 from collabot.planning.context import PlanningContext
+from collabot.planning.floor_obstacles import BASE_GOAL_CLEARANCE, scene_floor_obstacles
 from collabot.planning.ik import solve_ik
 from collabot.planning.options import PlanningOptions
 from collabot.robots.kinematics import grasp_to_site
@@ -76,6 +78,8 @@ class GraspIKRequest:
         pregrasp_offset_m: pre-grasp back-off along the approach.
         restarts: seeded IK restarts per robot.
         max_torque_fraction: restarts needing more than this share of a joint's torque limit are rejected.
+        scene: when given, a base placement must keep stage 1's clearance from the scene's floor
+            obstacles and the bases placed before it (``collabot.planning.floor_obstacles``).
     """
 
     grasps: tuple[GraspPose, ...]
@@ -86,6 +90,7 @@ class GraspIKRequest:
     pregrasp_offset_m: float
     restarts: int
     max_torque_fraction: float = 1.0
+    scene: Scene | None = None
 
     @property
     def payload_n(self) -> float:
@@ -97,7 +102,7 @@ class GraspIKRequest:
                   planning: PlanningOptions) -> GraspIKRequest:
         """The request for ``grasps`` on the scene's object in its initial pose."""
         return cls(tuple(grasps), tuple(labels), scene.T_w_init, scene.object.mass, robot.base_standoff_m,
-                   planning.pregrasp_offset_m, planning.ik_restarts, robot.max_torque_fraction)
+                   planning.pregrasp_offset_m, planning.ik_restarts, robot.max_torque_fraction, scene)
 
 
 def solve_grasp_configurations(ctx: PlanningContext, request: GraspIKRequest) -> list[GraspConfiguration]:
@@ -113,10 +118,13 @@ def solve_grasp_configurations(ctx: PlanningContext, request: GraspIKRequest) ->
     order = assign_grasps(ctx, grasps, T_w_o)
     configs: list[GraspConfiguration] = []
     q_all = ctx.q_home.copy()
+    pivots: dict[int, np.ndarray] = {}
     for i, j in enumerate(order):
-        config = _solve_one(ctx, i, grasps[j], request.labels[j], q_all, request)
+        floor = scene_floor_obstacles(request.scene, pivots) if request.scene is not None else None
+        config = _solve_one(ctx, i, grasps[j], request.labels[j], q_all, request, floor)
         configs.append(config)
         q_all[i] = config.q_grasp
+        pivots[i] = ctx.pivot_world(i, config.q_pregrasp[:3])
     hits = ctx.collisions(q_all, T_w_o, grasping=False)
     if hits:
         raise StageFailure("ik_infeasible", f"robots collide at their grasp configurations: {hits[0]}")
@@ -124,7 +132,7 @@ def solve_grasp_configurations(ctx: PlanningContext, request: GraspIKRequest) ->
 
 
 def _solve_one(ctx: PlanningContext, i: int, grasp: GraspPose, label: int, q_all: np.ndarray,
-               request: GraspIKRequest) -> GraspConfiguration:
+               request: GraspIKRequest, floor: FloorObstacles | None) -> GraspConfiguration:
     T_w_o, standoff = request.T_w_o, request.standoff_m
     kin = ctx.robots[i]
     best: GraspConfiguration | None = None
@@ -153,6 +161,11 @@ def _solve_one(ctx: PlanningContext, i: int, grasp: GraspPose, label: int, q_all
         if not pre.converged:
             reasons.append("pre-grasp unreachable")
             continue
+        if floor is not None:
+            clearance, nearest = floor.nearest(ctx.pivot_world(i, pre.q[:3]))
+            if clearance < BASE_GOAL_CLEARANCE:
+                reasons.append(f"base closer than stage 1's {BASE_GOAL_CLEARANCE:.2f} m to {nearest}")
+                continue
         hits = []
         for q_i in (result.q, pre.q):
             q_check = q_all.copy()

@@ -10,8 +10,7 @@ import numpy as np
 
 from collabot.errors import StageFailure
 from collabot.geometry import angle_between_rotations, invert_transform
-from collabot.planning.approach import OTHER_ROBOT_RADIUS, cartesian_approach, object_footprint, plan_base_route
-from collabot.planning.base_route import FloorObstacles
+from collabot.planning.approach import cartesian_approach, plan_base_route
 from collabot.planning.carry import (
     ObjectPath,
     closed_chain_error,
@@ -20,6 +19,7 @@ from collabot.planning.carry import (
     plan_turnover_path,
 )
 from collabot.planning.context import PlanningContext
+from collabot.planning.floor_obstacles import scene_floor_obstacles
 from collabot.planning.footprint import convex_hull, outline
 from collabot.planning.grasp_ik import GraspConfiguration
 from collabot.planning.ik import solve_ik
@@ -221,21 +221,18 @@ def _plan_stage1(
     stage1 = Stage1Options(time_budget_s=options.stage1_budget_s, seed=scene.seed % (2**31))
     limits = [JointLimits.for_robot(kin) for kin in ctx.robots]
     builder = TrajectoryBuilder(q_start=ctx.q_home.copy(), grip_start=np.zeros(len(configs)))
-    # the bases drive round the object and the scene's fixed boxes alike
-    boxes = [[b.center[0], b.center[1], b.half_size[0], b.half_size[1], 0.0] for b in scene.obstacles]
-    footprint = np.concatenate([object_footprint(scene.object.parts, scene.T_w_init), np.reshape(boxes, (-1, 5))])
     aligned = list(configs)
     for index in order:
         c = configs[index]
-        others = np.array([ctx.pivot_world(j, builder.q_last[j][:3]) for j in range(len(configs)) if j != c.robot])
+        # the bases drive round the object, the scene's fixed boxes and the parked robots alike
+        floor = scene_floor_obstacles(scene, {j: ctx.pivot_world(j, builder.q_last[j][:3])
+                                              for j in range(len(configs)) if j != c.robot})
         q_start = builder.q_last[c.robot][:3]
         c = _align_yaw(c, q_start[2])
         if options.stage1_base == "ompl":
-            floor = FloorObstacles(footprint, np.column_stack([others.reshape(-1, 2),
-                                                               np.full(len(others), OTHER_ROBOT_RADIUS)]))
             route = plan_base_path_ompl(ctx, c.robot, q_start, c.q_pregrasp[:3], floor, stage1)
         else:
-            route = plan_base_route(ctx, c.robot, q_start, c.q_pregrasp[:3], others, footprint)
+            route = plan_base_route(ctx, c.robot, q_start, c.q_pregrasp[:3], floor)
         aligned[index] = c
         waypoints = np.repeat(builder.q_last[None], len(route), axis=0)
         waypoints[:, c.robot, :3] = route

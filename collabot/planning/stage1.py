@@ -106,7 +106,8 @@ def plan_base_path_ompl(ctx: PlanningContext, i: int, q_base_start: np.ndarray, 
     if start_clearance < 0.0:
         raise StageFailure("planning_stage1", f"robot {i}: the base's start pivot is inside an obstacle or wall")
     if clearance(*goal) < needed:
-        raise StageFailure("planning_stage1", f"robot {i}: the base's goal pose is blocked (clearance "
+        _, nearest = obstacles.nearest(goal)
+        raise StageFailure("planning_stage1", f"robot {i}: the base's goal pose is blocked by {nearest} (clearance "
                                               f"{clearance(*goal):.2f} m < {needed:.2f} m)")
     # a start closer to a parked robot than the clearance may still drive out, as on the grid
     relaxed = min(needed, start_clearance)

@@ -98,6 +98,24 @@ class Placement(StrictModel):
     min_base_separation_m: PositiveFloat = 0.8
 
 
+class CarryConstraints(StrictModel):
+    """The task's own motion constraints, over what its instruction implies (the rule-based or
+    VLM constraint provider's reading of it); unset fields follow the instruction.
+
+    ``keep_level``: the object's top stays horizontal while carried; ``tilt_limit_deg``: within
+    this many degrees (PROTOCOL.md's 10° otherwise). The constraint check of the rollout uses both.
+    """
+
+    keep_level: bool | None = None
+    tilt_limit_deg: Annotated[float, Field(gt=0, lt=90)] | None = None
+
+    @model_validator(mode="after")
+    def _consistent(self) -> CarryConstraints:
+        if self.tilt_limit_deg is not None and self.keep_level is False:
+            raise FieldError("tilt_limit_deg", "a tilt limit applies to a level carry: keep_level is false")
+        return self
+
+
 class TaskConfig(StrictModel):
     """A task T = [O, p_init, p_end] with its robots: one file under configs/tasks/."""
 
@@ -111,6 +129,7 @@ class TaskConfig(StrictModel):
     fixture: TableFixture | None = None
     # the goal's angle tolerance when the task needs its own (PROTOCOL.md: Flip Chr 15°)
     angle_tolerance_deg: PositiveFloat | None = None
+    constraints: CarryConstraints = CarryConstraints()
     robot: RobotSpecConfig = RobotSpecConfig()
     motion: Motion = Motion()
     placement: Placement = Placement()
@@ -122,6 +141,9 @@ class TaskConfig(StrictModel):
         yaw = self.motion.yaw_deg
         if self.fixture is not None and (yaw.low != yaw.high or yaw.low % 90 != 0):
             raise FieldError("motion.yaw_deg", "a fixture stands square to the room: must be one multiple of 90")
+        if self.motion.flip_deg and (self.constraints.keep_level or self.constraints.tilt_limit_deg is not None):
+            raise FieldError("constraints.keep_level", f"the goal turns the object over (motion.flip_deg "
+                                                       f"{self.motion.flip_deg}): it cannot be carried level")
         if self.fixture is not None and self.motion.flip_deg:
             raise FieldError("motion.flip_deg", "a fixture faces the goal's front, which a flipped goal turns "
                                                 "towards the ceiling or the floor: must be 0 with a fixture")

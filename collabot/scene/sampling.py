@@ -9,6 +9,7 @@ import numpy as np
 from collabot.errors import StageFailure
 from collabot.geometry import make_transform, rotation_about_z
 from collabot.objects import ObjectModel, sample_family, sample_table
+from collabot.objects.families import with_mass
 from collabot.objects.options import LibraryObject
 from collabot.scene.options import FIXTURE_TOP_THICKNESS_M, PathObstacle, StartPose, TableFixture, TaskConfig
 from collabot.scene.room_checks import ROOM_HALF_M
@@ -90,6 +91,8 @@ def sample_scene(task: TaskConfig, seed: int, object_seed: int | None = None) ->
     object_rng = rng if object_seed is None else np.random.default_rng(object_seed)
     if isinstance(task.object, LibraryObject):
         obj = sample_family(task.object.family, object_rng, task.object.ranges)
+        if task.object.mass_kg is not None:
+            obj = with_mass(obj, task.object.family, task.object.mass_kg.draw(object_rng))
     else:
         obj = sample_table(task.object, object_rng)
     motion = task.motion

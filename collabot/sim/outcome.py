@@ -13,7 +13,6 @@ from collabot.sim.rollout import RolloutRecord
 CLOSED_CHAIN_LIMIT_M = 0.03
 CLOSED_CHAIN_LIMIT_DEG = 5.0
 COLLISION_FORCE_LIMIT_N = 50.0
-TILT_LIMIT_DEG = 10.0
 
 
 @dataclass(frozen=True)
@@ -27,8 +26,13 @@ class Judgement:
     angle_error_deg: float
 
 
-def judge_rollout(record: RolloutRecord, T_w_end: np.ndarray, options: SuccessOptions, keep_level: bool) -> Judgement:
-    """Apply checks 6–10 of PROTOCOL.md to a rollout (1–5 are stage failures upstream)."""
+def judge_rollout(record: RolloutRecord, T_w_end: np.ndarray, options: SuccessOptions,
+                  tilt_limit_deg: float | None) -> Judgement:
+    """Apply checks 6–10 of PROTOCOL.md to a rollout (1–5 are stage failures upstream).
+
+    ``tilt_limit_deg``: the most the object may tilt while carried (a level carry; PROTOCOL.md's
+    10° unless the task says otherwise), None when it need not stay level.
+    """
     T = record.final_T_w_o
     position_error = float(np.linalg.norm(T[:3, 3] - T_w_end[:3, 3]))
     angle_error = float(np.rad2deg(angle_between_rotations(T[:3, :3], T_w_end[:3, :3])))
@@ -42,8 +46,8 @@ def judge_rollout(record: RolloutRecord, T_w_end: np.ndarray, options: SuccessOp
          f"grippers drifted {100 * record.chain_position_drift_m:.1f} cm / {record.chain_rotation_drift_deg:.1f}°"),
         ("collision", record.max_contact_force_n > COLLISION_FORCE_LIMIT_N,
          f"{record.max_contact_force_n:.0f} N contact {record.contact_pair}"),
-        ("constraint", keep_level and record.max_tilt_deg > TILT_LIMIT_DEG,
-         f"tilted {record.max_tilt_deg:.1f}° while carried"),
+        ("constraint", tilt_limit_deg is not None and record.max_tilt_deg > tilt_limit_deg,
+         f"tilted {record.max_tilt_deg:.1f}° while carried (limit {tilt_limit_deg}°)"),
         ("pose_error", position_error > options.position_tolerance_m or angle_error > options.angle_tolerance_deg,
          f"final pose off by {100 * position_error:.1f} cm / {angle_error:.1f}°"),
     ]

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from importlib import resources
 from typing import Literal, TypeVar, get_args
 
@@ -187,6 +187,8 @@ UPRIGHT_PHRASES = ("upright", "stand it up", "stand it back up", "back on its le
 LEVEL_PHRASES = ("level", "items on it", "things on it", "don't spill", "do not spill", "keep flat", "keep it flat",
                  "horizontal")
 """A level carry asked for in words; it is also the default when nothing else is asked."""
+_TILT_LIMIT_IN_TEXT = re.compile(r"\b(?:within|under|below|at most|less than|no more than)\s+(\d+(?:\.\d+)?)\s*"
+                                 r"(?:°|deg\b|degrees?\b)")
 
 
 def _normalised(instruction: str) -> str:
@@ -216,7 +218,8 @@ def rule_based_constraints(instruction: str) -> MotionConstraints:
     Turning over ("flip", "on its back"; "lay it down" unless a level carry is asked for) ends
     ``on_back`` with neither level nor z up; standing up ("upright", "stand it up") ends ``upright``,
     z kept up but not level (the object starts tilted); otherwise — ``LEVEL_PHRASES`` or no keyword
-    at all — the object is kept level within 10°.
+    at all — the object is kept level, within the angle the instruction gives ("within 5°", "less
+    than 3 degrees") or 10°.
     """
     text = _normalised(instruction)
     level = _mentions(text, LEVEL_PHRASES)
@@ -224,4 +227,7 @@ def rule_based_constraints(instruction: str) -> MotionConstraints:
         return LAY_ON_BACK
     if _mentions(text, UPRIGHT_PHRASES):
         return SET_UPRIGHT
+    limit = _TILT_LIMIT_IN_TEXT.search(text)
+    if limit and 0 < float(limit.group(1)) < NO_TILT_LIMIT_DEG:
+        return replace(KEEP_LEVEL, tilt_tolerance_deg=float(limit.group(1)))
     return KEEP_LEVEL

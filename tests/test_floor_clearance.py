@@ -1,0 +1,67 @@
+"""One floor clearance model for grasp IK and stage 1: what blocks a base is named, IK refuses a
+base placement stage 1 could not drive to, and the planner says how many grasp sets it tried."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from collabot.config import load_task
+from collabot.errors import StageFailure
+from collabot.perception.options import PerceptionOptions
+from collabot.pipeline import steps
+from collabot.pipeline.options import StageOptions
+from collabot.planning.base_route import FloorObstacles, plan_floor_route
+from collabot.planning.context import PlanningContext
+from collabot.planning.floor_obstacles import BASE_GOAL_CLEARANCE
+from collabot.planning.grasp_ik import GraspIKRequest, solve_grasp_configurations
+from collabot.scene import StaticBox, sample_scene
+from collabot.sim.env import make_env
+
+ROOT = Path(__file__).resolve().parents[1]
+STAGES = StageOptions(perception=PerceptionOptions(source="mesh", num_points=20000))
+TABLE = np.array([[0.0, 0.0, 0.6, 0.4, 0.0]])
+
+
+def test_the_nearest_obstacle_is_named():
+    obstacles = FloorObstacles(TABLE, np.array([[2.0, 0.0, 0.45]]), ("the object", "robot 1"))
+    assert obstacles.nearest(np.array([1.2, 0.0])) == pytest.approx((0.35, "robot 1"))
+    assert obstacles.nearest(np.array([0.0, -0.7])) == pytest.approx((0.3, "the object"))
+    assert obstacles.nearest(np.array([-3.9, 0.0]))[1] == "the wall"
+    assert FloorObstacles(TABLE, np.zeros((0, 3))).nearest(np.array([0.0, 0.7]))[1] == "box 0"
+
+
+def test_a_blocked_goal_names_what_blocks_it():
+    obstacles = FloorObstacles(TABLE, np.array([[2.0, 0.0, 0.45]]), ("the object", "robot 1"))
+    with pytest.raises(StageFailure, match=r"blocked by robot 1 \(clearance 0\.25 m < 0\.55 m\)"):
+        plan_floor_route(np.array([-2.0, 0.0]), np.array([2.7, 0.0]), obstacles)
+
+
+@pytest.mark.slow
+def test_ik_refuses_a_base_where_stage1_could_not_park_it_and_the_planner_counts_the_sets():
+    task = load_task(ROOT / "configs/tasks/table2.yaml")
+    scene = sample_scene(task, 1)
+    perception = steps.perceive(scene, task.object, task.start, task.robot, STAGES.perception, STAGES.sim)
+    candidates = steps.propose_candidates(scene, perception.cloud, STAGES.grasping, task.num_candidates)
+    selection = steps.choose_grasps(scene, perception.center_of_mass_o, candidates, STAGES.selection)
+    grasps = steps.refine(scene, perception.cloud, perception.center_of_mass_o, candidates, selection.labels,
+                          STAGES.grasping)
+    ctx = PlanningContext.from_env(make_env(scene, task.robot, STAGES.sim))
+    request = GraspIKRequest.for_scene(scene, grasps, selection.labels, task.robot, STAGES.planning)
+    configs = solve_grasp_configurations(ctx, request)
+    pivots = [ctx.pivot_world(c.robot, c.q_pregrasp[:3]) for c in configs]
+    assert np.linalg.norm(pivots[0] - pivots[1]) >= BASE_GOAL_CLEARANCE + 0.45  # base to base, as stage 1 needs
+    # a crate where robot 0's base stood: no stand-off or heading keeps stage 1's clearance from it
+    crate = StaticBox("crate", np.array([*pivots[0], 0.2]), np.array([0.3, 0.3, 0.2]))
+    blocked = replace(scene, obstacles=(*scene.obstacles, crate))
+    ctx = PlanningContext.from_env(make_env(blocked, task.robot, STAGES.sim))
+    with pytest.raises(StageFailure, match=r"robot 0, grasp \d+: base closer than stage 1's 0\.55 m to crate"):
+        solve_grasp_configurations(ctx, GraspIKRequest.for_scene(blocked, grasps, selection.labels, task.robot,
+                                                                 STAGES.planning))
+    sets = [steps.GraspSet(selection.labels, tuple(grasps))] * 2
+    with pytest.raises(StageFailure, match="and the 1 next-best grasp sets could not be planned either") as failure:
+        steps.plan(blocked, sets, task.robot, STAGES.planning, STAGES.sim)
+    assert failure.value.category == "ik_infeasible"
