@@ -117,8 +117,10 @@ class ExperimentConfig(StrictModel):
     runner: RunnerOptions = RunnerOptions()
     report_dir: str = Field(default="", description="defaults to reports/<name>")
     # ``table3``: the success and failure tables in the paper's layout, beside its numbers
-    layout: Literal["tasks", "table3"] = "tasks"
+    # ``generalisation``: success by family × team size × obstacle placement (``collabot.report.generalisation``)
+    layout: Literal["tasks", "table3", "generalisation"] = "tasks"
     videos: Annotated[int, Field(ge=0)] = 0  # the first this many episodes of each task get a video and image sheet
+    failure_visuals: bool = False  # every failed episode gets them too (its failure shown, not only named)
 
     @property
     def report_path(self) -> Path:

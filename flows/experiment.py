@@ -63,7 +63,7 @@ def run_episode_stages(config: ExperimentConfig, task_index: int, episode_index:
     parameters["folder"] = str(config.report_path / "episodes")
     execute = cached_stages(store, call)
     paths = walk(EPISODE, parameters, execute)
-    if episode_index < config.videos:
+    if episode_index < config.videos or (config.failure_visuals and not load_result(paths["result"]).success):
         walk(["visuals"], parameters, execute, paths)
     return paths["result"], call.states
 
@@ -113,7 +113,8 @@ def experiment_flow(config: ExperimentConfig) -> ExperimentOutcome:
     for result_path, episode_states in outputs:
         results.append(load_result(result_path))
         states.update(episode_states)
-    files = write_episode_report(results, config.report_path, config.name, config.layout)
+    files = write_episode_report(results, config.report_path, config.name, config.layout,
+                                 [entry.task for entry in config.tasks])
     files.append(write_provenance(config.report_path, {"experiment": config}))
     files.append(write_html_report(config.report_path))
     logger.info("task runs: %s", dict(states))

@@ -9,6 +9,7 @@ import pandas as pd
 
 from collabot.report.markdown import write_csv, write_markdown_table
 from collabot.result import EpisodeResult
+from collabot.scene.options import TaskConfig
 
 
 def episodes_frame(results: Sequence[EpisodeResult]) -> pd.DataFrame:
@@ -57,11 +58,13 @@ PERCEPTION_FOOTER = ("IoU against the simulator's instance masks; accuracy = mea
 
 
 def write_episode_report(results: Sequence[EpisodeResult], folder: Path, title: str,
-                         layout: str = "tasks") -> list[Path]:
+                         layout: str = "tasks", tasks: Sequence[TaskConfig] = ()) -> list[Path]:
     """Write ``episodes.csv``, the success table and ``perception.md`` into ``folder`` (atomically).
 
     ``layout="tasks"``: ``success.md`` is the per-task table. ``"table3"``: ``success.{md,csv,tex}``
     and ``failures.{md,csv}`` take the paper's layout and the per-task table moves to ``tasks.md``.
+    ``"generalisation"``: ``generalisation.{md,csv,tex}`` and its summary as well, from ``tasks``
+    (the experiment's task configs, which say each task's family, team size and obstacles).
     """
     folder = Path(folder)
     extra: list[Path] = []
@@ -69,6 +72,10 @@ def write_episode_report(results: Sequence[EpisodeResult], folder: Path, title: 
         from collabot.report.table3 import write_table3
 
         extra = write_table3(results, folder, title)
+    elif layout == "generalisation":
+        from collabot.report.generalisation import write_generalisation
+
+        extra = write_generalisation(results, tasks, folder, title)
     return [
         *extra,
         write_csv(folder / "episodes.csv", episodes_frame(results)),
