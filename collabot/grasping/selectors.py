@@ -18,7 +18,8 @@ from collabot.errors import StageFailure
 from collabot.grasping.grasp import Candidate, Selection
 from collabot.grasping.metrics import evaluate_grasps
 
-Selector = Callable[[Sequence[Candidate], int, np.ndarray, np.random.Generator, float, int], Selection]
+Admissible = Callable[[Sequence[Candidate]], bool]
+Selector = Callable[[Sequence[Candidate], int, np.ndarray, np.random.Generator, float, int, Admissible], Selection]
 SELECTORS: dict[str, Selector] = {}
 
 STABLE_MARGIN = 0.15  # [m] edge margin beyond which a rim grasp counts as fully stable
@@ -40,7 +41,7 @@ def register(name: str) -> Callable[[Selector], Selector]:
 
 def select_grasps(
     name: str, candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator,
-    friction: float = 0.5, alternatives: int = ALTERNATIVES,
+    friction: float = 0.5, alternatives: int = ALTERNATIVES, admissible: Admissible | None = None,
 ) -> Selection:
     """Run the selector ``name``.
 
@@ -52,6 +53,8 @@ def select_grasps(
         rng: random generator (only stochastic selectors use it).
         friction: contact μ (only selectors that solve for contact forces use it).
         alternatives: how many next-best label sets the selection carries for the planner.
+        admissible: which label sets the robots' bases can be parked for
+            (``collabot.planning.placement``); the ranking selectors put those first. None: all.
 
     Raises:
         StageFailure: ``local_grasp`` when fewer than N candidates exist.
@@ -60,7 +63,7 @@ def select_grasps(
         raise KeyError(f"selector {name!r} not found; available: {', '.join(sorted(SELECTORS))}")
     if len(candidates) < num_robots:
         raise StageFailure("local_grasp", f"{len(candidates)} collision-free candidates for {num_robots} robots")
-    return SELECTORS[name](candidates, num_robots, com_o, rng, friction, alternatives)
+    return SELECTORS[name](candidates, num_robots, com_o, rng, friction, alternatives, admissible or _any_set)
 
 
 def hull_distance(point: np.ndarray, vertices: np.ndarray) -> float:
@@ -117,10 +120,12 @@ def geometric_score(chosen: Sequence[Candidate], com_o: np.ndarray) -> float:
 @register("geometric")
 def select_geometric(
     candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float,
-    alternatives: int,
+    alternatives: int, admissible: Admissible,
 ) -> Selection:
-    """Exhaustive search over label sets for the best ``geometric_score`` (ties: lowest labels)."""
-    ranked = sorted(itertools.combinations(candidates, num_robots), key=lambda s: -geometric_score(s, com_o))
+    """Exhaustive search over label sets for the best ``geometric_score`` (ties: lowest labels), the
+    admissible ones first."""
+    ranked = sorted(itertools.combinations(candidates, num_robots),
+                    key=lambda s: (not admissible(s), -geometric_score(s, com_o)))
     best = ranked[0]
     labels = tuple(c.label for c in best)
     return Selection(labels, "geometric", f"labels {list(labels)}", "ok", geometric_score(best, com_o),
@@ -130,9 +135,9 @@ def select_geometric(
 @register("random")
 def select_random(
     candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float,
-    alternatives: int,
+    alternatives: int, admissible: Admissible,
 ) -> Selection:
-    """N distinct labels uniformly at random."""
+    """N distinct labels uniformly at random (a baseline: it ignores ``admissible``)."""
     picks = rng.choice(len(candidates), size=num_robots, replace=False)
     chosen = [candidates[int(i)] for i in sorted(picks)]
     labels = tuple(c.label for c in chosen)
@@ -145,12 +150,13 @@ def select_random(
 @register("optimal")
 def select_optimal(
     candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float,
-    alternatives: int,
+    alternatives: int, admissible: Admissible,
 ) -> Selection:
     """Every N-subset of the K candidates, the one with the lowest f_max (paper Eq. 6) under gravity −z.
 
     An upper-bound reference on f_max that no selector can beat on the same candidates (the score
-    is −f_max per unit weight). K = 15, N = 3 is 455 solves of the parametrised force problem.
+    is −f_max per unit weight), so it ignores ``admissible``. K = 15, N = 3 is 455 solves of the parametrised
+    force problem.
 
     Raises:
         StageFailure: ``local_grasp`` when no N-subset can hold the object.
@@ -167,6 +173,10 @@ def select_optimal(
     labels = tuple(c.label for c in best)
     return Selection(labels, "optimal", f"labels {list(labels)}", "ok", -float(best_f),
                      _labels([subset for _, subset in feasible[1:1 + alternatives]]))
+
+
+def _any_set(subset: Sequence[Candidate]) -> bool:
+    return True
 
 
 def _labels(sets: Sequence[Sequence[Candidate]]) -> tuple[tuple[int, ...], ...]:

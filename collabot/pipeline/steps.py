@@ -37,6 +37,7 @@ from collabot.perception.size_prior import size_prior
 from collabot.planning.context import PlanningContext
 from collabot.planning.grasp_ik import GraspConfiguration, GraspIKRequest, solve_grasp_configurations
 from collabot.planning.options import PlanningOptions
+from collabot.planning.placement import admissible_placements
 from collabot.planning.plan import Plan, plan_motion
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
@@ -167,9 +168,12 @@ def number_candidates(scene: Scene, perception: Perception, candidates: list[Can
 
 
 def choose_grasps(scene: Scene, com_o: np.ndarray, candidates: list[Candidate], options: SelectionOptions,
-                  numbered: NumberedCandidates | None = None, provider: ProviderConfig | None = None) -> Selection:
+                  numbered: NumberedCandidates | None = None, provider: ProviderConfig | None = None,
+                  standoff_m: float | None = None) -> Selection:
     """N labels from the configured selector (with the perceived, not the simulator's, centre of mass),
-    or from the VLM ``provider`` looking at the ``numbered`` image.
+    or from the VLM ``provider`` looking at the ``numbered`` image. With ``standoff_m`` (the robots'
+    base stand-off) the geometric selector ranks first the sets whose bases stage 1 can park
+    (``collabot.planning.placement``).
 
     Raises:
         StageFailure: ``local_grasp`` with fewer than N candidates; ``vlm_error`` when the VLM gave no
@@ -186,8 +190,9 @@ def choose_grasps(scene: Scene, com_o: np.ndarray, candidates: list[Candidate], 
             # the task), so they choose among those when there are enough
             facing = [c for c in candidates if abs(c.grasp.approach @ axis) > 0.9]
             candidates = facing if len(facing) >= scene.num_robots else candidates
+        admissible = admissible_placements(scene, candidates, standoff_m) if standoff_m is not None else None
         return select_grasps(options.selector, candidates, scene.num_robots, com_o, rng, options.friction,
-                             options.grasp_sets - 1)
+                             options.grasp_sets - 1, admissible)
     if len(candidates) < scene.num_robots:
         raise StageFailure("local_grasp", f"{len(candidates)} collision-free candidates for {scene.num_robots} robots")
     if numbered is None:

@@ -88,10 +88,12 @@ def _candidates(scene: Scene, perception: Perception, options: GraspOptions, cou
 
 
 def _selection(scene: Scene, perception: Perception, candidates: list[Candidate], numbered: NumberedCandidates | None,
-               options: SelectionOptions, provider: ProviderConfig | None) -> Selection:
+               robot: RobotSpecConfig, options: SelectionOptions, provider: ProviderConfig | None) -> Selection:
     """N of the K candidates, by the configured selector or by the VLM ``provider`` (whose config, not
-    only its file name, is part of the cache key; its key never is)."""
-    return choose_grasps(scene, perception.center_of_mass_o, candidates, options, numbered, provider)
+    only its file name, is part of the cache key; its key never is); the robot's base stand-off
+    says where the bases will stand."""
+    return choose_grasps(scene, perception.center_of_mass_o, candidates, options, numbered, provider,
+                         robot.base_standoff_m)
 
 
 def _refine(scene: Scene, perception: Perception, candidates: list[Candidate], selection: Selection,
@@ -164,7 +166,7 @@ STAGES: tuple[Stage, ...] = (
           NumberedCandidates | None, "1", images="numbered"),
     Stage("selection", "select-grasps", _selection,
           {"scene": "scene", "perception": "perception", "candidates": "candidates", "numbered": "numbered",
-           "options": "stages.selection", "provider": "provider"}, Selection, "5"),
+           "robot": "task.robot", "options": "stages.selection", "provider": "provider"}, Selection, "6"),
     Stage("refine", "refine-grasps", _refine,
           {"scene": "scene", "perception": "perception", "candidates": "candidates", "selection": "selection",
            "options": "stages.grasping", "refinement": "stages.refinement"}, list[GraspSet], "6"),

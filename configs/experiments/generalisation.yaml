@@ -1,7 +1,10 @@
 # The generalisation benchmark (reports/generalisation/): furniture, team sizes and obstacles beyond
 # the five Table III tasks, run as a new user would, with the documented keys only. Every library
 # family with two robots; longer tables and benches with three and four; a table sized for six; and
-# box obstacles near the start, on the path and at the goal. 3 episodes per task (78 in all), RGB-D
+# box obstacles near the start, on the path and at the goal. Masses are given for the team
+# (object.mass_kg: 3–10 kg for two robots, 11–13 kg for three, 15–17 for four, 23–25 for six, as the
+# Table III and scaling objects): the library's default densities make solid-wood furniture of
+# 20–54 kg, beyond what two UR5e arms hold (IK refuses it: a joint would need over 100 % torque). 3 episodes per task (78 in all), RGB-D
 # from the robots' cameras, the geometric segmenter (its size prior derived from each task's object),
 # the geometric selector with up to three grasp sets. Report: success by family × N × obstacles with
 # 95 % Wilson intervals (generalisation.md, generalisation_summary.md) and every failure's sheet.
@@ -13,7 +16,7 @@ tasks:
       instruction: "Lift it, carry it to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: armchair}
+      object: {family: armchair, mass_kg: [7.0, 9.0]}
       motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
     episodes: 3
   - task:
@@ -21,7 +24,7 @@ tasks:
       instruction: "Lift it, carry it to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: bench}
+      object: {family: bench, mass_kg: [7.0, 9.0]}
       motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
     episodes: 3
   - task:
@@ -29,7 +32,7 @@ tasks:
       instruction: "Lift it, carry it to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: cabinet}
+      object: {family: cabinet, mass_kg: [8.0, 10.0]}
       motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
     episodes: 3
   - task:
@@ -37,7 +40,7 @@ tasks:
       instruction: "Lift it, carry it to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: chair}
+      object: {family: chair, mass_kg: [5.0, 7.0]}
       motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
     episodes: 3
   - task:
@@ -45,7 +48,7 @@ tasks:
       instruction: "Lift it, carry it to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: chair_slatted}
+      object: {family: chair_slatted, mass_kg: [4.0, 6.0]}
       motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
     episodes: 3
   - task:
@@ -53,7 +56,7 @@ tasks:
       instruction: "Lift it, carry it to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: crate}
+      object: {family: crate, mass_kg: [4.0, 6.0]}
       motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
     episodes: 3
   - task:
@@ -61,7 +64,7 @@ tasks:
       instruction: "Lift it, carry it to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: desk}
+      object: {family: desk, mass_kg: [8.0, 10.0]}
       motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
     episodes: 3
   - task:
@@ -69,7 +72,7 @@ tasks:
       instruction: "Lift it, carry it to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: shelf}
+      object: {family: shelf, mass_kg: [8.0, 10.0]}
       motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
     episodes: 3
   - task:
@@ -77,7 +80,7 @@ tasks:
       instruction: "Lift it, carry it to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: stool}
+      object: {family: stool, mass_kg: [3.0, 5.0]}
       motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
     episodes: 3
   - task:
@@ -85,7 +88,7 @@ tasks:
       instruction: "Lift it, carry it to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: table_pedestal}
+      object: {family: table_pedestal, mass_kg: [7.0, 9.0]}
       motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
     episodes: 3
   - task:
@@ -93,7 +96,7 @@ tasks:
       instruction: "Lift it, carry it to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: table_rect}
+      object: {family: table_rect, mass_kg: [7.0, 9.0]}
       motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
     episodes: 3
   - task:
@@ -101,7 +104,7 @@ tasks:
       instruction: "Lift it, carry it to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: table_round}
+      object: {family: table_round, mass_kg: [7.0, 9.0]}
       motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
     episodes: 3
   - task:
@@ -109,7 +112,7 @@ tasks:
       instruction: "Lift it, carry it to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: table_trestle}
+      object: {family: table_trestle, mass_kg: [8.0, 10.0]}
       motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
     episodes: 3
   - task:
@@ -117,7 +120,7 @@ tasks:
       instruction: "Lift it, carry it to the goal and turn it, then put it down."
       num_robots: 3
       num_candidates: 15
-      object: {family: table_rect, ranges: {top_length_m: [1.7, 1.9]}}
+      object: {family: table_rect, ranges: {top_length_m: [1.7, 1.9]}, mass_kg: [11.0, 13.0]}
       motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
     episodes: 3
   - task:
@@ -125,7 +128,7 @@ tasks:
       instruction: "Lift it, carry it to the goal and turn it, then put it down."
       num_robots: 3
       num_candidates: 15
-      object: {family: bench, ranges: {seat_length_m: [1.5, 1.8]}}
+      object: {family: bench, ranges: {seat_length_m: [1.5, 1.8]}, mass_kg: [11.0, 13.0]}
       motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
     episodes: 3
   - task:
@@ -133,7 +136,7 @@ tasks:
       instruction: "Lift it, carry it to the goal and turn it, then put it down."
       num_robots: 4
       num_candidates: 20
-      object: {family: table_trestle, ranges: {top_length_m: [2.2, 2.4], top_width_m: [0.85, 0.95]}}
+      object: {family: table_trestle, ranges: {top_length_m: [2.2, 2.4], top_width_m: [0.85, 0.95]}, mass_kg: [15.0, 17.0]}
       motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
     episodes: 3
   - task:
@@ -157,7 +160,7 @@ tasks:
       instruction: "Lift it, carry it past the box to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: table_rect}
+      object: {family: table_rect, mass_kg: [7.0, 9.0]}
       start: {position_m: [0.0, 0.0]}
       motion: {lift_m: 0.10, translate_m: [2.0, 2.4], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
       obstacles: [{along: 0.0, lateral_m: 1.3, half_size_m: [0.2, 0.2, 0.4]}]
@@ -167,7 +170,7 @@ tasks:
       instruction: "Lift it, carry it past the box to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: chair}
+      object: {family: chair, mass_kg: [5.0, 7.0]}
       start: {position_m: [0.0, 0.0]}
       motion: {lift_m: 0.10, translate_m: [2.0, 2.4], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
       obstacles: [{along: 0.0, lateral_m: 1.0, half_size_m: [0.2, 0.2, 0.4]}]
@@ -177,7 +180,7 @@ tasks:
       instruction: "Lift it, carry it past the box to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: table_rect}
+      object: {family: table_rect, mass_kg: [7.0, 9.0]}
       start: {position_m: [0.0, 0.0]}
       motion: {lift_m: 0.10, translate_m: [2.0, 2.4], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
       obstacles: [{along: 0.5, lateral_m: 0.7, half_size_m: [0.2, 0.2, 0.4]}]
@@ -187,7 +190,7 @@ tasks:
       instruction: "Lift it, carry it past the box to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: bench}
+      object: {family: bench, mass_kg: [7.0, 9.0]}
       start: {position_m: [0.0, 0.0]}
       motion: {lift_m: 0.10, translate_m: [2.0, 2.4], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
       obstacles: [{along: 0.5, lateral_m: 0.7, half_size_m: [0.2, 0.2, 0.4]}]
@@ -197,7 +200,7 @@ tasks:
       instruction: "Lift it, carry it past the box to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: desk}
+      object: {family: desk, mass_kg: [8.0, 10.0]}
       start: {position_m: [0.0, 0.0]}
       motion: {lift_m: 0.10, translate_m: [2.0, 2.4], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
       obstacles: [{along: 0.5, lateral_m: 0.7, half_size_m: [0.2, 0.2, 0.4]}]
@@ -207,7 +210,7 @@ tasks:
       instruction: "Lift it, carry it past the box to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: table_rect}
+      object: {family: table_rect, mass_kg: [7.0, 9.0]}
       start: {position_m: [0.0, 0.0]}
       motion: {lift_m: 0.10, translate_m: [2.0, 2.4], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
       obstacles: [{along: 1.0, lateral_m: 1.3, half_size_m: [0.2, 0.2, 0.4]}]
@@ -217,7 +220,7 @@ tasks:
       instruction: "Lift it, carry it past the box to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: chair}
+      object: {family: chair, mass_kg: [5.0, 7.0]}
       start: {position_m: [0.0, 0.0]}
       motion: {lift_m: 0.10, translate_m: [2.0, 2.4], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
       obstacles: [{along: 1.0, lateral_m: 1.0, half_size_m: [0.2, 0.2, 0.4]}]
@@ -227,7 +230,7 @@ tasks:
       instruction: "Lift it, carry it past the box to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: cabinet}
+      object: {family: cabinet, mass_kg: [8.0, 10.0]}
       start: {position_m: [0.0, 0.0]}
       motion: {lift_m: 0.10, translate_m: [2.0, 2.4], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
       obstacles: [{along: 1.0, lateral_m: 1.1, half_size_m: [0.2, 0.2, 0.4]}]

@@ -1,0 +1,64 @@
+"""Base placements judged at selection: sets whose bases stage 1 cannot park rank last."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from collabot.grasping import Candidate, GraspPose, select_grasps
+from collabot.planning.placement import admissible_placements, base_position
+from collabot.scene import StaticBox, sample_scene
+from collabot.scene.options import TaskConfig
+
+
+def _rim(label: int, xy: tuple[float, float], inward: tuple[float, float], z: float = 0.75) -> Candidate:
+    """A horizontal rim grasp at ``xy`` approaching along ``inward`` (object frame)."""
+    approach = np.array([*inward, 0.0]) / np.linalg.norm(inward)
+    closing = np.array([0.0, 0.0, 1.0])
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([approach, closing, np.cross(approach, closing)])
+    T[:3, 3] = [*xy, z]
+    return Candidate(label, GraspPose(T, 0.03, np.zeros((2, 3)), np.zeros((2, 3))), 0.3)
+
+
+@pytest.fixture(scope="module")
+def scene():
+    task = TaskConfig(name="t", instruction="Move the table.", object={"family": "table", "top_length_m": 1.2,
+                                                                         "top_width_m": 0.8})
+    return sample_scene(task, 0)
+
+
+def test_the_base_stands_behind_the_grip_point(scene):
+    candidate = _rim(1, (0.6, 0.0), (-1.0, 0.0))
+    expected = (scene.T_w_init @ np.array([0.6 + 0.6, 0.0, 0.75, 1.0]))[:2]
+    np.testing.assert_allclose(base_position(candidate, scene.T_w_init, 0.6), expected, atol=1e-9)
+
+
+def test_bases_too_close_together_or_to_a_box_are_not_admissible(scene):
+    ends = [_rim(1, (0.6, 0.0), (-1.0, 0.0)), _rim(2, (-0.6, 0.0), (1.0, 0.0))]
+    same_side = [_rim(3, (0.2, 0.4), (0.0, -1.0)), _rim(4, (-0.2, 0.4), (0.0, -1.0))]  # bases 0.4 m apart
+    admissible = admissible_placements(scene, ends + same_side, 0.6)
+    assert admissible(ends) and not admissible(same_side)
+    # a box where robot 1's base would stand
+    base = base_position(ends[0], scene.T_w_init, 0.6)
+    boxed = replace(scene, obstacles=(StaticBox("crate", np.array([*base, 0.2]), np.array([0.2, 0.2, 0.2])),))
+    assert not admissible_placements(boxed, ends, 0.6)(ends)
+
+
+def test_the_geometric_selector_ranks_admissible_sets_first(scene):
+    ends = [_rim(1, (0.6, 0.0), (-1.0, 0.0)), _rim(2, (-0.6, 0.0), (1.0, 0.0))]  # spread 1.2 m: the best score
+    sides = [_rim(3, (0.0, 0.4), (0.0, -1.0)), _rim(4, (0.0, -0.4), (0.0, 1.0))]  # spread 0.8 m
+    candidates = ends + sides
+    base = base_position(ends[0], scene.T_w_init, 0.6)
+    boxed = replace(scene, obstacles=(StaticBox("crate", np.array([*base, 0.2]), np.array([0.2, 0.2, 0.2])),))
+    plain = select_grasps("geometric", candidates, 2, np.zeros(3), np.random.default_rng(0))
+    checked = select_grasps("geometric", candidates, 2, np.zeros(3), np.random.default_rng(0),
+                            admissible=admissible_placements(boxed, candidates, 0.6))
+    assert plain.labels == (1, 2) and checked.labels == (3, 4)
+    assert all(1 not in labels for labels in checked.alternatives)  # the sets with robot 1 at the crate rank last
+    # the random selector is a baseline: it does not look
+    assert select_grasps("random", candidates, 2, np.zeros(3), np.random.default_rng(5)).labels == \
+        select_grasps("random", candidates, 2, np.zeros(3), np.random.default_rng(5),
+                      admissible=admissible_placements(boxed, candidates, 0.6)).labels
