@@ -66,6 +66,12 @@ class EpisodeResult:
     max_contact_force_n: float = float("nan")
     grip_force_n: float = float("nan")  # one finger's mean push on the object while carried (rollout)
     load_share_max: float = float("nan")  # the most-loaded robot's share of the lift while moving (1/N is even)
+    # the largest robot's interaction wrench (the part of the grippers' wrenches on the object in the
+    # grasp matrix's null space) while carried: median and maximum [N, N·m]
+    interaction_force_median_n: float = float("nan")
+    interaction_force_max_n: float = float("nan")
+    interaction_torque_median_nm: float = float("nan")
+    interaction_torque_max_nm: float = float("nan")
     load_shares: str = ""  # every robot's share, in robot order
     sim_time_s: float = float("nan")
     timings: dict[str, float] = field(default_factory=dict)

@@ -88,6 +88,11 @@ def test_a_good_grasp_holds_the_table_in_the_air_without_slipping(lift_in_place)
     assert samples[-1][0] - hold_start > HOLD_S - 0.2
     assert np.all(creep < 0.005), creep
     assert env.object_model.friction > 0 and env.object_model.mass >= 6.0
+    # the grippers squeeze the table between them: an interaction force, below the weight it holds
+    median, peak = record.interaction_force_n
+    weight = env.object_model.mass * 9.81
+    assert 0.0 < median <= peak and median < 2.0 * weight, (record.interaction_force_n, weight)
+    assert np.isfinite(record.interaction_torque_nm).all()
 
 
 def fingertip_grasp(grasp: GraspPose, rim_depth_m: float, overlap_m: float) -> GraspPose:

@@ -73,8 +73,8 @@ def policy_rollout(env: CollaborativeCarryEnv, policy: Policy, T_w_goal: np.ndar
     owners = GeomOwners.from_model(model, len(env.robot_indices), env.object_body_id)
     sites = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, r.grip_site) for r in env.robot_indices]
     planned = PlannedSites(env)
-    monitor = Monitor()
     num = len(env.robot_indices)
+    monitor = Monitor(num)
     share = np.tile([0.0, 0.0, env.object_model.mass * -model.opt.gravity[2] / num], (num, 1))
     z0 = env.object_pose()[2, 3]
     control_steps = round(1.0 / (control_hz * dt))
@@ -112,7 +112,7 @@ def policy_rollout(env: CollaborativeCarryEnv, policy: Policy, T_w_goal: np.ndar
             monitor.observe(carried, T_w_o, [site_pose(data, sid) for sid in sites],
                             planned.poses(q_des) if carried else [], z0)
             if (step // MONITOR_EVERY) % CONTACT_EVERY == 0:
-                monitor.observe_contacts(model, data, owners, carried)
+                monitor.observe_contacts(model, data, owners, carried, carried, data.xipos[env.object_body_id])
             if _certain_failure(monitor, slip_limit_m):
                 return monitor.record(env, (step + 1) * dt, started), True
         tracker.apply(q_des, velocity, grip, dt)

@@ -100,6 +100,9 @@ def summarize(
         object_path_length_m=motion.plan.object_path_length_m, grasp_sets_tried=motion.grasp_sets_tried,
         max_contact_force_n=record.max_contact_force_n, grip_force_n=record.grip_force_n,
         load_share_max=max(record.load_shares, default=float("nan")),
+        interaction_force_median_n=record.interaction_force_n[0], interaction_force_max_n=record.interaction_force_n[1],
+        interaction_torque_median_nm=record.interaction_torque_nm[0],
+        interaction_torque_max_nm=record.interaction_torque_nm[1],
         load_shares=" ".join(f"{share:.3f}" for share in record.load_shares),
         sim_time_s=record.sim_time_s, timings=timings, **common,
     )

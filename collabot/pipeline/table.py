@@ -175,7 +175,7 @@ STAGES: tuple[Stage, ...] = (
            "sim": "stages.sim"}, PlannedMotion, "11"),
     Stage("rollout", "rollout-episode", _rollout,
           {"scene": "scene", "motion": "motion", "robot": "task.robot", "sim": "stages.sim",
-           "perturbation": "stages.perturbation", "video": "video"}, RolloutRecord, "6"),
+           "perturbation": "stages.perturbation", "video": "video"}, RolloutRecord, "7"),
     Stage("result", "summarize-episode", _result,
           {"task": "task", "stages": "stages", "episode": "episode", "scene": "scene", "perception": "perception",
            "candidates": "candidates", "numbered": "numbered", "selection": "selection", "refine": "refine",

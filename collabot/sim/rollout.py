@@ -48,6 +48,10 @@ class RolloutRecord:
             normal force of its contacts with the object, so one finger's push) [N]; NaN if never held.
         load_shares: each robot's share of the upward force the grippers put on the object during
             the ``move`` phase (mean over the phase; they sum to 1); empty if never held.
+        interaction_force_n / interaction_torque_nm: median and maximum over the carry (lift, move,
+            lower) of the largest robot's interaction wrench (``interaction_wrenches``): the part of the
+            grippers' wrenches on the object that does no work on it, what the closed chain squeezes
+            and twists it with [N, N·m]; NaN if never held.
     """
 
     final_T_w_o: np.ndarray
@@ -63,6 +67,8 @@ class RolloutRecord:
     wall_time_s: float
     grip_force_n: float = float("nan")
     load_shares: tuple[float, ...] = ()
+    interaction_force_n: tuple[float, float] = (float("nan"), float("nan"))
+    interaction_torque_nm: tuple[float, float] = (float("nan"), float("nan"))
 
 
 def rollout(
@@ -94,7 +100,7 @@ def rollout(
     share = np.tile([0.0, 0.0, weight / num], (num, 1))
     z0 = env.object_pose()[2, 3]
     velocity = np.gradient(trajectory.q, trajectory.times, axis=0)
-    state = Monitor()
+    state = Monitor(num)
     planned = PlannedSites(env)
     steps = int(np.ceil(trajectory.duration / dt))
     # a trajectory cut before the release (a hold in the air) never lets go
@@ -124,7 +130,8 @@ def rollout(
             carrying = phase in carry_phase
             state.observe(carrying, T_w_o, site_poses, planned.poses(q_des) if carrying else [], z0)
             if (step // MONITOR_EVERY) % CONTACT_EVERY == 0:
-                state.observe_contacts(model, data, owners, phase == move_phase)
+                state.observe_contacts(model, data, owners, phase == move_phase, carrying,
+                                       data.xipos[env.object_body_id])
             if on_control is not None:
                 on_control(t, q_des, grip)
         tracker.apply(q_des, velocity[k + 1], grip, dt)
@@ -166,13 +173,15 @@ def site_pose(data: mujoco.MjData, site: int) -> np.ndarray:
 class Monitor:
     """Running maxima of the quantities the success checks read."""
 
-    def __init__(self) -> None:
+    def __init__(self, num_robots: int) -> None:
+        self.num_robots = num_robots
         self.reference_in_object: list[np.ndarray] | None = None
         self.max_slip = self.max_tilt = self.chain_p = self.chain_r = self.max_force = self.max_lift = 0.0
         self.floor_contact = False
         self.force_pair = ""
         self.grip_forces: list[float] = []
         self.lift_sums: dict[int, float] = {}  # robot -> summed upward force on the object while moving
+        self.interaction: list[tuple[float, float]] = []  # (force, torque) of the largest interaction wrench
 
     def observe(self, carrying: bool, T_w_o: np.ndarray, sites: list[np.ndarray], planned: list[np.ndarray],
                 z0: float) -> None:
@@ -195,10 +204,12 @@ class Monitor:
             self.chain_r = max(self.chain_r, angle_between_rotations(relative_actual, relative_plan))
         self.max_tilt = max(self.max_tilt, tilt_angle(T_w_o[:3, :3]))
 
-    def observe_contacts(self, model: mujoco.MjModel, data: mujoco.MjData, owners: GeomOwners, moving: bool) -> None:
+    def observe_contacts(self, model: mujoco.MjModel, data: mujoco.MjData, owners: GeomOwners, moving: bool,
+                         carrying: bool, com_w: np.ndarray) -> None:
         force = np.zeros(6)
         squeeze: dict[int, float] = {}
         lift: dict[int, float] = {}
+        wrenches = np.zeros((self.num_robots, 6))  # each robot's fingers' wrench on the object about its COM
         for k in range(data.ncon):
             contact = data.contact[k]
             g1, g2 = int(contact.geom1), int(contact.geom2)
@@ -215,6 +226,7 @@ class Monitor:
                 # on geom2 in the world, on the object with its sign
                 on_object = contact.frame.reshape(3, 3).T @ force[:3] * (1.0 if b == OBJECT else -1.0)
                 lift[robot] = lift.get(robot, 0.0) + float(on_object[2])
+                wrenches[robot] += np.r_[on_object, np.cross(contact.pos - com_w, on_object)]
                 continue
             if OBJECT in (a, b) or (owners.floor in (g1, g2) and (owners.wheel[g1] or owners.wheel[g2])):
                 continue
@@ -224,6 +236,10 @@ class Monitor:
                 n1 = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g1) or str(g1)
                 n2 = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g2) or str(g2)
                 self.force_pair = f"{n1}–{n2}"
+        if carrying and lift:
+            internal = interaction_wrenches(wrenches)
+            self.interaction.append((float(np.linalg.norm(internal[:, :3], axis=1).max()),
+                                     float(np.linalg.norm(internal[:, 3:], axis=1).max())))
         if moving:
             self.grip_forces.extend(squeeze.values())
             for robot, up in lift.items():
@@ -252,4 +268,21 @@ class Monitor:
             wall_time_s=time.perf_counter() - started,
             grip_force_n=float(np.mean(self.grip_forces)) if self.grip_forces else float("nan"),
             load_shares=self.load_shares(len(env.robot_indices)),
+            interaction_force_n=_median_and_max([f for f, _ in self.interaction]),
+            interaction_torque_nm=_median_and_max([t for _, t in self.interaction]),
         )
+
+
+def interaction_wrenches(wrenches: np.ndarray) -> np.ndarray:
+    """(N, 6) interaction part of the robots' (N, 6) wrenches on the object, all about its centre of mass.
+
+    The grasp matrix of wrenches taken about one point is G = [I … I]: only their sum moves the
+    object. The part in G's null space, w_i − mean(w), is the interaction wrench (the
+    minimum-norm split of the net wrench shares it evenly; what remains the robots exert on one
+    another through the object: a squeeze, a twist, or one robot lifting more than its share).
+    """
+    return wrenches - wrenches.mean(axis=0)
+
+
+def _median_and_max(values: list[float]) -> tuple[float, float]:
+    return (float(np.median(values)), float(np.max(values))) if values else (float("nan"), float("nan"))
