@@ -20,9 +20,9 @@ import numpy as np
 from collabot.config import load_task
 from collabot.errors import StageFailure
 from collabot.pipeline.options import StageOptions
-from collabot.planning.approach import OTHER_ROBOT_RADIUS, object_footprint, plan_base_route
-from collabot.planning.base_route import FloorObstacles
+from collabot.planning.approach import plan_base_route
 from collabot.planning.context import PlanningContext
+from collabot.planning.floor_obstacles import scene_floor_obstacles
 from collabot.planning.stage1 import Stage1Options, plan_arm_path_ompl, plan_base_path_ompl
 from collabot.scene import sample_scene
 from collabot.sim.env import make_env
@@ -68,12 +68,9 @@ def _benchmark_scene(task, seed: int) -> str:
     ctx = PlanningContext.from_env(make_env(scene, task.robot, StageOptions().sim))
     q_start = ctx.q_home[0, :3]
     goal = _far_side(ctx, scene, q_start, 0.9)
-    boxes = np.concatenate([object_footprint(scene.object.parts, scene.T_w_init),
-                            np.reshape([[b.center[0], b.center[1], b.half_size[0], b.half_size[1], 0.0]
-                                        for b in scene.obstacles], (-1, 5))])
-    others = np.array([ctx.pivot_world(j, ctx.q_home[j, :3]) for j in range(1, len(ctx.robots))])
-    obstacles = FloorObstacles(boxes, np.column_stack([others, np.full(len(others), OTHER_ROBOT_RADIUS)]))
-    runs = {"A*": lambda: plan_base_route(ctx, 0, q_start, goal, others, boxes)}
+    obstacles = scene_floor_obstacles(scene, {j: ctx.pivot_world(j, ctx.q_home[j, :3])
+                                              for j in range(1, len(ctx.robots))})
+    runs = {"A*": lambda: plan_base_route(ctx, 0, q_start, goal, obstacles)}
     for planner in ("rrtstar", "informed_rrtstar"):
         options = Stage1Options(planner=planner, seed=seed + 1)
         runs[f"OMPL {planner}"] = lambda o=options: plan_base_path_ompl(ctx, 0, q_start, goal, obstacles, o)

@@ -21,12 +21,17 @@ TRACKED_PACKAGES = ("collabot", "numpy", "torch", "open3d", "trimesh", "mujoco",
 
 
 def code_version() -> str:
-    """``<commit>`` of the checkout, with ``-dirty`` when tracked files changed; the package version otherwise."""
+    """``<commit>`` of the checkout, with ``-dirty`` when tracked files changed; the package version otherwise.
+
+    The committed reports (``reports/``) are outputs, not code: a run rewriting them, or an earlier
+    interrupted run's files there, leaves the code as committed.
+    """
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=_ROOT, capture_output=True, text=True,
                                 timeout=10, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=_ROOT,
-                               capture_output=True, text=True, timeout=10, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".",
+                                ":(exclude)reports"], cwd=_ROOT, capture_output=True, text=True, timeout=10,
+                               check=True).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return f"collabot-{metadata.version('collabot')}"
     return commit + ("-dirty" if dirty else "")

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import json
+import subprocess
 
+from collabot import provenance
 from collabot.lognet.options import TrainingConfig
 from collabot.provenance import write_provenance
 
@@ -18,3 +20,22 @@ def test_provenance_records_config_digests_and_versions(tmp_path):
     assert first["configs"]["training"] == again["configs"]["training"] != other["configs"]["training"]
     assert {"numpy", "torch", "prefect"} <= set(first["packages"])
     assert first["code_version"] and first["machine"]["cpus"] >= 1 and first["date"].endswith("+00:00")
+
+
+def test_rewritten_reports_leave_the_code_version_clean(tmp_path, monkeypatch):
+    """A run rewrites the committed reports: its provenance still names the code as committed."""
+    def git(*args: str) -> None:
+        subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
+
+    (tmp_path / "reports").mkdir()
+    (tmp_path / "code.py").write_text("x = 1\n")
+    (tmp_path / "reports" / "table.md").write_text("| a |\n")
+    git("init", "-q")
+    git("-c", "user.email=a@b", "-c", "user.name=a", "commit", "-q", "--allow-empty", "-m", "empty")
+    git("add", ".")
+    git("-c", "user.email=a@b", "-c", "user.name=a", "commit", "-q", "-m", "first")
+    monkeypatch.setattr(provenance, "_ROOT", tmp_path)
+    (tmp_path / "reports" / "table.md").write_text("| b |\n")
+    assert not provenance.code_version().endswith("-dirty")
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert provenance.code_version().endswith("-dirty")
