@@ -105,10 +105,10 @@ def plan_base_path_ompl(ctx: PlanningContext, i: int, q_base_start: np.ndarray, 
     start_clearance = clearance(*start)
     if start_clearance < 0.0:
         raise StageFailure("planning_stage1", f"robot {i}: the base's start pivot is inside an obstacle or wall")
-    if clearance(*goal) < needed:
-        _, nearest = obstacles.nearest(goal)
+    goal_clearance, nearest = obstacles.nearest(goal)
+    if goal_clearance < needed:
         raise StageFailure("planning_stage1", f"robot {i}: the base's goal pose is blocked by {nearest} (clearance "
-                                              f"{clearance(*goal):.2f} m < {needed:.2f} m)")
+                                              f"{goal_clearance:.2f} m < {needed:.2f} m)")
     # a start closer to a parked robot than the clearance may still drive out, as on the grid
     relaxed = min(needed, start_clearance)
 

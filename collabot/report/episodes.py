@@ -17,6 +17,12 @@ def episodes_frame(results: Sequence[EpisodeResult]) -> pd.DataFrame:
     return pd.DataFrame([r.as_row() for r in results])
 
 
+def failure_counts(frame: pd.DataFrame) -> str:
+    """The failed rows' categories with their counts, most frequent first (``slip_or_drop ×2, ...``), or ``–``."""
+    failures = frame.loc[~frame["success"], "failure_category"].value_counts()
+    return ", ".join(f"{k} ×{v}" for k, v in failures.items()) or "–"
+
+
 def success_table(results: Sequence[EpisodeResult]) -> pd.DataFrame:
     """Task, robots, successes / episodes, success rate, mean wall time and the failure categories."""
     frame = episodes_frame(results)
@@ -25,7 +31,6 @@ def success_table(results: Sequence[EpisodeResult]) -> pd.DataFrame:
     frame["time_total_s"] = frame[time_columns].fillna(0.0).sum(axis=1)
     rows = []
     for task, group in frame.groupby("task", sort=False):
-        failures = group.loc[~group["success"], "failure_category"].value_counts()
         rows.append({
             "task": task,
             "robots": int(group["num_robots"].iloc[0]),
@@ -33,7 +38,7 @@ def success_table(results: Sequence[EpisodeResult]) -> pd.DataFrame:
             "rate": float(group["success"].mean()),
             "mean time [s]": float(group["time_total_s"].mean()),
             "mean sim time [s]": float(group["sim_time_s"].mean()),
-            "failures": ", ".join(f"{k} ×{v}" for k, v in failures.items()) or "–",
+            "failures": failure_counts(group),
         })
     return pd.DataFrame(rows)
 

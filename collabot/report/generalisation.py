@@ -14,7 +14,7 @@ from pathlib import Path
 import pandas as pd
 
 from collabot.artifacts import atomic_write_text
-from collabot.report.episodes import episodes_frame
+from collabot.report.episodes import episodes_frame, failure_counts
 from collabot.report.latex import write_latex_table
 from collabot.report.markdown import write_csv, write_markdown_table
 from collabot.report.statistics import wilson_interval
@@ -46,10 +46,8 @@ def _rates(frame: pd.DataFrame, keys: list[str]) -> pd.DataFrame:
     rows = []
     for key, group in frame.groupby(keys, sort=True):
         rate = wilson_interval(int(group["success"].sum()), len(group))
-        failures = group.loc[~group["success"], "failure_category"].value_counts()
-        rows.append({**dict(zip(keys, key if isinstance(key, tuple) else (key,), strict=True)),
-                     "success": rate.count_text(), "rate": rate.value,
-                     "failures": ", ".join(f"{k} ×{v}" for k, v in failures.items()) or "–"})
+        rows.append({**dict(zip(keys, key, strict=True)),  # a list of keys groups by tuples
+                     "success": rate.count_text(), "rate": rate.value, "failures": failure_counts(group)})
     return pd.DataFrame(rows)
 
 

@@ -21,7 +21,7 @@ import numpy as np
 import pandas as pd
 
 from collabot.artifacts import atomic_write_text
-from collabot.report.episodes import episodes_frame
+from collabot.report.episodes import episodes_frame, failure_counts
 from collabot.report.latex import write_latex_table
 from collabot.report.markdown import write_csv
 from collabot.report.paper import mean_stage_times
@@ -60,8 +60,7 @@ def _group_figures(group: Sequence[EpisodeResult], base: dict[tuple[str, int], b
         comparison = paired_comparison(base, {(r.task, r.episode): r.success for r in group})
         figures.update(difference=comparison.difference, only_base=comparison.only_base,
                        only_variant=comparison.only_variant, mcnemar_p=comparison.p_value)
-    failed = frame.loc[~frame["success"], "failure_category"].value_counts()
-    figures["failures"] = ", ".join(f"{k} ×{v}" for k, v in failed.items()) or "–"
+    figures["failures"] = failure_counts(frame)
     figures.update(mean_stage_times(group, STAGE_TIMES))
     # pandas skips NaN (episodes never carried, infeasible metrics): NaN only when none has a value
     figures.update(load_share_max=float(frame["load_share_max"].mean()), f_max=float(frame["grasp_f_max"].median()),
