@@ -86,11 +86,11 @@ def main() -> None:
           f"{paper_objects * per_object:.0f} samples projected, {projected / 60:.1f} min at {rate:.1f} samples/s "
           f"(target: <= 30 min, >= 50 samples/s)")
     if args.flow:
-        flow_figures(args.objects_per_family, args.workers, paper_objects, config.samples.views_per_object)
+        flow_figures(args.objects_per_family, args.workers, paper_objects)
 
 
-def flow_figures(per_family: int, workers: int, paper_objects: int, views: int) -> None:
-    """The same objects through ``collabot run`` (Prefect, one task per object and per object x view)."""
+def flow_figures(per_family: int, workers: int, paper_objects: int) -> None:
+    """The same objects through ``collabot run`` (Prefect: three tasks per object, and the assembly)."""
     with tempfile.TemporaryDirectory() as folder:
         root = Path(folder)
         config = yaml.safe_load(PAPER.read_text())
@@ -113,7 +113,7 @@ def flow_figures(per_family: int, workers: int, paper_objects: int, views: int) 
                 times.append(time.perf_counter() - started)
             samples = json.loads((root / "data" / "manifest.json").read_text())["counts"]["samples"]
             rate = samples / times[0]
-            tasks = len(FAMILIES) * per_family * (2 + views) + 1
+            tasks = len(FAMILIES) * per_family * 3 + 1
             print(f"flow ({runner}, {workers} workers): {samples} samples in {times[0]:.0f} s = {rate:.1f} samples/s "
                   f"({tasks} tasks; all-cached rerun {times[1]:.0f} s); paper size projected "
                   f"{paper_objects * samples / (len(FAMILIES) * per_family) / rate / 60:.1f} min")

@@ -8,13 +8,15 @@ FAILURE_CATEGORIES = (
     "perception", "vlm_error", "local_grasp", "ik_infeasible", "planning_stage1", "planning_stage2",
     "slip_or_drop", "closed_chain", "collision", "constraint", "pose_error",
 )
-# "model" is building the simulated MuJoCo model the planner works on; "rollout" includes
-# building the environment it simulates in.
+# "model" is checking out the scene's simulated MuJoCo model for the planner (built once per
+# episode and shared by perception, planning and the rollout: ``collabot.sim.env_pool``; its
+# build is counted in the first stage that needs it); "rollout" includes the model's reset.
 # "capture", "segment" and "fuse" are parts of "perception" (camera source only).
 STAGES = (
     "scene", "perception", "capture", "segment", "fuse", "candidates", "selection", "refine", "model", "ik",
     "stage1", "stage2", "rollout",
 )
+PERCEPTION_PARTS = frozenset({"capture", "segment", "fuse"})
 
 
 @dataclass(frozen=True)

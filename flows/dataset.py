@@ -1,7 +1,7 @@
 """``collabot run configs/datasets/<name>.yaml``: objects → DA² grasp files → local samples → shards.
 
-Every object and every object × view is its own cached task, submitted to the task runner so
-they run in parallel; changing one family's parameters changes only that family's object
+Every object's build, grasp annotation and views are three cached tasks, submitted to the task
+runner so that objects run in parallel; changing one family's parameters changes only that family's object
 records, so only their annotations and views are recomputed.
 """
 
@@ -24,7 +24,7 @@ from collabot.objects.shapenet import find_meshes
 from collabot.store import ArtifactStore
 from flows.progress import CACHED, Tracker
 from flows.runners import artifact_store
-from tasks.dataset import annotate_object, assemble_dataset, import_mesh, make_object, sample_object_view
+from tasks.dataset import annotate_object, assemble_dataset, import_mesh, make_object, sample_object_views
 
 
 @dataclass(frozen=True)
@@ -62,9 +62,9 @@ def build_dataset(config: DatasetConfig) -> DatasetOutcome:
     store = artifact_store()
     objects = _object_futures(config, store)
     grasps = [annotate_object.submit(store, obj, config.annotation, config.seed) for obj in objects]
-    views = [[sample_object_view.submit(store, obj, grasp, view, config.samples, config.seed)
-              for view in range(config.samples.views_per_object)] for obj, grasp in zip(objects, grasps, strict=True)]
-    every = objects + grasps + [future for row in views for future in row]
+    views = [sample_object_views.submit(store, obj, grasp, config.samples.views_per_object, config.samples,
+                                        config.seed) for obj, grasp in zip(objects, grasps, strict=True)]
+    every = objects + grasps + views
     progress = create_progress_artifact(0.0, key=f"dataset-{config.name.lower().replace('_', '-')}",
                                         description=f"dataset {config.name}: object and view tasks done")
     tracker = Tracker(f"dataset {config.name}", len(every), "object and view task runs")
@@ -77,7 +77,7 @@ def build_dataset(config: DatasetConfig) -> DatasetOutcome:
     if not (config.output_path / "manifest.json").is_file():
         manifest_task = assemble_dataset.with_options(refresh_cache=True)  # the folder was removed: rewrite it
     manifest = manifest_task.submit(store, [f.result() for f in objects], [f.result() for f in grasps],
-                                    [[f.result() for f in row] for row in views], config)
+                                    [f.result() for f in views], config)
     manifest_path = manifest.result()
     states = Counter(future.state.name for future in [*every, manifest])
     counts = read_manifest(config.output_path)["counts"]

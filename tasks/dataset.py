@@ -1,4 +1,6 @@
-"""Dataset tasks: one per object (build or import, then grasp annotation) and one per object × view.
+"""Dataset tasks: per object, one to build or import it, one to annotate its grasps and one for all
+its views' local samples (the mesh loaded and its ray-casting scene built once; a task per view
+cost Prefect's per-task overhead ten times per object).
 
 Each task writes its binary output (PLY mesh, DA² h5, npz samples) content-addressed into the
 artifact store and returns the path of a small JSON record naming it, so cache keys hash small
@@ -30,7 +32,7 @@ from collabot.provenance import code_version, package_versions
 from collabot.store import ArtifactStore, load
 from tasks.cache import cached_task_options
 
-STAGE_VERSIONS = {"dataset-object": "1", "dataset-grasps": "3", "dataset-view": "1", "dataset": "1"}
+STAGE_VERSIONS = {"dataset-object": "1", "dataset-grasps": "3", "dataset-views": "1", "dataset": "2"}
 
 
 @dataclass(frozen=True)
@@ -52,6 +54,14 @@ class ViewRecord:
     samples_file: str
     count: int
     visible_grasps: int
+
+
+@dataclass(frozen=True)
+class ViewsRecord:
+    """Every view's samples of one object, in view order."""
+
+    object_id: str
+    views: tuple[ViewRecord, ...]
 
 
 def _stage_task(stage: str, name: str, run_name: str):
@@ -105,25 +115,29 @@ def annotate_object(store: ArtifactStore, object_path: str, options: AnnotationO
     return store.pass_failure("dataset-grasps", obj) or store.run("dataset-grasps", annotate)
 
 
-@_stage_task("dataset-view", "sample-view", "sample-view-{view}")
-def sample_object_view(store: ArtifactStore, object_path: str, grasps_path: str, view: int, options: SampleOptions,
-                       seed: int) -> str:
-    """The local samples of view ``view`` of one object (its rotation drawn from the view's own stream)."""
+@_stage_task("dataset-views", "sample-views", "sample-views")
+def sample_object_views(store: ArtifactStore, object_path: str, grasps_path: str, views: int, options: SampleOptions,
+                        seed: int) -> str:
+    """The local samples of views 0 … ``views`` − 1 of one object (each view's rotation drawn from
+    its own stream, so view k's samples do not depend on how many views are asked for)."""
     obj, grasps = load(object_path, DatasetObject), load(grasps_path, GraspRecord)
 
-    def sample() -> ViewRecord:
+    def sample() -> ViewsRecord:
         mesh = load_mesh_file(obj.value.mesh_file)
-        rng = derived_rng(seed, "view", obj.value.id, view)
-        rotation = random_rotations(1, rng)[0]
-        samples = sample_view(raycasting_scene(mesh), mesh.vertices, read_da2(grasps.value.da2_file).grasps,
-                              rotation, options, rng)
-        samples_file = store.write_blob("dataset-samples", view_samples_bytes(samples), ".npz")
-        return ViewRecord(obj.value.id, view, samples_file, len(samples), samples.visible_grasps)
-    return store.pass_failure("dataset-view", obj, grasps) or store.run("dataset-view", sample)
+        scene, grasp_set = raycasting_scene(mesh), read_da2(grasps.value.da2_file).grasps
+        records = []
+        for view in range(views):
+            rng = derived_rng(seed, "view", obj.value.id, view)
+            rotation = random_rotations(1, rng)[0]
+            samples = sample_view(scene, mesh.vertices, grasp_set, rotation, options, rng)
+            samples_file = store.write_blob("dataset-samples", view_samples_bytes(samples), ".npz")
+            records.append(ViewRecord(obj.value.id, view, samples_file, len(samples), samples.visible_grasps))
+        return ViewsRecord(obj.value.id, tuple(records))
+    return store.pass_failure("dataset-views", obj, grasps) or store.run("dataset-views", sample)
 
 
 @_stage_task("dataset", "write-dataset", "write-dataset")
-def assemble_dataset(store: ArtifactStore, object_paths: list[str], grasp_paths: list[str], view_paths: list[list[str]],
+def assemble_dataset(store: ArtifactStore, object_paths: list[str], grasp_paths: list[str], view_paths: list[str],
                      config: DatasetConfig) -> str:
     """Shards, split, DA² files, meshes and the manifest under ``config.output_path``."""
     entries, files, skipped = [], {}, []
@@ -135,14 +149,14 @@ def assemble_dataset(store: ArtifactStore, object_paths: list[str], grasp_paths:
             name = obj.value.id if obj.value else Path(object_path).name
             skipped.append({"object": name, "stage": stage, "category": failure.category, "reason": failure.reason})
             continue
-        records = [load(path, ViewRecord) for path in views]
+        records = load(views, ViewsRecord).value.views
         stem = _file_stem(obj.value.id)
         mesh_file, grasps_file = f"meshes/{stem}.ply", f"grasps/{da2_filename(stem, obj.value.scale)}"
         files[mesh_file], files[grasps_file] = Path(obj.value.mesh_file), Path(grasps.value.da2_file)
         entries.append(ObjectEntry(
             id=obj.value.id, category=obj.value.category, source=obj.value.source, scale=obj.value.scale,
             mesh_file=mesh_file, grasps_file=grasps_file, num_grasps=grasps.value.num_grasps,
-            views=tuple(read_view_samples(Path(record.value.samples_file)) for record in records),
+            views=tuple(read_view_samples(Path(record.samples_file)) for record in records),
         ))
     entries.sort(key=lambda entry: entry.id)
     generator = {"config": config.model_dump(mode="json"), "code_version": code_version(),

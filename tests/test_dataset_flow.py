@@ -54,6 +54,6 @@ def test_dataset_flow_writes_skips_and_caches(tmp_path: Path, run_cli: CliRunner
     second = run_cli("run", config).stdout
     assert "nothing recomputed" in second
 
-    # one family's ranges change: its object, annotation, two views and the assembly recompute
+    # one family's ranges change: its object, annotation, views (one task for both) and the assembly recompute
     third = run_cli("run", config, "--set", "objects.families.stool.ranges.seat_height_m=[0.5,0.55]").stdout
-    assert "5 completed" in third, third
+    assert "4 completed" in third, third

@@ -114,23 +114,26 @@ def test_nightly_config_inlines_and_shrinks_its_experiment(tmp_path):
         load_run_config(bad)
 
 
-def _episode(task: str, success: bool, timings: dict[str, float]) -> EpisodeResult:
+def _episode(task: str, success: bool, timings: dict[str, float], sim_time_s: float = math.nan) -> EpisodeResult:
     return EpisodeResult(task=task, episode=0, seed=0, success=success,
                          failure_category="" if success else "ik_infeasible", failure_reason="", object_id="o",
                          object_mass_kg=8.0, num_robots=2, perception_source="mesh", selector="geometric",
-                         timings=timings)
+                         timings=timings, sim_time_s=sim_time_s)
 
 
 def test_episode_figures_average_each_stage_over_the_episodes_that_ran_it() -> None:
-    results = [_episode("tbl", True, {"scene": 1.0, "ik": 2.0, "rollout": 10.0}),
-               _episode("tbl", False, {"scene": 3.0, "ik": 4.0, "rollout": math.nan}),  # failed before its rollout
+    results = [_episode("tbl", True, {"scene": 1.0, "perception": 2.0, "capture": 1.5, "rollout": 10.0}, 40.0),
+               _episode("tbl", False, {"scene": 3.0, "perception": 4.0, "rollout": math.nan}),  # failed before it
                _episode("chr", False, {"scene": 0.5})]
     figures = episode_figures(results)
     assert figures == {"success_rate/tbl": Figure(0.5, "success", (True, False)),
-                       "time/tbl/scene": Figure(2.0, "seconds"), "time/tbl/ik": Figure(3.0, "seconds"),
-                       "time/tbl/rollout": Figure(10.0, "seconds"),
+                       "time/tbl/scene": Figure(2.0, "seconds"), "time/tbl/perception": Figure(3.0, "seconds"),
+                       "time/tbl/capture": Figure(1.5, "seconds"), "time/tbl/rollout": Figure(10.0, "seconds"),
+                       # the rolled-out episode only, its capture inside perception counted once
+                       "time/tbl/non_rollout": Figure(3.0, "seconds"), "speed/tbl/rollout": Figure(4.0, "speed"),
                        "success_rate/chr": Figure(0.0, "success", (False,)), "time/chr/scene": Figure(0.5, "seconds")}
-    assert list(figures)[:4] == ["success_rate/tbl", "time/tbl/scene", "time/tbl/ik", "time/tbl/rollout"]
+    assert list(figures)[:5] == ["success_rate/tbl", "time/tbl/scene", "time/tbl/perception", "time/tbl/capture",
+                                 "time/tbl/rollout"]
 
 
 def _night(history: Path, name: str, created: datetime, rollout_s: float) -> Path:

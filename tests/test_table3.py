@@ -29,8 +29,7 @@ TASK_FILES = sorted((ROOT / "configs/tasks").glob("*.yaml"))
 
 def _planning_joints(env, tracker: JointTracker) -> np.ndarray:
     """(N, n) every robot's current base and arm joint positions, the tracker's command layout."""
-    return np.array([env.mj_data.qpos[np.r_[base, arm]] for base, arm in zip(tracker.base_q, tracker.arm_q,
-                                                                               strict=True)])
+    return env.mj_data.qpos[tracker.command_qpos]
 
 
 @pytest.mark.parametrize("path", TASK_FILES, ids=lambda p: p.stem)
@@ -69,7 +68,7 @@ def test_six_robots_can_be_placed_and_stepped():
         env.sim.step()
         if step % 10 == 0:
             tracker.update_dynamics(np.zeros((6, 3)))
-    moved = np.array([env.mj_data.qpos[b[0]] for b in tracker.base_q])
+    moved = env.mj_data.qpos[tracker.command_qpos[:, 0]]
     assert np.all(np.isfinite(env.mj_data.qpos))
     np.testing.assert_allclose(moved, q_target[:, 0], atol=0.02)
 

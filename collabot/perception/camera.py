@@ -94,13 +94,17 @@ class SceneRenderer:
 
     def __init__(self, model: mujoco.MjModel, width: int, height: int, fovy_deg: float | None = None) -> None:
         self.model = model
+        # MuJoCo's free cameras use the model's global field of view: set while this renderer
+        # lives, restored on close (the model is shared with the later stages)
+        self._model_fovy = float(model.vis.global_.fovy)
         if fovy_deg is not None:
-            model.vis.global_.fovy = fovy_deg  # MuJoCo's free cameras use the model's global field of view
+            model.vis.global_.fovy = fovy_deg
         self.renderer = mujoco.Renderer(model, height, width)
         self.intrinsics = CameraIntrinsics.from_fovy(width, height, float(model.vis.global_.fovy))
 
     def close(self) -> None:
         self.renderer.close()
+        self.model.vis.global_.fovy = self._model_fovy
 
     def capture(self, data: mujoco.MjData, T_w_c: np.ndarray, view_id: int) -> CameraView:
         """Render one view; the camera is a MuJoCo free camera aligned with ``T_w_c``."""

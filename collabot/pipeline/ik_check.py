@@ -18,7 +18,7 @@ from collabot.planning.grasp_ik import GraspIKRequest, solve_grasp_configuration
 from collabot.planning.options import PlanningOptions
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
-from collabot.sim.env import make_env
+from collabot.sim.env_pool import scene_env
 from collabot.sim.options import SimOptions
 
 
@@ -38,8 +38,9 @@ def check_grasp_ik(scene: Scene, perception: Perception, candidates: list[Candid
     started = time.perf_counter()
     try:
         grasps = refine(scene, perception.cloud, perception.center_of_mass_o, candidates, tuple(labels), grasping)
-        ctx = PlanningContext.from_env(make_env(scene, robot, sim))
-        solve_grasp_configurations(ctx, GraspIKRequest.for_scene(scene, grasps, labels, robot, planning))
+        with scene_env(scene, robot, sim) as env:
+            solve_grasp_configurations(PlanningContext.from_env(env),
+                                       GraspIKRequest.for_scene(scene, grasps, labels, robot, planning))
     except StageFailure as failure:
         return IKCheck(False, f"{failure.category}: {failure.reason}", time.perf_counter() - started)
     return IKCheck(True, "", time.perf_counter() - started)

@@ -42,7 +42,8 @@ from collabot.planning.plan import Plan, plan_motion
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
 from collabot.scene.options import StartPose
-from collabot.sim.env import CollaborativeCarryEnv, make_env
+from collabot.sim.env import CollaborativeCarryEnv
+from collabot.sim.env_pool import scene_env
 from collabot.sim.options import PerturbationOptions, SimOptions
 from collabot.sim.perturbation import perturb_object
 from collabot.sim.rollout import ControlObserver, RolloutRecord, rollout
@@ -116,9 +117,10 @@ def perceive(scene: Scene, obj: ObjectSpec, start: StartPose, robot: RobotSpecCo
         cloud = sample_object_cloud(scene.object, scene.T_w_init, options.num_points, options.noise_std_m, rng)
     else:
         surface = sample_object_cloud(scene.object, scene.T_w_init, 20000, 0.0, rng).points
-        cloud, report, views = perceive_from_cameras(
-            make_env(scene, robot, sim), scene.T_w_init, scene.object.category, size_prior(obj, start), options,
-            surface, np.random.default_rng([scene.seed, 2]))
+        with scene_env(scene, robot, sim) as env:
+            cloud, report, views = perceive_from_cameras(
+                env, scene.T_w_init, scene.object.category, size_prior(obj, start), options, surface,
+                np.random.default_rng([scene.seed, 2]))
         cameras = tuple(CameraRecord(view.view_id, view.T_w_c, view.intrinsics,
                                      store_image(png_bytes(view.rgb), ".png") if store_image else "") for view in views)
     if len(cloud.points) == 0:
@@ -279,8 +281,14 @@ def plan(scene: Scene, grasp_sets: list[GraspSet], robot: RobotSpecConfig, plann
     other failure (an alternative that could not be refined, say) at once.
     """
     started = time.perf_counter()
-    ctx = PlanningContext.from_env(make_env(scene, robot, sim))
-    model_s = time.perf_counter() - started
+    with scene_env(scene, robot, sim) as env:
+        ctx = PlanningContext.from_env(env)
+        return _plan_first_feasible(ctx, scene, grasp_sets, robot, planning, sim, time.perf_counter() - started)
+
+
+def _plan_first_feasible(ctx: PlanningContext, scene: Scene, grasp_sets: list[GraspSet], robot: RobotSpecConfig,
+                         planning: PlanningOptions, sim: SimOptions, model_s: float) -> PlannedMotion:
+    """``plan`` on the scene's model ``ctx``, whose checkout took ``model_s`` [s]."""
     first: StageFailure | None = None
     ik_s = 0.0
     for tried, grasp_set in enumerate(grasp_sets, start=1):
@@ -314,16 +322,17 @@ def simulate(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: S
     demonstration recorder: ``collabot.baselines.demonstrations``); ``perturbation`` changes the
     simulated object from the one the plan was made for.
     """
-    env = make_env(scene, robot, sim)
-    if perturbation is not None:
-        perturb_object(env, perturbation)
-    on_control = observer(env) if observer is not None else None
-    if video is None:
-        return rollout(env, motion.plan.trajectory, on_control=on_control)
-    from collabot.sim.video import VideoRecorder
+    perturbed = perturbation is not None and not perturbation.nominal
+    with scene_env(scene, robot, sim, keep=not perturbed) as env:
+        if perturbed:
+            perturb_object(env, perturbation)
+        on_control = observer(env) if observer is not None else None
+        if video is None:
+            return rollout(env, motion.plan.trajectory, on_control=on_control)
+        from collabot.sim.video import VideoRecorder
 
-    with VideoRecorder(env, video) as recorder:
-        return rollout(env, motion.plan.trajectory, on_frame=recorder.capture, frame_every_s=1.0 / recorder.fps,
-                       on_control=on_control)
+        with VideoRecorder(env, video) as recorder:
+            return rollout(env, motion.plan.trajectory, on_frame=recorder.capture,
+                           frame_every_s=1.0 / recorder.fps, on_control=on_control)
 
 

@@ -15,20 +15,20 @@ from collabot.pipeline.episode_sheet import draw_episode_sheet
 from collabot.pipeline.steps import PlannedMotion, simulate
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
-from collabot.sim.env import make_env
+from collabot.sim.env_pool import scene_env
 from collabot.sim.options import SimOptions
 
 
 def render_overview(scene: Scene, robot: RobotSpecConfig, sim: SimOptions, width: int = 480,
                     height: int = 360) -> np.ndarray:
     """(H, W, 3) the initial scene from the room's overview camera."""
-    env = make_env(scene, robot, sim)
-    renderer = mujoco.Renderer(env.mj_model, height, width)
-    try:
-        renderer.update_scene(env.mj_data, camera="overview")
-        return renderer.render().copy()
-    finally:
-        renderer.close()
+    with scene_env(scene, robot, sim) as env:
+        renderer = mujoco.Renderer(env.mj_model, height, width)
+        try:
+            renderer.update_scene(env.mj_data, camera="overview")
+            return renderer.render().copy()
+        finally:
+            renderer.close()
 
 
 def write_episode_visuals(scene: Scene, motion: PlannedMotion | None, robot: RobotSpecConfig, sim: SimOptions,

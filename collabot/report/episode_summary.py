@@ -9,10 +9,7 @@ import json
 import math
 from pathlib import Path
 
-from collabot.result import STAGES, EpisodeResult
-
-# "capture", "segment" and "fuse" are parts of "perception": summing them too would count twice
-_PARTS = {"capture", "segment", "fuse"}
+from collabot.result import PERCEPTION_PARTS, STAGES, EpisodeResult
 
 
 def _value(value: float, unit: str, scale: float = 1.0, digits: int = 1) -> str:
@@ -40,9 +37,9 @@ def episode_summary(result: EpisodeResult, video: Path | None = None) -> str:
     lines.append(f"forces: grip {_value(r.grip_force_n, ' N', digits=0)} per finger, "
                  f"strongest robot contact with the room or a robot {_value(r.max_contact_force_n, ' N', digits=0)}")
     times = {stage: r.timings[stage] for stage in STAGES if stage in r.timings}
-    total = sum(seconds for stage, seconds in times.items() if stage not in _PARTS)
+    total = sum(seconds for stage, seconds in times.items() if stage not in PERCEPTION_PARTS)
     lines.append("stage times [s]: " + ", ".join(f"{stage} {seconds:.1f}" for stage, seconds in times.items()
-                                                 if stage not in _PARTS)
+                                                 if stage not in PERCEPTION_PARTS)
                  + f" (total {total:.1f}; {_value(r.sim_time_s, ' s')} simulated)")
     if video is not None:
         lines.append(f"video: {video}")

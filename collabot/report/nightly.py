@@ -24,14 +24,19 @@ from collabot.benchmarking import Figure
 from collabot.config import NightlyThresholds
 from collabot.report.markdown import write_csv
 from collabot.report.statistics import paired_comparison, wilson_interval
-from collabot.result import STAGES, EpisodeResult
+from collabot.result import PERCEPTION_PARTS, STAGES, EpisodeResult
 
 COLUMNS = ["name", "previous", "current", "change", "direction", "interval", "regression", "test"]
 
 
 def episode_figures(results: Sequence[EpisodeResult]) -> dict[str, Figure]:
     """Per task: ``success_rate/<task>`` and ``time/<task>/<stage>``, the mean wall time of each
-    stage over the episodes that ran it (a failed episode has no times for its later stages)."""
+    stage over the episodes that ran it (a failed episode has no times for its later stages).
+
+    Over the episodes that reached their rollout, also ``time/<task>/non_rollout`` (every stage
+    but the rollout, the perception parts counted once) and ``speed/<task>/rollout``: the
+    rollout's real-time factor inside the episode (simulated per wall-clock second).
+    """
     figures: dict[str, Figure] = {}
     for task in dict.fromkeys(r.task for r in results):
         episodes = [r for r in results if r.task == task]
@@ -41,6 +46,13 @@ def episode_figures(results: Sequence[EpisodeResult]) -> dict[str, Figure]:
             times = [r.timings[stage] for r in episodes if math.isfinite(r.timings.get(stage, math.nan))]
             if times:
                 figures[f"time/{task}/{stage}"] = Figure(float(np.mean(times)), "seconds")
+        rolled = [r for r in episodes if r.timings.get("rollout", 0.0) > 0 and math.isfinite(r.sim_time_s)]
+        if rolled:
+            figures[f"time/{task}/non_rollout"] = Figure(float(np.mean([
+                sum(s for stage, s in r.timings.items() if stage != "rollout" and stage not in PERCEPTION_PARTS)
+                for r in rolled])), "seconds")
+            figures[f"speed/{task}/rollout"] = Figure(float(np.mean([r.sim_time_s / r.timings["rollout"]
+                                                                     for r in rolled])), "speed")
     return figures
 
 

@@ -20,7 +20,8 @@ from robosuite.models.tasks import ManipulationTask
 
 from collabot.geometry import quat_wxyz_from_matrix
 from collabot.objects import ObjectModel
-from collabot.robots.assembly import GRIPPER_KP, set_gripper_gain, tune_base_actuators
+from collabot.robots.assembly import GRIPPER_KP, exclude_rigid_self_contacts, set_gripper_gain, tune_base_actuators
+from collabot.robots.geoms import GeomOwners
 from collabot.robots.index import RobotIndex
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene, StaticBox
@@ -55,6 +56,7 @@ class CollaborativeCarryEnv(ManipulationEnv):
         base_poses: (N, 3) base mount poses (x [m], y [m], yaw [rad]); base joints start at 0.
         timestep: physics step [s].
         noslip_iterations: MuJoCo no-slip solver passes (cuts grasp creep, NOTES.md).
+        arm_self_contacts: keep the contact tests among each robot's own arm and base links.
         torso_height: height [m] the base's lift column is set to and held at.
         obstacles: fixed boxes in the room.
     """
@@ -69,6 +71,7 @@ class CollaborativeCarryEnv(ManipulationEnv):
         gripper: str = "Robotiq85Gripper",
         timestep: float = 0.002,
         noslip_iterations: int = 10,
+        arm_self_contacts: bool = False,
         torso_height: float = 0.0,
         obstacles: Sequence[StaticBox] = (),
     ) -> None:
@@ -79,6 +82,7 @@ class CollaborativeCarryEnv(ManipulationEnv):
         self.T_w_o_init = np.asarray(T_w_o, dtype=float)
         self.base_poses = np.asarray(base_poses, dtype=float)
         self.noslip_iterations = noslip_iterations
+        self.arm_self_contacts = arm_self_contacts
         self.torso_height = torso_height
         self.obstacles = tuple(obstacles)
         num = len(self.base_poses)
@@ -126,6 +130,9 @@ class CollaborativeCarryEnv(ManipulationEnv):
         super()._setup_references()
         self.object_body_id = self.sim.model.body_name2id(self.target.root_body)
         self.object_joint = self.target.joints[0]
+        if not self.arm_self_contacts:  # collision bits live in the compiled model: set once
+            model = self.sim.model._model
+            exclude_rigid_self_contacts(model, GeomOwners.from_model(model, len(self.robots), self.object_body_id))
 
     def _reset_internal(self) -> None:
         super()._reset_internal()
@@ -172,6 +179,7 @@ def make_env(scene: Scene, robot: RobotSpecConfig, sim: SimOptions) -> Collabora
     ``mujoco.Renderer``, so robosuite's offscreen renderer is never built)."""
     env = CollaborativeCarryEnv(scene.object, scene.T_w_init, scene.base_poses, arm=robot.arm, base=robot.base,
                                 gripper=robot.gripper, torso_height=robot.torso_height_m, timestep=sim.timestep_s,
-                                noslip_iterations=sim.noslip_iterations, obstacles=scene.obstacles)
+                                noslip_iterations=sim.noslip_iterations,
+                                arm_self_contacts=sim.arm_self_contacts, obstacles=scene.obstacles)
     env.reset()
     return env

@@ -14,6 +14,9 @@ class SimOptions(StrictModel):
 
     timestep_s: PositiveFloat = 0.002
     noslip_iterations: Annotated[int, Field(ge=0)] = 10
+    # whether each robot's arm and base links collide with one another (never observed, a quarter
+    # of the physics step: ``exclude_rigid_self_contacts``); grippers keep all their own contacts
+    arm_self_contacts: bool = False
     grip_close_s: PositiveFloat = 1.5
     settle_s: PositiveFloat = 1.0
 

@@ -108,12 +108,10 @@ def rollout(
         trajectory.phase == trajectory.phase_names.index("release")))
     release = trajectory.phase_span("release") if releases else None
     next_frame = 0.0
+    segments, q_commands, grip_commands = interpolated_commands(trajectory, steps, dt)
     for step in range(steps):
         t = step * dt
-        k = min(int(np.searchsorted(trajectory.times, t, side="right")) - 1, len(trajectory.times) - 2)
-        s = (t - trajectory.times[k]) / (trajectory.times[k + 1] - trajectory.times[k])
-        q_des = (1 - s) * trajectory.q[k] + s * trajectory.q[k + 1]
-        grip = (1 - s) * trajectory.grip[k] + s * trajectory.grip[k + 1]
+        k, q_des, grip = int(segments[step]), q_commands[step], grip_commands[step]
         if step % MONITOR_EVERY == 0:
             phase = int(trajectory.phase[k + 1])
             # the payload feed-forward ramps in over the settle phase and out over the release (a
@@ -140,6 +138,19 @@ def rollout(
             on_frame(t)
             next_frame += frame_every_s
     return state.record(env, steps * dt, started)
+
+
+def interpolated_commands(trajectory: JointTrajectory, steps: int,
+                          dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The segment index (steps,), joint commands (steps, N, n) and gripper commands (steps, N) of
+    every physics step: the trajectory interpolated linearly, all steps at once (per step it cost
+    a tenth of the tracker's budget in Python overhead)."""
+    t = np.arange(steps) * dt
+    k = np.minimum(np.searchsorted(trajectory.times, t, side="right") - 1, len(trajectory.times) - 2)
+    s = (t - trajectory.times[k]) / (trajectory.times[k + 1] - trajectory.times[k])
+    q = (1 - s)[:, None, None] * trajectory.q[k] + s[:, None, None] * trajectory.q[k + 1]
+    grip = (1 - s)[:, None] * trajectory.grip[k] + s[:, None] * trajectory.grip[k + 1]
+    return k, q, grip
 
 
 def _ramp(t: float, start: float, end: float) -> float:

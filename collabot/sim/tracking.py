@@ -6,6 +6,11 @@ MuJoCo's bias forces (gravity, Coriolis) plus a payload feed-forward Jᵀf once 
 Bases: velocity feed-forward plus a PI position loop into robosuite's velocity actuators.
 Torso: held by PD with gravity compensation.
 Grippers: robosuite's Robotiq 85 position servos (0 open … 0.8 closed).
+
+The law runs every physics step for every robot at once: each quantity of all robots is gathered
+into one vector by precomputed addresses, so a step costs a dozen array operations and one small
+product per arm (the per-robot loop it replaces cost a third of an N = 3 physics step), with the
+same arithmetic, so the rollout is bitwise what it was.
 """
 
 from __future__ import annotations
@@ -30,6 +35,7 @@ class TrackingGains:
     integral_limit: float = 0.02
     base_kp: float = 8.0
     base_ki: float = 4.0
+    base_integral_limit: float = 0.01
     torso_kp: float = 20000.0
     torso_kd: float = 2000.0
 
@@ -41,57 +47,77 @@ class JointTracker:
         model = env.mj_model
         self.model, self.data, self.gains = model, env.mj_data, gains
 
-        def joint_addr(names: tuple[str, ...]) -> tuple[np.ndarray, np.ndarray]:
+        def joints(names: list[str]) -> tuple[np.ndarray, np.ndarray]:
             ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n) for n in names]
-            return np.array([model.jnt_qposadr[j] for j in ids]), np.array([model.jnt_dofadr[j] for j in ids])
+            return model.jnt_qposadr[ids].copy(), model.jnt_dofadr[ids].copy()
 
-        def actuators(names: tuple[str, ...]) -> np.ndarray:
+        def actuators(names: list[str]) -> np.ndarray:
             return np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, n) for n in names])
 
         robots = env.robot_indices
-        self.arm_q, self.arm_v = zip(*(joint_addr(r.arm_joints) for r in robots), strict=True)
-        self.base_q, self.base_v = zip(*(joint_addr(r.base_joints) for r in robots), strict=True)
-        self.torso_q, self.torso_v = zip(*(joint_addr((r.torso_joint,)) for r in robots), strict=True)
-        self.arm_act = [actuators(r.arm_actuators) for r in robots]
-        self.base_act = [actuators(r.base_actuators) for r in robots]
-        self.torso_act = [actuators((r.torso_actuator,)) for r in robots]
-        self.grip_act = [actuators(r.gripper_actuators) for r in robots]
-        self.torso_hold = [self.data.qpos[a].copy() for a in self.torso_q]
-        self.integral = [np.zeros(len(a)) for a in self.arm_q]
-        self.base_integral = [np.zeros(3) for _ in robots]
+        self.num_robots = len(robots)
+        # every robot's arm, base and torso addresses, robot by robot: rows of (N, n) commands
+        # flattened in C order line up with these
+        self.arm_q, self.arm_v = joints([n for r in robots for n in r.arm_joints])
+        self.base_q, self.base_v = joints([n for r in robots for n in r.base_joints])
+        self.torso_q, self.torso_v = joints([r.torso_joint for r in robots])
+        self.arm_act = actuators([n for r in robots for n in r.arm_actuators])
+        self.base_act = actuators([n for r in robots for n in r.base_actuators])
+        self.torso_act = actuators([r.torso_actuator for r in robots])
+        self.grip_act = actuators([n for r in robots for n in r.gripper_actuators]).reshape(self.num_robots, -1)
+        self.arm_dofs = len(robots[0].arm_joints)
+        self.torso_hold = self.data.qpos[self.torso_q].copy()
+        self.integral = np.zeros(len(self.arm_q))
+        self.base_integral = np.zeros(len(self.base_q))
         self.sites = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, r.grip_site) for r in robots]
-        self.mass = np.zeros((model.nv, model.nv))
-        self.payload_torque = [np.zeros(len(a)) for a in self.arm_q]
+        self._mass = np.zeros((model.nv, model.nv))
+        # each arm's block of the mass matrix, gathered at the control rate; the products stay one
+        # per robot (a block-diagonal product rounds differently, and the rollout is chaotic enough
+        # for a last-bit difference to move a marginal episode's outcome)
+        n = len(robots[0].arm_joints)
+        self._arm_blocks = [np.ix_(self.arm_v[i * n:(i + 1) * n], self.arm_v[i * n:(i + 1) * n])
+                            for i in range(self.num_robots)]
+        self.arm_mass = [np.zeros((n, n)) for _ in robots]
+        self.payload_torque = np.zeros(len(self.arm_v))
         self._jacp = np.zeros((3, model.nv))
 
+    @property
+    def command_qpos(self) -> np.ndarray:
+        """(N, 3 + n) ``qpos`` addresses of the joints a command row sets (base, then arm)."""
+        return np.hstack([self.base_q.reshape(self.num_robots, -1), self.arm_q.reshape(self.num_robots, -1)])
+
     def update_dynamics(self, payload_forces: np.ndarray) -> None:
-        """Refresh the mass matrix and payload torques (at the control rate, not every physics step).
+        """Refresh the arms' mass matrix and payload torques (at the control rate, not every physics step).
 
         Args:
             payload_forces: (N, 3) force [N] each gripper must exert on the object (world frame).
         """
-        mujoco.mj_fullM(self.model, self.mass, self.data.qM)
+        mujoco.mj_fullM(self.model, self._mass, self.data.qM)
+        for block, index in zip(self.arm_mass, self._arm_blocks, strict=True):
+            block[:] = self._mass[index]
+        n = self.arm_dofs
         for i, site in enumerate(self.sites):
+            torque = self.payload_torque[i * n:(i + 1) * n]
             if not np.any(payload_forces[i]):
-                self.payload_torque[i][:] = 0.0
+                torque[:] = 0.0
                 continue
             mujoco.mj_jacSite(self.model, self.data, self._jacp, None, site)
-            self.payload_torque[i] = self._jacp[:, self.arm_v[i]].T @ payload_forces[i]
+            torque[:] = self._jacp[:, self.arm_v[i * n:(i + 1) * n]].T @ payload_forces[i]
 
     def apply(self, q_des: np.ndarray, qd_des: np.ndarray, grip: np.ndarray, dt: float) -> None:
         """Write commands tracking (N, n) ``q_des`` / ``qd_des`` with (N,) gripper commands."""
-        g, data = self.gains, self.data
-        for i in range(len(self.arm_q)):
-            qa, va = self.arm_q[i], self.arm_v[i]
-            error = q_des[i, 3:] - data.qpos[qa]
-            self.integral[i] = np.clip(self.integral[i] + error * dt, -g.integral_limit, g.integral_limit)
-            acc = g.arm_kp * error + g.arm_kd * (qd_des[i, 3:] - data.qvel[va]) + g.arm_ki * self.integral[i]
-            torque = self.mass[np.ix_(va, va)] @ acc + data.qfrc_bias[va] + self.payload_torque[i]
-            data.ctrl[self.arm_act[i]] = torque
-            base_error = q_des[i, :3] - data.qpos[self.base_q[i]]
-            self.base_integral[i] = np.clip(self.base_integral[i] + base_error * dt, -0.01, 0.01)
-            data.ctrl[self.base_act[i]] = qd_des[i, :3] + g.base_kp * base_error + g.base_ki * self.base_integral[i]
-            tv = self.torso_v[i]
-            data.ctrl[self.torso_act[i]] = (g.torso_kp * (self.torso_hold[i] - data.qpos[self.torso_q[i]])
-                                            - g.torso_kd * data.qvel[tv] + data.qfrc_bias[tv])
-            data.ctrl[self.grip_act[i]] = ROBOTIQ_CLOSED * grip[i]
+        g, data, n = self.gains, self.data, self.arm_dofs
+        qpos, qvel, bias, ctrl = data.qpos, data.qvel, data.qfrc_bias, data.ctrl
+        error = q_des[:, 3:3 + n].ravel() - qpos[self.arm_q]
+        self.integral = np.minimum(np.maximum(self.integral + error * dt, -g.integral_limit), g.integral_limit)
+        acc = g.arm_kp * error + g.arm_kd * (qd_des[:, 3:3 + n].ravel() - qvel[self.arm_v]) + g.arm_ki * self.integral
+        inertial = np.concatenate([block @ a for block, a in zip(self.arm_mass, acc.reshape(self.num_robots, n),
+                                                                 strict=True)])
+        ctrl[self.arm_act] = inertial + bias[self.arm_v] + self.payload_torque
+        base_error = q_des[:, :3].ravel() - qpos[self.base_q]
+        limit = g.base_integral_limit
+        self.base_integral = np.minimum(np.maximum(self.base_integral + base_error * dt, -limit), limit)
+        ctrl[self.base_act] = qd_des[:, :3].ravel() + g.base_kp * base_error + g.base_ki * self.base_integral
+        ctrl[self.torso_act] = (g.torso_kp * (self.torso_hold - qpos[self.torso_q])
+                                - g.torso_kd * qvel[self.torso_v] + bias[self.torso_v])
+        ctrl[self.grip_act] = ROBOTIQ_CLOSED * grip[:, None]
