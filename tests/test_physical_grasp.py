@@ -1,7 +1,7 @@
 """Physical grasps in robosuite: a good grasp holds the table in the air, a fingertip grasp slips.
 
 Nothing is welded: the table hangs from the fingers by friction alone, so these tests exercise
-the gripper force, the friction of the object library and the noslip solver together.
+the gripper force, the friction of the object library and the contact solver together.
 """
 
 from __future__ import annotations

@@ -55,7 +55,7 @@ class CollaborativeCarryEnv(ManipulationEnv):
         T_w_o: (4, 4) initial object pose.
         base_poses: (N, 3) base mount poses (x [m], y [m], yaw [rad]); base joints start at 0.
         timestep: physics step [s].
-        noslip_iterations: MuJoCo no-slip solver passes (cuts grasp creep, NOTES.md).
+        noslip_iterations: MuJoCo no-slip solver passes (0: off, ``SimOptions``).
         arm_self_contacts: keep the contact tests among each robot's own arm and base links.
         torso_height: height [m] the base's lift column is set to and held at.
         obstacles: fixed boxes in the room.
@@ -70,7 +70,7 @@ class CollaborativeCarryEnv(ManipulationEnv):
         base: str = "OmronMobileBase",
         gripper: str = "Robotiq85Gripper",
         timestep: float = 0.002,
-        noslip_iterations: int = 10,
+        noslip_iterations: int = 0,
         arm_self_contacts: bool = False,
         torso_height: float = 0.0,
         obstacles: Sequence[StaticBox] = (),

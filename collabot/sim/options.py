@@ -13,7 +13,9 @@ class SimOptions(StrictModel):
     """Physics and the grasp/settle timing of the rollout."""
 
     timestep_s: PositiveFloat = 0.002
-    noslip_iterations: Annotated[int, Field(ge=0)] = 10
+    # MuJoCo's no-slip solver, off: over Table III's 50 episodes it cost 40 % of each physics step
+    # and, with every contact made rigid in friction, the closed chain failed more (README, "Speed")
+    noslip_iterations: Annotated[int, Field(ge=0)] = 0
     # whether each robot's arm and base links collide with one another (never observed, a quarter
     # of the physics step: ``exclude_rigid_self_contacts``); grippers keep all their own contacts
     arm_self_contacts: bool = False
