@@ -8,6 +8,7 @@ is computed or written.
 from __future__ import annotations
 
 import argparse
+import importlib
 import os
 import sys
 from pathlib import Path
@@ -44,7 +45,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from flows.state_init import initialise_once
 
     initialise_once(Path(os.environ["PREFECT_HOME"]))  # a fresh state's database, by one run at a time
-    run, summarize = _kinds()[type(config).__name__]
+    run, summarize = _kinds(type(config).__name__)
     from flows.progress import reporting
 
     with _progress_display() as reporter, reporting(reporter):
@@ -67,41 +68,41 @@ def _progress_display():
     return nullcontext(PlainProgress(sys.stdout))
 
 
-def _kinds() -> dict[str, tuple]:
-    """Per config class: the flow that runs it and what is printed of its outcome."""
-    from flows.dataset import run_dataset
-    from flows.dp_baseline import run_dp_baseline
-    from flows.experiment import run_experiment
-    from flows.grasp_selection import grasp_selection_flow, load_providers
-    from flows.nightly_benchmark import nightly_benchmark
-    from flows.paper_tables import paper_tables
-    from flows.prompt_ablation import prompt_ablation_flow
-    from flows.study import run_study
-    from flows.train_lognet import train_lognet_flow
+def _kinds(kind: str) -> tuple:
+    """The flow that runs a ``kind`` of config (its class name) and what is printed of its outcome.
 
-    def experiment(config):
-        load_providers([config.stages.selection.provider] if config.stages.selection.provider else [])
-        return run_experiment(config)
+    Only that flow's module is imported: an experiment's run does not pay for torch (the LoGNet
+    and Diffusion Policy flows) or the nightly benchmark's modules.
+    """
+    if kind == "ExperimentConfig":
+        from flows.experiment import run_experiment
+        from flows.grasp_selection import load_providers
 
-    def grasp_selection(config):
-        load_providers(config.providers)  # a missing key or SDK is a one-line error before any flow starts
-        return grasp_selection_flow(config)
+        def experiment(config):
+            load_providers([config.stages.selection.provider] if config.stages.selection.provider else [])
+            return run_experiment(config)
 
-    def prompt_ablation(config):
-        load_providers(config.providers)
-        return prompt_ablation_flow(config)
+        return experiment, _print_experiment
+    if kind in ("GraspSelectionConfig", "PromptAblationConfig"):
+        from flows.grasp_selection import grasp_selection_flow, load_providers
+        from flows.prompt_ablation import prompt_ablation_flow
 
-    return {
-        "ExperimentConfig": (experiment, _print_experiment),
-        "DatasetConfig": (run_dataset, _print_dataset),
-        "TrainingConfig": (train_lognet_flow, _print_training),
-        "GraspSelectionConfig": (grasp_selection, _print_grasp_selection),
-        "PromptAblationConfig": (prompt_ablation, _print_report_file),
-        "NightlyConfig": (nightly_benchmark, _print_nightly),
-        "PaperConfig": (paper_tables, _print_paper),
-        "DiffusionBaselineConfig": (run_dp_baseline, _print_dp_baseline),
-        "StudyConfig": (run_study, _print_study),
-    }
+        flow_of = grasp_selection_flow if kind == "GraspSelectionConfig" else prompt_ablation_flow
+
+        def selection(config):
+            load_providers(config.providers)  # a missing key or SDK is a one-line error before any flow starts
+            return flow_of(config)
+
+        return selection, _print_grasp_selection if kind == "GraspSelectionConfig" else _print_report_file
+    module, name, printer = {
+        "DatasetConfig": ("flows.dataset", "run_dataset", _print_dataset),
+        "TrainingConfig": ("flows.train_lognet", "train_lognet_flow", _print_training),
+        "NightlyConfig": ("flows.nightly_benchmark", "nightly_benchmark", _print_nightly),
+        "PaperConfig": ("flows.paper_tables", "paper_tables", _print_paper),
+        "DiffusionBaselineConfig": ("flows.dp_baseline", "run_dp_baseline", _print_dp_baseline),
+        "StudyConfig": ("flows.study", "run_study", _print_study),
+    }[kind]
+    return getattr(importlib.import_module(module), name), printer
 
 
 def _print_study(config, outcome) -> int:

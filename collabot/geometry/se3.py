@@ -49,7 +49,7 @@ def rotation_from_approach_closing(approach: np.ndarray, closing: np.ndarray) ->
 def angle_between_rotations(R_a: np.ndarray, R_b: np.ndarray) -> float:
     """Geodesic angle [rad] between two rotations."""
     cos = (np.trace(R_a.T @ R_b) - 1.0) / 2.0
-    return float(np.arccos(np.clip(cos, -1.0, 1.0)))
+    return float(np.arccos(min(max(cos, -1.0), 1.0)))
 
 
 def rotation_vector(R: np.ndarray) -> np.ndarray:
@@ -58,7 +58,7 @@ def rotation_vector(R: np.ndarray) -> np.ndarray:
     Closed form, about 10× faster than a scipy ``Rotation`` round trip, which matters inside IK
     loops; near π, where the skew part vanishes, the axis comes from the symmetric part.
     """
-    cos = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
+    cos = min(max((np.trace(R) - 1.0) / 2.0, -1.0), 1.0)  # np.clip costs more than the rest on a scalar
     angle = float(np.arccos(cos))
     skew = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
     if angle < 1e-6:

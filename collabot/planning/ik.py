@@ -14,6 +14,8 @@ import numpy as np
 from collabot.geometry import rotation_vector
 from collabot.robots.kinematics import RobotKinematics
 
+_EYE6 = np.eye(6)
+
 
 @dataclass(frozen=True)
 class IKResult:
@@ -57,6 +59,8 @@ def solve_ik(
     q = kin.clip(np.asarray(q_start, dtype=float).copy())
     q_ref = q.copy() if q_posture is None else np.asarray(q_posture, dtype=float)
     weights = kin.weights(0.0, 1.0) if posture_weights is None else posture_weights
+    # the loop runs tens of thousands of times per episode: constants made once, no per-call clips
+    regulariser, identity = damping * _EYE6, np.eye(kin.num_joints)
     error = np.zeros(6)
     for _ in range(max_iterations):
         kin.set(data, q)
@@ -64,10 +68,10 @@ def solve_ik(
         if np.linalg.norm(error[:3]) < position_tolerance and np.linalg.norm(error[3:]) < rotation_tolerance:
             break
         J = kin.jacobian(data)
-        JJt = J @ J.T + damping * np.eye(6)
-        J_pinv = J.T @ np.linalg.solve(JJt, np.eye(6))
-        step = J_pinv @ np.clip(error, -0.2, 0.2)
-        null = (np.eye(kin.num_joints) - J_pinv @ J) @ (0.2 * weights * (q_ref - q))
+        JJt = J @ J.T + regulariser
+        J_pinv = J.T @ np.linalg.solve(JJt, _EYE6)
+        step = J_pinv @ np.minimum(np.maximum(error, -0.2), 0.2)
+        null = (identity - J_pinv @ J) @ (0.2 * weights * (q_ref - q))
         q = kin.clip(q + step + null)
     kin.set(data, q)
     error = pose_error(T_w_site, kin.site_pose(data))

@@ -38,6 +38,7 @@ class RobotKinematics:
         actuators = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, name) for name in index.arm_actuators]
         self.arm_torque_limits = np.array([model.actuator_ctrlrange[a, 1] for a in actuators])
         self.num_joints = len(ids)
+        self._jacp, self._jacr = np.zeros((3, model.nv)), np.zeros((3, model.nv))
 
     def weights(self, base: float, arm: float) -> np.ndarray:
         """(n,) per-joint weights: ``base`` for base x, y, yaw and ``arm`` for every arm joint."""
@@ -62,8 +63,7 @@ class RobotKinematics:
 
     def jacobian(self, data: mujoco.MjData) -> np.ndarray:
         """(6, n) site Jacobian: rows 0–2 linear [m/unit], rows 3–5 angular [rad/unit], world frame."""
-        jacp = np.zeros((3, self.model.nv))
-        jacr = np.zeros((3, self.model.nv))
+        jacp, jacr = self._jacp, self._jacr  # mj_jacSite writes every entry
         mujoco.mj_jacSite(self.model, data, jacp, jacr, self.site_id)
         return np.vstack([jacp[:, self.dof_addr], jacr[:, self.dof_addr]])
 
@@ -83,7 +83,7 @@ class RobotKinematics:
 
     def clip(self, q: np.ndarray) -> np.ndarray:
         """Clamp to joint limits (unlimited base joints pass through)."""
-        return np.clip(q, self.lower, self.upper)
+        return np.minimum(np.maximum(q, self.lower), self.upper)
 
 
 def grasp_to_site(T_w_g: np.ndarray) -> np.ndarray:
