@@ -25,7 +25,7 @@ from collabot.scene import Scene
 from collabot.sim.env import CollaborativeCarryEnv, make_env
 from collabot.sim.options import SimOptions
 
-POOL_SIZE = 2  # environments kept per process: the episode at hand and one more
+POOL_SIZE = 1  # environments kept per process: the episode at hand (one of N = 3 holds about 0.45 GB)
 
 
 class EnvPool:
