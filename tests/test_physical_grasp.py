@@ -111,7 +111,9 @@ def fingertip_grasp(grasp: GraspPose, rim_depth_m: float, overlap_m: float) -> G
 
 def test_a_fingertip_grasp_slips_and_is_classified_as_slip_or_drop(lift_in_place):
     task, stages, scene, selection, grasps = lift_in_place
-    bad = [fingertip_grasp(g, stages.grasping.finger_depth_m, -0.006) for g in grasps]
+    # 4 mm short of the edge: the pads' tips alone (at 6 mm short, without the no-slip solver, the
+    # table slid out before it rose 1 cm)
+    bad = [fingertip_grasp(g, stages.grasping.finger_depth_m, -0.004) for g in grasps]
     record, *_ = _hold(task, stages, scene, selection, bad)
     verdict = judge_rollout(record, scene.T_w_init, stages.success, tilt_limit_deg=10.0)
     assert not verdict.success
