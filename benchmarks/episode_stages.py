@@ -16,8 +16,7 @@ from pathlib import Path
 
 from collabot.config import load_experiment
 from collabot.pipeline import run_episode
-from collabot.result import PERCEPTION_PARTS as PARTS
-from collabot.result import STAGES
+from collabot.result import PERCEPTION_PARTS, STAGES
 from collabot.sim.env_pool import POOL
 from collabot.store import ArtifactStore
 
@@ -42,7 +41,7 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as folder:
             runs.append(run_episode(entry.task, config.stages, seed, ArtifactStore(Path(folder)), args.episode,
                                     object_seed=object_seed))
-    total = statistics.median(sum(v for k, v in r.timings.items() if k not in PARTS) for r in runs)
+    total = statistics.median(sum(v for k, v in r.timings.items() if k not in PERCEPTION_PARTS) for r in runs)
     print(f"{entry.task.name} (N = {entry.task.num_robots}) episode {args.episode}, seed {seed}, "
           f"{args.repeat} run(s), success: {[r.success for r in runs]}")
     print(f"{'stage':<12}{'median [s]':>12}{'share':>8}")
@@ -50,7 +49,7 @@ def main() -> None:
         values = [r.timings[stage] for r in runs if stage in r.timings]
         if values:
             median = statistics.median(values)
-            name = f"  {stage}" if stage in PARTS else stage
+            name = f"  {stage}" if stage in PERCEPTION_PARTS else stage
             print(f"{name:<12}{median:>12.3f}{median / total:>8.1%}")
     print(f"{'total':<12}{total:>12.3f}")
     rollout = statistics.median(r.timings.get("rollout", 0.0) for r in runs)

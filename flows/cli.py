@@ -72,37 +72,21 @@ def _kinds(kind: str) -> tuple:
     """The flow that runs a ``kind`` of config (its class name) and what is printed of its outcome.
 
     Only that flow's module is imported: an experiment's run does not pay for torch (the LoGNet
-    and Diffusion Policy flows) or the nightly benchmark's modules.
+    and Diffusion Policy flows) or the nightly benchmark's modules. A flow that asks VLM providers
+    has them loaded first: a missing key or SDK is a one-line error before any flow starts.
     """
-    if kind == "ExperimentConfig":
-        from flows.experiment import run_experiment
+    module, name, providers, printer = _KINDS[kind]
+    flow = getattr(importlib.import_module(module), name)
+    if providers is None:
+        return flow, printer
+
+    def run(config):
         from flows.grasp_selection import load_providers
 
-        def experiment(config):
-            load_providers([config.stages.selection.provider] if config.stages.selection.provider else [])
-            return run_experiment(config)
+        load_providers(providers(config))
+        return flow(config)
 
-        return experiment, _print_experiment
-    if kind in ("GraspSelectionConfig", "PromptAblationConfig"):
-        from flows.grasp_selection import grasp_selection_flow, load_providers
-        from flows.prompt_ablation import prompt_ablation_flow
-
-        flow_of = grasp_selection_flow if kind == "GraspSelectionConfig" else prompt_ablation_flow
-
-        def selection(config):
-            load_providers(config.providers)  # a missing key or SDK is a one-line error before any flow starts
-            return flow_of(config)
-
-        return selection, _print_grasp_selection if kind == "GraspSelectionConfig" else _print_report_file
-    module, name, printer = {
-        "DatasetConfig": ("flows.dataset", "run_dataset", _print_dataset),
-        "TrainingConfig": ("flows.train_lognet", "train_lognet_flow", _print_training),
-        "NightlyConfig": ("flows.nightly_benchmark", "nightly_benchmark", _print_nightly),
-        "PaperConfig": ("flows.paper_tables", "paper_tables", _print_paper),
-        "DiffusionBaselineConfig": ("flows.dp_baseline", "run_dp_baseline", _print_dp_baseline),
-        "StudyConfig": ("flows.study", "run_study", _print_study),
-    }[kind]
-    return getattr(importlib.import_module(module), name), printer
+    return run, printer
 
 
 def _print_study(config, outcome) -> int:
@@ -282,6 +266,24 @@ def build_parser() -> argparse.ArgumentParser:
     doctor = commands.add_parser("doctor", help="rendering backend, package versions, configured providers")
     doctor.set_defaults(handler=cmd_doctor)
     return parser
+
+
+# config kind -> (flow module, flow, the VLM provider files it needs or None, outcome printer)
+_KINDS = {
+    "ExperimentConfig": ("flows.experiment", "run_experiment",
+                         lambda c: [c.stages.selection.provider] if c.stages.selection.provider else [],
+                         _print_experiment),
+    "GraspSelectionConfig": ("flows.grasp_selection", "grasp_selection_flow", lambda c: c.providers,
+                             _print_grasp_selection),
+    "PromptAblationConfig": ("flows.prompt_ablation", "prompt_ablation_flow", lambda c: c.providers,
+                             _print_report_file),
+    "DatasetConfig": ("flows.dataset", "run_dataset", None, _print_dataset),
+    "TrainingConfig": ("flows.train_lognet", "train_lognet_flow", None, _print_training),
+    "NightlyConfig": ("flows.nightly_benchmark", "nightly_benchmark", None, _print_nightly),
+    "PaperConfig": ("flows.paper_tables", "paper_tables", None, _print_paper),
+    "DiffusionBaselineConfig": ("flows.dp_baseline", "run_dp_baseline", None, _print_dp_baseline),
+    "StudyConfig": ("flows.study", "run_study", None, _print_study),
+}
 
 
 def main(argv: list[str] | None = None) -> int:

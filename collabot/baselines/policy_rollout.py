@@ -28,7 +28,6 @@ import numpy as np
 
 from collabot.baselines.demonstrations import CONTROL_HZ, StateReader, split_action
 from collabot.robots.assembly import GRIPPER_KP, GRIPPER_RELEASE_KP
-from collabot.robots.geoms import GeomOwners
 from collabot.sim.env import CollaborativeCarryEnv
 from collabot.sim.outcome import CLOSED_CHAIN_LIMIT_DEG, CLOSED_CHAIN_LIMIT_M, COLLISION_FORCE_LIMIT_N
 from collabot.sim.rollout import CONTACT_EVERY, MONITOR_EVERY, Monitor, PlannedSites, RolloutRecord, site_pose
@@ -70,7 +69,7 @@ def policy_rollout(env: CollaborativeCarryEnv, policy: Policy, T_w_goal: np.ndar
     dt = model.opt.timestep
     reader = StateReader(env, T_w_goal)
     tracker = JointTracker(env)
-    owners = GeomOwners.from_model(model, len(env.robot_indices), env.object_body_id)
+    owners = env.geom_owners
     sites = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, r.grip_site) for r in env.robot_indices]
     planned = PlannedSites(env)
     num = len(env.robot_indices)

@@ -46,8 +46,7 @@ class PlanningContext:
         robots = [RobotKinematics(model, index) for index in env.robot_indices]
         q_home = np.array([kin.get(data) for kin in robots])
         joint = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, env.object_joint)
-        owners = GeomOwners.from_model(model, len(robots), env.object_body_id)
-        return cls(model, data, robots, q_home, env.base_poses.copy(), owners, int(model.jnt_qposadr[joint]),
+        return cls(model, data, robots, q_home, env.base_poses.copy(), env.geom_owners, int(model.jnt_qposadr[joint]),
                    env.arm_name)
 
     def set_object(self, T_w_o: np.ndarray) -> None:

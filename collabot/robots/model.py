@@ -12,6 +12,7 @@ from typing import Protocol
 import mujoco
 import numpy as np
 
+from collabot.robots.geoms import GeomOwners
 from collabot.robots.index import RobotIndex
 
 
@@ -33,3 +34,4 @@ class SimulatedScene(Protocol):
     object_body_id: int
     object_joint: str
     base_poses: np.ndarray
+    geom_owners: GeomOwners

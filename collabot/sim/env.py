@@ -130,9 +130,10 @@ class CollaborativeCarryEnv(ManipulationEnv):
         super()._setup_references()
         self.object_body_id = self.sim.model.body_name2id(self.target.root_body)
         self.object_joint = self.target.joints[0]
+        model = self.sim.model._model
+        self.geom_owners = GeomOwners.from_model(model, len(self.robots), self.object_body_id)
         if not self.arm_self_contacts:  # collision bits live in the compiled model: set once
-            model = self.sim.model._model
-            exclude_rigid_self_contacts(model, GeomOwners.from_model(model, len(self.robots), self.object_body_id))
+            exclude_rigid_self_contacts(model, self.geom_owners)
 
     def _reset_internal(self) -> None:
         super()._reset_internal()

@@ -13,8 +13,8 @@ class SimOptions(StrictModel):
     """Physics and the grasp/settle timing of the rollout."""
 
     timestep_s: PositiveFloat = 0.002
-    # MuJoCo's no-slip solver, off: over Table III's 50 episodes it cost 40 % of each physics step
-    # and, with every contact made rigid in friction, the closed chain failed more (README, "Speed")
+    # MuJoCo's no-slip solver, off: it cost 40 % of a physics step while carrying (Tbl-3), and over
+    # Table III's 50 episodes the closed chain failed more with it (README, "the contact model")
     noslip_iterations: Annotated[int, Field(ge=0)] = 0
     # whether each robot's arm and base links collide with one another (never observed, a quarter
     # of the physics step: ``exclude_rigid_self_contacts``); grippers keep all their own contacts

@@ -89,7 +89,7 @@ def rollout(
     model, data = env.mj_model, env.mj_data
     dt = model.opt.timestep
     tracker = JointTracker(env)
-    owners = GeomOwners.from_model(model, len(env.robot_indices), env.object_body_id)
+    owners = env.geom_owners
     sites = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, r.grip_site) for r in env.robot_indices]
     carry_phase = {trajectory.phase_names.index(name) for name in CARRY_PHASES}
     move_phase = trajectory.phase_names.index("move")
@@ -143,8 +143,8 @@ def rollout(
 def interpolated_commands(trajectory: JointTrajectory, steps: int,
                           dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The segment index (steps,), joint commands (steps, N, n) and gripper commands (steps, N) of
-    every physics step: the trajectory interpolated linearly, all steps at once (per step it cost
-    a tenth of the tracker's budget in Python overhead)."""
+    every physics step: the trajectory interpolated linearly, all steps at once instead of a search
+    and two interpolations per step (the same arithmetic, element by element)."""
     t = np.arange(steps) * dt
     k = np.minimum(np.searchsorted(trajectory.times, t, side="right") - 1, len(trajectory.times) - 2)
     s = (t - trajectory.times[k]) / (trajectory.times[k + 1] - trajectory.times[k])

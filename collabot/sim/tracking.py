@@ -9,8 +9,8 @@ Grippers: robosuite's Robotiq 85 position servos (0 open … 0.8 closed).
 
 The law runs every physics step for every robot at once: each quantity of all robots is gathered
 into one vector by precomputed addresses, so a step costs a dozen array operations and one small
-product per arm (the per-robot loop it replaces cost a third of an N = 3 physics step), with the
-same arithmetic, so the rollout is bitwise what it was.
+product per arm (N = 3: 51 µs a step; the per-robot loop it replaces took 174 µs beside a 408 µs
+physics step holding still), with the same arithmetic, so the rollout is bitwise what it was.
 """
 
 from __future__ import annotations
@@ -74,7 +74,7 @@ class JointTracker:
         # each arm's block of the mass matrix, gathered at the control rate; the products stay one
         # per robot (a block-diagonal product rounds differently, and the rollout is chaotic enough
         # for a last-bit difference to move a marginal episode's outcome)
-        n = len(robots[0].arm_joints)
+        n = self.arm_dofs
         self._arm_blocks = [np.ix_(self.arm_v[i * n:(i + 1) * n], self.arm_v[i * n:(i + 1) * n])
                             for i in range(self.num_robots)]
         self.arm_mass = [np.zeros((n, n)) for _ in robots]
