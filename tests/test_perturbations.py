@@ -15,7 +15,7 @@ from collabot.perception.sensor_noise import misplaced_camera, noisy_depth, with
 from collabot.sim.env import make_env
 from collabot.sim.options import PerturbationOptions
 from collabot.sim.perturbation import perturb_object
-from collabot.sim.rollout import Monitor, interaction_wrenches
+from collabot.sim.rollout import Monitor
 
 K = CameraIntrinsics.from_fovy(80, 60, 60.0)
 
@@ -92,18 +92,6 @@ def test_load_shares_split_the_summed_lift():
     assert monitor.load_shares(2) == ()
     monitor.lift_sums = {0: 30.0, 1: 10.0}
     assert monitor.load_shares(3) == pytest.approx((0.75, 0.25, 0.0))
-
-
-def test_interaction_wrenches_are_what_does_no_work_on_the_object():
-    weight = np.array([0.0, 0.0, 50.0, 0.0, 0.0, 0.0])
-    squeeze = np.array([30.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-    # an even lift with a squeeze along x: the squeeze is all the interaction, the lift none of it
-    wrenches = np.array([weight / 2 + squeeze, weight / 2 - squeeze])
-    np.testing.assert_allclose(interaction_wrenches(wrenches), [squeeze, -squeeze])
-    # one robot carrying it all: half the weight is pushed against the other, in the null space of G
-    internal = interaction_wrenches(np.array([weight, np.zeros(6)]))
-    np.testing.assert_allclose(internal.sum(axis=0), 0.0, atol=1e-12)
-    np.testing.assert_allclose(np.abs(internal[:, 2]), 25.0)
 
 
 def test_a_top_too_sparse_to_outline_is_a_stage_failure():

@@ -233,7 +233,7 @@ def record_expert(scene: Scene, motion: PlannedMotion, task: TaskConfig, stages:
         recorders.append(DemoRecorder(env, scene.T_w_end, control_hz))
         return recorders[-1]
 
-    record = simulate(scene, motion, task.robot, stages.sim, observer=observer)
+    record = simulate(scene, motion, task.robot, stages.sim, observer=observer, compliance=stages.compliance)
     verdict = judge(scene, task, stages, record)
     demo = recorders[0].demonstration(task.name, scene.seed)
     file = store(demonstration_bytes([demo], control_hz)) if verdict.success else ""

@@ -6,7 +6,7 @@ from collabot.grasping.options import GraspOptions, RefinementOptions, Selection
 from collabot.options import StrictModel
 from collabot.perception.options import PerceptionOptions
 from collabot.planning.options import PlanningOptions
-from collabot.sim.options import PerturbationOptions, SimOptions, SuccessOptions
+from collabot.sim.options import ComplianceOptions, PerturbationOptions, SimOptions, SuccessOptions
 
 
 class StageOptions(StrictModel):
@@ -18,5 +18,6 @@ class StageOptions(StrictModel):
     refinement: RefinementOptions = RefinementOptions()
     planning: PlanningOptions = PlanningOptions()
     sim: SimOptions = SimOptions()
+    compliance: ComplianceOptions = ComplianceOptions()
     success: SuccessOptions = SuccessOptions()
     perturbation: PerturbationOptions = PerturbationOptions()

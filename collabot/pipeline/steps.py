@@ -44,7 +44,7 @@ from collabot.scene import Scene
 from collabot.scene.options import StartPose
 from collabot.sim.env import CollaborativeCarryEnv
 from collabot.sim.env_pool import scene_env
-from collabot.sim.options import PerturbationOptions, SimOptions
+from collabot.sim.options import ComplianceOptions, PerturbationOptions, SimOptions
 from collabot.sim.perturbation import perturb_object
 from collabot.sim.rollout import ControlObserver, RolloutRecord, rollout
 from collabot.vlm.prompt import grasp_selection_prompt
@@ -315,12 +315,14 @@ def _plan_first_feasible(ctx: PlanningContext, scene: Scene, grasp_sets: list[Gr
 def simulate(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: SimOptions,
              video: Path | None = None,
              observer: Callable[[CollaborativeCarryEnv], ControlObserver] | None = None,
-             perturbation: PerturbationOptions | None = None) -> RolloutRecord:
+             perturbation: PerturbationOptions | None = None,
+             compliance: ComplianceOptions | None = None) -> RolloutRecord:
     """robosuite physics rollout of the plan, optionally recording a video.
 
     ``observer`` builds the rollout's ``on_control`` observer for the new environment (a
     demonstration recorder: ``collabot.baselines.demonstrations``); ``perturbation`` changes the
-    simulated object from the one the plan was made for.
+    simulated object from the one the plan was made for; ``compliance`` switches on the compliant
+    closed-chain layer.
     """
     perturbed = perturbation is not None and not perturbation.nominal
     with scene_env(scene, robot, sim, keep=not perturbed) as env:
@@ -328,11 +330,11 @@ def simulate(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: S
             perturb_object(env, perturbation)
         on_control = observer(env) if observer is not None else None
         if video is None:
-            return rollout(env, motion.plan.trajectory, on_control=on_control)
+            return rollout(env, motion.plan.trajectory, on_control=on_control, compliance=compliance)
         from collabot.sim.video import VideoRecorder
 
         with VideoRecorder(env, video) as recorder:
             return rollout(env, motion.plan.trajectory, on_frame=recorder.capture,
-                           frame_every_s=1.0 / recorder.fps, on_control=on_control)
+                           frame_every_s=1.0 / recorder.fps, on_control=on_control, compliance=compliance)
 
 

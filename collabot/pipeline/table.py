@@ -42,7 +42,7 @@ from collabot.result import EpisodeResult
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene, sample_scene
 from collabot.scene.options import TaskConfig
-from collabot.sim.options import PerturbationOptions, SimOptions
+from collabot.sim.options import ComplianceOptions, PerturbationOptions, SimOptions
 from collabot.sim.rollout import RolloutRecord
 from collabot.store import Loaded
 from collabot.vlm.providers import ProviderConfig
@@ -136,15 +136,17 @@ def _visuals(task: TaskConfig, stages: StageOptions, folder: str, scene: Loaded,
     chosen = [int(label) for label in row.selected_labels.split()]
     image = Path(numbered.value.png_file) if numbered.value else None
     return [str(f) for f in write_episode_visuals(
-        scene.value, motion.value, task.robot, stages.sim, candidates.value or [], chosen, image, verdict,
+        scene.value, motion.value, task.robot, stages, candidates.value or [], chosen, image, verdict,
         Path(folder), f"{task.name}-{row.episode}")]
 
 
 def _rollout(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: SimOptions,
-             perturbation: PerturbationOptions, video: str | None) -> RolloutRecord:
+             perturbation: PerturbationOptions, compliance: ComplianceOptions, video: str | None) -> RolloutRecord:
     """robosuite physics rollout of the plan (recording a video when ``video`` names a file), on
-    the object as ``perturbation`` changes it (its own part of the key: no earlier stage reads it)."""
-    return simulate(scene, motion, robot, sim, Path(video) if video else None, perturbation=perturbation)
+    the object as ``perturbation`` changes it, with the compliant layer as ``compliance`` says
+    (their own parts of the key: no earlier stage reads them)."""
+    return simulate(scene, motion, robot, sim, Path(video) if video else None, perturbation=perturbation,
+                    compliance=compliance)
 
 
 def _numbered(scene: Scene, perception: Perception, candidates: list[Candidate],
@@ -175,7 +177,8 @@ STAGES: tuple[Stage, ...] = (
            "sim": "stages.sim"}, PlannedMotion, "11"),
     Stage("rollout", "rollout-episode", _rollout,
           {"scene": "scene", "motion": "motion", "robot": "task.robot", "sim": "stages.sim",
-           "perturbation": "stages.perturbation", "video": "video"}, RolloutRecord, "7"),
+           "perturbation": "stages.perturbation", "compliance": "stages.compliance", "video": "video"},
+          RolloutRecord, "8"),
     Stage("result", "summarize-episode", _result,
           {"task": "task", "stages": "stages", "episode": "episode", "scene": "scene", "perception": "perception",
            "candidates": "candidates", "numbered": "numbered", "selection": "selection", "refine": "refine",

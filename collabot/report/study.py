@@ -64,7 +64,10 @@ def _group_figures(group: Sequence[EpisodeResult], base: dict[tuple[str, int], b
     figures.update(mean_stage_times(group, STAGE_TIMES))
     # pandas skips NaN (episodes never carried, infeasible metrics): NaN only when none has a value
     figures.update(load_share_max=float(frame["load_share_max"].mean()), f_max=float(frame["grasp_f_max"].median()),
-                   grip_force_n=float(frame["grip_force_n"].mean()))
+                   grip_force_n=float(frame["grip_force_n"].mean()),
+                   interaction_force_n=float(frame["interaction_force_median_n"].median()),
+                   interaction_torque_nm=float(frame["interaction_torque_median_nm"].median()),
+                   slip_mm=1000 * float(frame["max_slip_m"].median()))
     return figures
 
 
@@ -84,6 +87,9 @@ def display_frame(kind: str, frame: pd.DataFrame) -> pd.DataFrame:
             cells["Δ vs base"] = "–" if base_row else f"{100 * row['difference']:+.0f} pp"
             discordant = f"({int(row['only_base'])}/{int(row['only_variant'])})" if not base_row else ""
             cells["McNemar p"] = "–" if base_row else f"{row['mcnemar_p']:.3f} {discordant}"
+            cells["interaction F [N] · τ [N·m]"] = (f"{_number(row['interaction_force_n'])} · "
+                                                    f"{_number(row['interaction_torque_nm'])}")
+            cells["slip [mm]"] = _number(row["slip_mm"])
         else:
             cells["max load share (1/N)"] = (f"{row['load_share_max']:.2f} ({1 / row['robots']:.2f})"
                                             if math.isfinite(row["load_share_max"]) else "–")
@@ -107,7 +113,10 @@ FOOTERS = {
     "ablation": ("Every variant ran on the base's episodes (the same seeds, object instances and placements). "
                  "*success*: successes/episodes, the rate and its 95 % Wilson interval. *Δ vs base*: the paired "
                  "difference in percentage points; *McNemar p*: the exact two-sided McNemar test on the episodes "
-                 "where the two disagree (in brackets: solved by the base only / by the variant only). Stage times "
+                 "where the two disagree (in brackets: solved by the base only / by the variant only). "
+                 "*interaction*: median over the carried episodes of each carry's median interaction force and "
+                 "torque (the part of the grippers' wrenches on the object in the grasp matrix's null space, "
+                 "largest robot); *slip*: median of the episodes' largest gripper slip. Stage times "
                  "are the mean wall seconds per episode where the stage ran."),
     "robustness": ("Each level changes one factor from the nominal base and runs the base's episodes. Physical "
                    "factors (friction, mass, centre of mass) change the simulated object only: perception, "

@@ -23,6 +23,20 @@ class SimOptions(StrictModel):
     settle_s: PositiveFloat = 1.0
 
 
+class ComplianceOptions(StrictModel):
+    """The compliant closed-chain layer (``collabot.sim.compliance``): each arm's admittance to its
+    part of the interaction wrench, read at its wrist, while the object is held."""
+
+    enabled: bool = False
+    stiffness_n_per_m: PositiveFloat = 1000.0
+    damping_ns_per_m: PositiveFloat = 300.0
+    rotational_stiffness_nm_per_rad: PositiveFloat = 100.0
+    rotational_damping_nms_per_rad: PositiveFloat = 10.0
+    # bounds on how far a setpoint may give way (a runaway admittance must not carry the arm off)
+    max_offset_m: PositiveFloat = 0.03
+    max_offset_deg: PositiveFloat = 5.0
+
+
 class PerturbationOptions(StrictModel):
     """How the simulated object differs from the one every earlier stage knows (robustness studies).
 

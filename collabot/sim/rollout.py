@@ -17,7 +17,10 @@ from collabot.robots.assembly import GRIPPER_KP, GRIPPER_RELEASE_KP
 from collabot.robots.geoms import OBJECT, GeomOwners
 from collabot.robots.kinematics import RobotKinematics
 from collabot.robots.trajectory import JointTrajectory
+from collabot.sim.compliance import ChainAdmittance
 from collabot.sim.env import CollaborativeCarryEnv
+from collabot.sim.interaction import interaction_wrenches
+from collabot.sim.options import ComplianceOptions
 from collabot.sim.tracking import JointTracker
 
 MONITOR_EVERY = 10  # physics steps between monitoring samples (50 Hz at 2 ms)
@@ -49,9 +52,9 @@ class RolloutRecord:
         load_shares: each robot's share of the upward force the grippers put on the object during
             the ``move`` phase (mean over the phase; they sum to 1); empty if never held.
         interaction_force_n / interaction_torque_nm: median and maximum over the carry (lift, move,
-            lower) of the largest robot's interaction wrench (``interaction_wrenches``): the part of the
-            grippers' wrenches on the object that does no work on it, what the closed chain squeezes
-            and twists it with [N, N·m]; NaN if never held.
+            lower) of the largest robot's interaction wrench (``collabot.sim.interaction``, the torque
+            about its grip site): the part of the grippers' wrenches on the object that does no work
+            on it, what the closed chain squeezes and twists it with [N, N·m]; NaN if never held.
     """
 
     final_T_w_o: np.ndarray
@@ -74,6 +77,7 @@ class RolloutRecord:
 def rollout(
     env: CollaborativeCarryEnv, trajectory: JointTrajectory, on_frame: Callable[[float], None] | None = None,
     frame_every_s: float = 0.1, on_control: ControlObserver | None = None,
+    compliance: ComplianceOptions | None = None,
 ) -> RolloutRecord:
     """Track ``trajectory`` with physics from the environment's reset state.
 
@@ -84,11 +88,16 @@ def rollout(
         on_control: called at every monitoring sample (50 Hz), before the step's commands are
             written, with the simulated time and the (N, n) joint and (N,) gripper commands
             (demonstration recording). It only reads, so the rollout is the same with or without it.
+        compliance: the compliant closed-chain layer's options (off when unset or not enabled):
+            while the object is held, each arm's command gives way to its interaction wrench.
     """
     started = time.perf_counter()
     model, data = env.mj_model, env.mj_data
     dt = model.opt.timestep
     tracker = JointTracker(env)
+    admittance = (ChainAdmittance(model, data, env.robot_indices, tracker.arm_v, compliance, dt)
+                  if compliance is not None and compliance.enabled else None)
+    n = tracker.arm_dofs
     owners = env.geom_owners
     sites = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, r.grip_site) for r in env.robot_indices]
     carry_phase = {trajectory.phase_names.index(name) for name in CARRY_PHASES}
@@ -119,8 +128,12 @@ def rollout(
             ramp_out = _ramp(t, *release) if release else 0.0
             if phase in held_phase or (release and t >= release[0]):
                 tracker.update_dynamics(share * _ramp(t, settle_start, settle_end) * (1.0 - ramp_out))
+                yielding = _ramp(t, settle_start, settle_end) * (1.0 - ramp_out)
             else:
                 tracker.update_dynamics(np.zeros_like(share))
+                yielding = 0.0
+            if admittance is not None:
+                admittance.relinearize()
             if release and release[0] <= t <= release[1] + MONITOR_EVERY * dt:
                 env.set_gripper_gain(GRIPPER_KP + ramp_out * (GRIPPER_RELEASE_KP - GRIPPER_KP))
             T_w_o = env.object_pose()
@@ -128,10 +141,13 @@ def rollout(
             carrying = phase in carry_phase
             state.observe(carrying, T_w_o, site_poses, planned.poses(q_des) if carrying else [], z0)
             if (step // MONITOR_EVERY) % CONTACT_EVERY == 0:
-                state.observe_contacts(model, data, owners, phase == move_phase, carrying,
-                                       data.xipos[env.object_body_id])
+                state.observe_contacts(model, data, owners, phase == move_phase, carrying, data.site_xpos[sites])
             if on_control is not None:
                 on_control(t, q_des, grip)
+        if admittance is not None:
+            admittance.step(yielding)
+            q_des = q_des.copy()
+            q_des[:, 3:3 + n] += admittance.offsets
         tracker.apply(q_des, velocity[k + 1], grip, dt)
         mujoco.mj_step(model, data)
         if on_frame is not None and t >= next_frame:
@@ -216,11 +232,11 @@ class Monitor:
         self.max_tilt = max(self.max_tilt, tilt_angle(T_w_o[:3, :3]))
 
     def observe_contacts(self, model: mujoco.MjModel, data: mujoco.MjData, owners: GeomOwners, moving: bool,
-                         carrying: bool, com_w: np.ndarray) -> None:
+                         carrying: bool, grip_points: np.ndarray) -> None:
         force = np.zeros(6)
         squeeze: dict[int, float] = {}
         lift: dict[int, float] = {}
-        wrenches = np.zeros((self.num_robots, 6))  # each robot's fingers' wrench on the object about its COM
+        wrenches = np.zeros((self.num_robots, 6))  # each robot's fingers' wrench on the object, about its grip site
         for k in range(data.ncon):
             contact = data.contact[k]
             g1, g2 = int(contact.geom1), int(contact.geom2)
@@ -237,7 +253,7 @@ class Monitor:
                 # on geom2 in the world, on the object with its sign
                 on_object = contact.frame.reshape(3, 3).T @ force[:3] * (1.0 if b == OBJECT else -1.0)
                 lift[robot] = lift.get(robot, 0.0) + float(on_object[2])
-                wrenches[robot] += np.r_[on_object, np.cross(contact.pos - com_w, on_object)]
+                wrenches[robot] += np.r_[on_object, np.cross(contact.pos - grip_points[robot], on_object)]
                 continue
             if OBJECT in (a, b) or (owners.floor in (g1, g2) and (owners.wheel[g1] or owners.wheel[g2])):
                 continue
@@ -248,7 +264,7 @@ class Monitor:
                 n2 = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, g2) or str(g2)
                 self.force_pair = f"{n1}–{n2}"
         if carrying and lift:
-            internal = interaction_wrenches(wrenches)
+            internal = interaction_wrenches(wrenches, grip_points)
             self.interaction.append((float(np.linalg.norm(internal[:, :3], axis=1).max()),
                                      float(np.linalg.norm(internal[:, 3:], axis=1).max())))
         if moving:
@@ -282,17 +298,6 @@ class Monitor:
             interaction_force_n=_median_and_max([f for f, _ in self.interaction]),
             interaction_torque_nm=_median_and_max([t for _, t in self.interaction]),
         )
-
-
-def interaction_wrenches(wrenches: np.ndarray) -> np.ndarray:
-    """(N, 6) interaction part of the robots' (N, 6) wrenches on the object, all about its centre of mass.
-
-    The grasp matrix of wrenches taken about one point is G = [I … I]: only their sum moves the
-    object. The part in G's null space, w_i − mean(w), is the interaction wrench (the
-    minimum-norm split of the net wrench shares it evenly; what remains the robots exert on one
-    another through the object: a squeeze, a twist, or one robot lifting more than its share).
-    """
-    return wrenches - wrenches.mean(axis=0)
 
 
 def _median_and_max(values: list[float]) -> tuple[float, float]:
