@@ -17,10 +17,13 @@ from collabot.grasping import ROBOTIQ_2F85, GraspPose
 from collabot.perception.options import PerceptionOptions
 from collabot.pipeline import steps
 from collabot.pipeline.options import StageOptions
+from collabot.robots.geoms import OBJECT
 from collabot.robots.trajectory import SAMPLE_RATE_HZ, JointTrajectory
 from collabot.scene import sample_scene
 from collabot.scene.options import Motion, TaskConfig
+from collabot.sim.compliance import WristSensors
 from collabot.sim.env import make_env
+from collabot.sim.options import ComplianceOptions
 from collabot.sim.outcome import judge_rollout
 from collabot.sim.rollout import rollout
 
@@ -59,7 +62,7 @@ def held_in_the_air(trajectory: JointTrajectory, seconds: float) -> JointTraject
     )
 
 
-def _hold(task, stages, scene, selection, grasps):
+def _hold(task, stages, scene, selection, grasps, compliance=None, on_control=None):
     """Roll out lift-and-hold; also return each gripper's position in the object frame over time."""
     motion = steps.plan(scene, [steps.GraspSet(selection.labels, tuple(grasps))],
                         task.robot, stages.planning, stages.sim)
@@ -72,7 +75,8 @@ def _hold(task, stages, scene, selection, grasps):
         T_o_w = invert_transform(env.object_pose())
         samples.append((t, np.array([T_o_w[:3, :3] @ env.mj_data.site_xpos[k] + T_o_w[:3, 3] for k in sites])))
 
-    record = rollout(env, trajectory, on_frame=sample, frame_every_s=0.1)
+    observer = on_control(env) if on_control is not None else None
+    record = rollout(env, trajectory, on_frame=sample, frame_every_s=0.1, on_control=observer, compliance=compliance)
     return record, env, samples, trajectory.phase_span("lift")[1]
 
 
@@ -120,3 +124,59 @@ def test_a_fingertip_grasp_slips_and_is_classified_as_slip_or_drop(lift_in_place
     assert verdict.category == "slip_or_drop" and "slipped" in verdict.reason, verdict.reason
     # it was a grasp: the fingers pressed on the edge and lifted the table before it slid out
     assert record.lift_height_m > 0.01 and record.grip_force_n > 5.0
+
+
+def _contact_wrenches(env) -> np.ndarray:
+    """(N, 6) each robot's fingers' wrench on the object from the contact forces, torques about its grip site."""
+    model, data = env.mj_model, env.mj_data
+    owners = env.geom_owners
+    sites = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, r.grip_site) for r in env.robot_indices]
+    wrenches, force = np.zeros((len(sites), 6)), np.zeros(6)
+    for k in range(data.ncon):
+        contact = data.contact[k]
+        a, b = owners.owner[contact.geom1], owners.owner[contact.geom2]
+        if OBJECT in (a, b) and max(a, b) >= 0:
+            mujoco.mj_contactForce(model, data, k, force)
+            on_object = contact.frame.reshape(3, 3).T @ force[:3] * (1.0 if b == OBJECT else -1.0)
+            robot = max(a, b)
+            wrenches[robot] += np.r_[on_object, np.cross(contact.pos - data.site_xpos[sites[robot]], on_object)]
+    return wrenches
+
+
+def test_the_wrist_sensors_read_what_the_fingers_put_on_the_table(lift_in_place):
+    """The compliant layer's only measurement: each wrist sensor, less its gripper's weight, is
+    the fingers' contact wrench on the object (and zero while they hold nothing)."""
+    readings: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def observer(env):
+        sensors = WristSensors(env.mj_model, env.mj_data, env.robot_indices)
+        sites = [mujoco.mj_name2id(env.mj_model, mujoco.mjtObj.mjOBJ_SITE, r.grip_site) for r in env.robot_indices]
+        return lambda t, q, grip: readings.append((sensors.wrenches(env.mj_data.site_xpos[sites]),
+                                                   _contact_wrenches(env)))
+
+    _hold(*lift_in_place, on_control=observer)
+    free = [sensed for sensed, touched in readings if not touched.any()]
+    held = [(sensed, touched) for sensed, touched in readings if np.abs(touched[:, 2]).min() > 5.0]
+    assert len(free) > 100 and len(held) > 100
+    # free: the gripper's weight is compensated; what is left is its inertia as the arm accelerates
+    free_force = np.linalg.norm(np.array(free)[:, :, :3], axis=2)
+    assert np.median(free_force) < 0.5 and np.percentile(free_force, 99) < 5.0, np.percentile(free_force, [50, 99])
+    error = np.abs(np.array([sensed - touched for sensed, touched in held]))
+    # held (30-130 N and 0.2-1.4 N·m a gripper here), they agree to a small fraction of a newton; the
+    # rare larger differences (0.3 N, 0.3 N·m) are the gripper's own inertia as the lift starts
+    force_error, torque_error = error[..., :3], error[..., 3:]
+    assert np.median(force_error) < 0.05 and np.percentile(force_error, 99) < 1.0, np.percentile(force_error, 99)
+    assert np.median(torque_error) < 0.005 and np.percentile(torque_error, 99) < 0.05, np.percentile(torque_error, 99)
+
+
+def test_the_compliant_chain_holds_the_table_with_a_fraction_of_the_interaction_force(lift_in_place):
+    _, stages, scene, *_ = lift_in_place
+    rigid, *_ = _hold(*lift_in_place)
+    compliant, _, samples, hold_start = _hold(*lift_in_place, compliance=ComplianceOptions(enabled=True))
+    assert compliant.interaction_force_n[0] < 0.5 * rigid.interaction_force_n[0], (
+        compliant.interaction_force_n, rigid.interaction_force_n)
+    # it is still held up, without slipping or creeping
+    assert compliant.final_T_w_o[2, 3] - scene.T_w_init[2, 3] > 0.07
+    assert compliant.max_slip_m < stages.success.slip_limit_m
+    at_start = next(p for t, p in samples if t >= hold_start)
+    assert np.all(np.linalg.norm(samples[-1][1] - at_start, axis=1) < 0.005)

@@ -34,7 +34,8 @@ class WristSensors:
     robosuite mounts one on every gripper (``gripper{i}_right_force_ee`` / ``torque_ee`` at the
     ``ft_frame`` site): MuJoCo reports the force and torque the arm exerts on the gripper's subtree,
     in the site frame. Adding the gripper's own weight gives the fingers' wrench on the object (the
-    gripper's inertia is neglected: at a carry's accelerations it is below 0.1 N).
+    gripper's inertia is neglected: while carrying it is small beside the grasp forces; free, as the
+    arm accelerates, it reads up to 3 N).
     """
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, robots: tuple[RobotIndex, ...]) -> None:
