@@ -81,12 +81,12 @@ def copy_numbered_image(numbered: str, target: Path) -> None:
 
 def _scene_selections(store: ArtifactStore, call: StateCounter, entry: SceneEntry, config: GraspSelectionConfig,
                       providers: list[ProviderConfig], images: Path) -> SceneSelections:
-    stages, friction = config.stages, config.stages.selection.friction
+    stages, friction, carry = config.stages, config.stages.selection.friction, config.stages.selection.carry
     paths = scene_candidates(store, call, entry, stages)
-    scored = [call(score_selector, store, paths["scene"], paths["perception"], paths["candidates"], name, friction)
-              for name in config.selectors]
+    scored = [call(score_selector, store, paths["scene"], paths["perception"], paths["candidates"], name, friction,
+                   carry) for name in config.selectors]
     asked = [call(ask_vlm, store, paths["scene"], paths["candidates"], paths["numbered"], provider,
-                  config.prompt_variant, friction) for provider in providers]
+                  config.prompt_variant, friction, carry) for provider in providers]
     scene = load(paths["scene"], Scene).value
     results = [load(path, ScoredSelection) for path in scored]
     answers = [(provider.model, load(path, ScoredSelection)) for provider, path in zip(providers, asked, strict=True)]

@@ -52,11 +52,12 @@ def prompt_ablation_flow(config: PromptAblationConfig) -> PromptAblationOutcome:
         paths = scene_candidates(store, call, entry, stages)
         scene, perception, candidates = paths["scene"], paths["perception"], paths["candidates"]
         copy_numbered_image(paths["numbered"], config.report_path / "images" / f"{slug(entry.label)}.png")
-        asked = [(p.model, v, call(ask_vlm, store, scene, candidates, paths["numbered"], p, v,
-                                   stages.selection.friction)) for p in providers for v in config.variants]
+        friction, carry = stages.selection.friction, stages.selection.carry
+        asked = [(p.model, v, call(ask_vlm, store, scene, candidates, paths["numbered"], p, v, friction, carry))
+                 for p in providers for v in config.variants]
         if not providers:
-            asked = [(name, name, call(score_selector, store, scene, perception, candidates, name,
-                                       stages.selection.friction)) for name in config.selectors]
+            asked = [(name, name, call(score_selector, store, scene, perception, candidates, name, friction, carry))
+                     for name in config.selectors]
         for answerer, variant, scored_path in asked:
             scored = load(scored_path, ScoredSelection)
             if scored.failure is not None:

@@ -10,7 +10,7 @@ from prefect import task
 from collabot.errors import TransientFailure
 from collabot.grasping import Candidate
 from collabot.grasping.numbered_image import NumberedCandidates
-from collabot.grasping.options import GraspOptions
+from collabot.grasping.options import CarryOptions, GraspOptions
 from collabot.grasping.scoring import ScoredSelection, score_labels, select_and_score
 from collabot.pipeline.ik_check import IKCheck, check_grasp_ik
 from collabot.pipeline.steps import Perception
@@ -30,19 +30,19 @@ VERSIONS = {"score": "1", "vlm": "3", "ik": "2"}
 @task(name="score-selector", **cached_task_options("score", VERSIONS["score"]),
       task_run_name="score-{selector}")
 def score_selector(store: ArtifactStore, scene_path: str, perception_path: str, candidates_path: str, selector: str,
-                   friction: float) -> str:
+                   friction: float, carry: CarryOptions) -> str:
     """A model-free selector's labels and their ω, MSV, f_max (true mass and centre of mass)."""
     scene, perception = load(scene_path, Scene), load(perception_path, Perception)
     candidates = load(candidates_path, list[Candidate])
     return store.pass_failure("score", scene, perception, candidates) or store.run(
         "score", lambda: select_and_score(scene.value, perception.value.center_of_mass_o, candidates.value,
-                                          selector, friction))
+                                          selector, friction, carry))
 
 
 @task(name="ask-vlm", **cached_task_options("vlm", VERSIONS["vlm"]),
       task_run_name="ask-{provider.model}-{variant}")
 def ask_vlm(store: ArtifactStore, scene_path: str, candidates_path: str, numbered_path: str, provider: ProviderConfig,
-            variant: str, friction: float) -> str:
+            variant: str, friction: float, carry: CarryOptions) -> str:
     """A VLM's choice among the numbered candidates (prompt ``variant``), scored like the selectors.
 
     No valid answer after the retries is a ``vlm_error`` result, not a crash. A provider failure
@@ -53,11 +53,11 @@ def ask_vlm(store: ArtifactStore, scene_path: str, candidates_path: str, numbere
     scene, candidates = load(scene_path, Scene), load(candidates_path, list[Candidate])
     numbered = load(numbered_path, NumberedCandidates | None)
     return store.pass_failure("vlm", scene, candidates, numbered) or store.run(
-        "vlm", lambda: _ask(scene.value, candidates.value, numbered.value, provider, variant, friction))
+        "vlm", lambda: _ask(scene.value, candidates.value, numbered.value, provider, variant, friction, carry))
 
 
 def _ask(scene: Scene, candidates: list[Candidate], numbered: NumberedCandidates | None, provider: ProviderConfig,
-         variant: str, friction: float) -> ScoredSelection:
+         variant: str, friction: float, carry: CarryOptions) -> ScoredSelection:
     if numbered is None:
         raise ValueError("no numbered image (the VLM needs camera perception)")
     answer = ask_provider(scene, len(candidates), Path(numbered.png_file).read_bytes(), provider, variant)
@@ -68,7 +68,7 @@ def _ask(scene: Scene, candidates: list[Candidate], numbered: NumberedCandidates
     if answer.labels is None:
         return ScoredSelection(label, (), float("nan"), float("nan"), float("nan"), f"vlm_error: {answer.error}",
                                seconds)
-    return score_labels(scene, candidates, answer.labels, label, friction, seconds)
+    return score_labels(scene, candidates, answer.labels, label, friction, seconds, carry)
 
 
 @task(name="check-grasp-ik", **cached_task_options("ik", VERSIONS["ik"]))

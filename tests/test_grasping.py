@@ -175,3 +175,22 @@ def test_selections_carry_distinct_next_best_sets_for_the_planner(name, scene, c
     if name == "optimal":
         forces = [evaluate_grasps([by_label[k].grasp for k in labels], com, 1.0, 0.5).f_max for labels in sets]
         assert forces == sorted(forces)
+
+
+def test_the_optimal_selector_with_a_carry_load_minimises_the_carry_aware_f_max(scene, candidates):
+    """With acceleration bounds the optimal selector ranks by the worst f_max over the carry's
+    corners (``candidates_carry_load``), and its figure is at least the one at rest."""
+    from collabot.grasping.metrics import evaluate_grasps
+    from collabot.grasping.options import CarryOptions
+    from collabot.grasping.selectors import candidates_carry_load
+
+    com = scene.object.center_of_mass
+    carry = CarryOptions(acceleration_mps2=2.0, angular_acceleration_radps2=2.0)
+    load = candidates_carry_load(candidates, com, carry)
+    assert load is not None and 0.3 < load.gyration_radius_m < 1.5
+    chosen = select_grasps("optimal", candidates, 2, com, np.random.default_rng(0), carry=carry)
+    at_rest = select_grasps("optimal", candidates, 2, com, np.random.default_rng(0))
+    assert -chosen.score >= -at_rest.score
+    every = [evaluate_grasps([c.grasp for c in subset], com, 1.0, 0.5, carry=load).f_max
+             for subset in itertools.combinations(candidates, 2)]
+    assert -chosen.score == pytest.approx(np.nanmin(every))

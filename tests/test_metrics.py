@@ -9,7 +9,14 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from collabot.grasping.grasp import GraspPose
-from collabot.grasping.metrics import contact_forces, evaluate_grasps, grasp_matrix, min_singular_value, omega
+from collabot.grasping.metrics import (
+    CarryLoad,
+    contact_forces,
+    evaluate_grasps,
+    grasp_matrix,
+    min_singular_value,
+    omega,
+)
 
 
 def pinch(x: float, half_thickness: float = 0.015) -> GraspPose:
@@ -109,3 +116,28 @@ def test_contact_forces_are_thread_safe():
         results = list(pool.map(lambda _: contact_forces(G, wrench, 0.8)[0], range(40)))
     for forces in results:
         np.testing.assert_allclose(forces, expected, atol=1e-4)  # interior-point tolerance
+
+
+def test_carry_load_corners_hold_the_accelerations_beside_gravity():
+    load = CarryLoad(acceleration_mps2=1.0, angular_acceleration_radps2=2.0, gyration_radius_m=0.5)
+    down = np.array([0.0, 0.0, -1.0])
+    corners = np.array(load.wrenches(4.0, down))
+    assert len(corners) == 8 and len({tuple(c) for c in corners}) == 8
+    np.testing.assert_allclose(corners[:, :3] @ down, 4.0 * 9.81)  # gravity in every corner
+    horizontal = corners[:, :3] - np.outer(corners[:, :3] @ down, down)
+    np.testing.assert_allclose(np.abs(horizontal[:, :2]), 4.0 * 1.0)  # ±m a along each horizontal axis
+    np.testing.assert_allclose(np.abs(corners[:, 5]), 4.0 * 0.25 * 2.0)  # ±m r² α about the vertical
+    assert CarryLoad.bounded(0.0, 0.0, 0.5) is None
+    assert load.wrenches(4.0, down)[0].shape == (6,) and len(CarryLoad().wrenches(4.0, down)) == 1
+
+
+def test_carry_aware_f_max_is_the_paper_f_max_at_rest_and_grows_with_the_carry():
+    grasps = [side_pinch(-0.5), side_pinch(0.5)]
+    still = evaluate_grasps(grasps, np.zeros(3), mass=1.0, friction=0.5)
+    assert evaluate_grasps(grasps, np.zeros(3), mass=1.0, friction=0.5, carry=CarryLoad()).f_max == still.f_max
+    figures = [evaluate_grasps(grasps, np.zeros(3), mass=1.0, friction=0.5,
+                               carry=CarryLoad(a, 0.0, 0.5)).f_max for a in (0.025, 1.0, 3.0)]
+    assert still.f_max <= figures[0] < figures[1] < figures[2]
+    assert figures[0] < 1.01 * still.f_max  # the planner's carries: under a per cent
+    turning = evaluate_grasps(grasps, np.zeros(3), mass=1.0, friction=0.5, carry=CarryLoad(0.0, 5.0, 0.5)).f_max
+    assert turning > still.f_max

@@ -12,6 +12,11 @@ cvxpy problem stays parametrised (DPP): a new geometry only changes parameter va
 - f_max = max_i ‖f_i*‖ / ‖f_g‖ with f* = argmin fᵀf s.t. G f + w_ext = 0 and every f_i in its
   cone; w_ext is gravity on the object (Eq. 6). Rank-deficient G or an infeasible problem is
   reported as a status with f_max = NaN, never as a number.
+- Carry-aware f_max (``CarryLoad``, beyond the paper): the largest f_max over the wrenches of the
+  carry's accelerations beside gravity. The force problem's optimum is convex in w_ext, so its
+  worst case over a box of accelerations is at a corner: the 8 combinations of ±a along two
+  horizontal axes and ±α about the vertical. The pads are point contacts without torsional
+  friction, as MuJoCo's condim-3 contacts they are simulated with.
 """
 
 from __future__ import annotations
@@ -27,6 +32,44 @@ import numpy as np
 from collabot.grasping.grasp import GraspPose
 
 GRAVITY = 9.81
+
+
+@dataclass(frozen=True)
+class CarryLoad:
+    """The carry's accelerations a grasp set must hold beside gravity (bounds, in the world).
+
+    Attributes:
+        acceleration_mps2: horizontal acceleration of the centre of mass [m/s²], any direction.
+        angular_acceleration_radps2: about the vertical [rad/s²].
+        gyration_radius_m: the object's radius of gyration about the vertical through its centre of
+            mass (I_zz = m r²) [m].
+    """
+
+    acceleration_mps2: float = 0.0
+    angular_acceleration_radps2: float = 0.0
+    gyration_radius_m: float = 0.0
+
+    @classmethod
+    def bounded(cls, acceleration_mps2: float, angular_acceleration_radps2: float,
+                gyration_radius_m: float) -> CarryLoad | None:
+        """The load of these bounds, or None when both are 0 (gravity alone)."""
+        if not (acceleration_mps2 or angular_acceleration_radps2):
+            return None
+        return cls(acceleration_mps2, angular_acceleration_radps2, gyration_radius_m)
+
+    def wrenches(self, mass: float, down: np.ndarray) -> list[np.ndarray]:
+        """The (6,) external wrenches on the object (gravity and the inertial reactions) to hold,
+        about the centre of mass, in the frame ``down`` (unit gravity direction) is written in."""
+        gravity = np.concatenate([mass * GRAVITY * down, np.zeros(3)])
+        if not (self.acceleration_mps2 or self.angular_acceleration_radps2):
+            return [gravity]
+        side = np.cross(down, [1.0, 0.0, 0.0] if abs(down[0]) < 0.9 else [0.0, 1.0, 0.0])
+        side /= np.linalg.norm(side)
+        forward = np.cross(side, down)
+        force = mass * self.acceleration_mps2
+        torque = mass * self.gyration_radius_m**2 * self.angular_acceleration_radps2
+        return [gravity + np.concatenate([force * (sx * forward + sy * side), -sz * torque * down])
+                for sx in (-1.0, 1.0) for sy in (-1.0, 1.0) for sz in (-1.0, 1.0)]
 
 
 @dataclass(frozen=True)
@@ -108,9 +151,10 @@ def contact_forces(G: np.ndarray, wrench: np.ndarray, friction: float) -> tuple[
 
 def evaluate_grasps(
     grasps: Sequence[GraspPose], center_of_mass: np.ndarray, mass: float, friction: float,
-    gravity_o: np.ndarray | None = None,
+    gravity_o: np.ndarray | None = None, carry: CarryLoad | None = None,
 ) -> GraspMetrics:
-    """ω, MSV and f_max of a set of two-finger grasps holding an object against gravity.
+    """ω, MSV and f_max of a set of two-finger grasps holding an object against gravity (and, with
+    ``carry``, the carry's accelerations: the worst f_max over them).
 
     Args:
         grasps: grasps in the object frame (their contacts and inward normals are used).
@@ -118,13 +162,18 @@ def evaluate_grasps(
         mass: object mass [kg].
         friction: Coulomb μ of every contact.
         gravity_o: (3,) unit gravity direction in the object frame (default −z).
+        carry: the carry's acceleration bounds (default: gravity alone, the paper's f_max).
     """
     points = np.concatenate([g.contacts for g in grasps])
     normals = np.concatenate([g.normals for g in grasps])
     G = grasp_matrix(points, normals, center_of_mass)
     down = np.array([0.0, 0.0, -1.0]) if gravity_o is None else gravity_o / np.linalg.norm(gravity_o)
     weight = mass * GRAVITY
-    wrench = np.concatenate([weight * down, np.zeros(3)])
-    forces, status = contact_forces(G, wrench, friction)
-    f_max = float("nan") if forces is None else float(np.max(np.linalg.norm(forces.reshape(-1, 3), axis=1)) / weight)
+    f_max, status = 0.0, "optimal"
+    for wrench in (carry or CarryLoad()).wrenches(mass, down):
+        forces, status = contact_forces(G, wrench, friction)
+        if forces is None:
+            f_max = float("nan")
+            break
+        f_max = max(f_max, float(np.max(np.linalg.norm(forces.reshape(-1, 3), axis=1)) / weight))
     return GraspMetrics(omega(G), min_singular_value(G), f_max, status)

@@ -42,6 +42,18 @@ class RefinementOptions(StrictModel):
 PromptVariant = Literal["w/o ABC", "w/o BC", "w/o B", "w/o C", "full"]
 
 
+class CarryOptions(StrictModel):
+    """Bounds on the carry's accelerations that a carry-aware f_max holds beside gravity
+    (``collabot.grasping.metrics.CarryLoad``); 0 and 0 is the paper's f_max, gravity alone.
+
+    The planner's carries are slow: Table III's plans peak at 0.025 m/s² and 0.011 rad/s², where the
+    inertial load is about 0.3 % of the weight.
+    """
+
+    acceleration_mps2: NonNegativeFloat = 0.0
+    angular_acceleration_radps2: NonNegativeFloat = 0.0
+
+
 class SelectionOptions(StrictModel):
     """Which selector chooses N of the K numbered candidates.
 
@@ -57,6 +69,8 @@ class SelectionOptions(StrictModel):
     # the selection's grasp set and up to grasp_sets − 1 next-best ones, which the planner tries in
     # turn when IK, stage 1 or stage 2 fails on one (model-free selectors; a VLM answers one set)
     grasp_sets: Annotated[int, Field(ge=1)] = 3
+    # what the f_max of the optimal selector and of Table I's scores holds beside gravity
+    carry: CarryOptions = CarryOptions()
 
 
 class AnnotationOptions(StrictModel):

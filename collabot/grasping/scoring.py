@@ -15,7 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from collabot.grasping.grasp import Candidate
-from collabot.grasping.metrics import evaluate_grasps
+from collabot.grasping.metrics import CarryLoad, evaluate_grasps
+from collabot.grasping.options import CarryOptions
 from collabot.grasping.selectors import select_grasps
 from collabot.scene import Scene
 
@@ -45,17 +46,23 @@ def gravity_in_object(scene: Scene) -> np.ndarray:
 
 
 def score_labels(scene: Scene, candidates: list[Candidate], labels: tuple[int, ...], selector: str,
-                 friction: float, seconds: float = 0.0) -> ScoredSelection:
-    """ω, MSV and f_max of the candidates ``labels`` with the object's true mass and centre of mass."""
+                 friction: float, seconds: float = 0.0, carry: CarryOptions | None = None) -> ScoredSelection:
+    """ω, MSV and f_max of the candidates ``labels`` with the object's true mass, centre of mass and
+    (for ``carry``'s accelerations) inertia."""
     by_label = {c.label: c for c in candidates}
+    down = gravity_in_object(scene)
+    load = None
+    if carry is not None:
+        radius = float(np.sqrt(down @ scene.object.inertia @ down / scene.object.mass))
+        load = CarryLoad.bounded(carry.acceleration_mps2, carry.angular_acceleration_radps2, radius)
     metrics = evaluate_grasps([by_label[label].grasp for label in labels], scene.object.center_of_mass,
-                              scene.object.mass, friction, gravity_o=gravity_in_object(scene))
+                              scene.object.mass, friction, gravity_o=down, carry=load)
     return ScoredSelection(selector, tuple(labels), metrics.omega, metrics.msv, metrics.f_max, metrics.status,
                            seconds)
 
 
 def select_and_score(scene: Scene, com_o: np.ndarray, candidates: list[Candidate], selector: str,
-                     friction: float) -> ScoredSelection:
+                     friction: float, carry: CarryOptions | None = None) -> ScoredSelection:
     """Run the model-free ``selector`` (seeded by the scene) and score its choice.
 
     Raises:
@@ -64,5 +71,6 @@ def select_and_score(scene: Scene, com_o: np.ndarray, candidates: list[Candidate
     rng = np.random.default_rng([scene.seed, 2])  # the episode pipeline's selection stream
     com = scene.object.center_of_mass if selector in ORACLE_SELECTORS else com_o
     started = time.perf_counter()
-    selection = select_grasps(selector, candidates, scene.num_robots, com, rng, friction)
-    return score_labels(scene, candidates, selection.labels, selector, friction, time.perf_counter() - started)
+    selection = select_grasps(selector, candidates, scene.num_robots, com, rng, friction, carry=carry)
+    return score_labels(scene, candidates, selection.labels, selector, friction, time.perf_counter() - started,
+                        carry)

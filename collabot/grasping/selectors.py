@@ -16,7 +16,8 @@ import numpy as np
 
 from collabot.errors import StageFailure
 from collabot.grasping.grasp import Candidate, Selection
-from collabot.grasping.metrics import evaluate_grasps
+from collabot.grasping.metrics import CarryLoad, evaluate_grasps
+from collabot.grasping.options import CarryOptions
 
 Admissible = Callable[[Sequence[Candidate]], bool]
 Selector = Callable[[Sequence[Candidate], int, np.ndarray, np.random.Generator, float, int, Admissible], Selection]
@@ -42,6 +43,7 @@ def register(name: str) -> Callable[[Selector], Selector]:
 def select_grasps(
     name: str, candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator,
     friction: float = 0.5, alternatives: int = ALTERNATIVES, admissible: Admissible | None = None,
+    carry: CarryOptions | None = None,
 ) -> Selection:
     """Run the selector ``name``.
 
@@ -55,6 +57,7 @@ def select_grasps(
         alternatives: how many next-best label sets the selection carries for the planner.
         admissible: which label sets the robots' bases can be parked for
             (``collabot.planning.placement``); the ranking selectors put those first. None: all.
+        carry: the carry's acceleration bounds the optimal selector's f_max holds (None: gravity).
 
     Raises:
         StageFailure: ``local_grasp`` when fewer than N candidates exist.
@@ -63,7 +66,7 @@ def select_grasps(
         raise KeyError(f"selector {name!r} not found; available: {', '.join(sorted(SELECTORS))}")
     if len(candidates) < num_robots:
         raise StageFailure("local_grasp", f"{len(candidates)} collision-free candidates for {num_robots} robots")
-    return SELECTORS[name](candidates, num_robots, com_o, rng, friction, alternatives, admissible or _any_set)
+    return SELECTORS[name](candidates, num_robots, com_o, rng, friction, alternatives, admissible or _any_set, carry)
 
 
 def hull_distance(point: np.ndarray, vertices: np.ndarray) -> float:
@@ -120,7 +123,7 @@ def geometric_score(chosen: Sequence[Candidate], com_o: np.ndarray) -> float:
 @register("geometric")
 def select_geometric(
     candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float,
-    alternatives: int, admissible: Admissible,
+    alternatives: int, admissible: Admissible, carry: CarryOptions | None,
 ) -> Selection:
     """Exhaustive search over label sets for the best ``geometric_score`` (ties: lowest labels), the
     admissible ones first."""
@@ -135,7 +138,7 @@ def select_geometric(
 @register("random")
 def select_random(
     candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float,
-    alternatives: int, admissible: Admissible,
+    alternatives: int, admissible: Admissible, carry: CarryOptions | None,
 ) -> Selection:
     """N distinct labels uniformly at random (a baseline: it ignores ``admissible``)."""
     picks = rng.choice(len(candidates), size=num_robots, replace=False)
@@ -150,7 +153,7 @@ def select_random(
 @register("optimal")
 def select_optimal(
     candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float,
-    alternatives: int, admissible: Admissible,
+    alternatives: int, admissible: Admissible, carry: CarryOptions | None,
 ) -> Selection:
     """Every N-subset of the K candidates, the one with the lowest f_max (paper Eq. 6) under gravity −z.
 
@@ -162,8 +165,9 @@ def select_optimal(
         StageFailure: ``local_grasp`` when no N-subset can hold the object.
     """
     feasible = []
+    load = candidates_carry_load(candidates, com_o, carry)
     for subset in itertools.combinations(candidates, num_robots):
-        f_max = evaluate_grasps([c.grasp for c in subset], com_o, 1.0, friction).f_max
+        f_max = evaluate_grasps([c.grasp for c in subset], com_o, 1.0, friction, carry=load).f_max
         if np.isfinite(f_max):
             feasible.append((f_max, subset))
     if not feasible:
@@ -173,6 +177,18 @@ def select_optimal(
     labels = tuple(c.label for c in best)
     return Selection(labels, "optimal", f"labels {list(labels)}", "ok", -float(best_f),
                      _labels([subset for _, subset in feasible[1:1 + alternatives]]))
+
+
+def candidates_carry_load(candidates: Sequence[Candidate], com_o: np.ndarray,
+                          carry: CarryOptions | None) -> CarryLoad | None:
+    """The carry load of ``carry``'s bounds on an object known only by its candidates: its radius of
+    gyration taken as the contacts' RMS horizontal distance from the centre of mass (as if the
+    mass lay on the rim the candidates line: an upper bound for furniture, whose mass is inside)."""
+    if carry is None:
+        return None
+    points = np.concatenate([c.grasp.contacts for c in candidates])
+    radius = float(np.sqrt(np.mean(np.sum((points[:, :2] - com_o[:2]) ** 2, axis=1))))
+    return CarryLoad.bounded(carry.acceleration_mps2, carry.angular_acceleration_radps2, radius)
 
 
 def _any_set(subset: Sequence[Candidate]) -> bool:

@@ -194,7 +194,7 @@ def choose_grasps(scene: Scene, com_o: np.ndarray, candidates: list[Candidate], 
             candidates = facing if len(facing) >= scene.num_robots else candidates
         admissible = admissible_placements(scene, candidates, standoff_m) if standoff_m is not None else None
         return select_grasps(options.selector, candidates, scene.num_robots, com_o, rng, options.friction,
-                             options.grasp_sets - 1, admissible)
+                             options.grasp_sets - 1, admissible, options.carry)
     if len(candidates) < scene.num_robots:
         raise StageFailure("local_grasp", f"{len(candidates)} collision-free candidates for {scene.num_robots} robots")
     if numbered is None:
