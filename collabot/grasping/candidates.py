@@ -24,6 +24,7 @@ from collabot.robots.gripper import GripperModel
 
 CONTACT_SUPPORT_RADIUS = 0.012  # [m] cloud points within this radius support a contact
 MIN_EDGE_LENGTH = 0.05  # [m] outline edges shorter than this are corner chords
+MIN_SLAB_M = 0.005  # [m] the thinnest top whose underside is told apart from the top itself
 
 
 def generate_edge_candidates(
@@ -110,7 +111,9 @@ def top_slab(points: np.ndarray, normals: np.ndarray) -> tuple[float, float, boo
     if not np.any(up):
         raise StageFailure("local_grasp", "no upward-facing surface in the object cloud")
     z_top = _dominant_top_height(points[up, 2])
-    down = (normals[:, 2] < -0.9) & (points[:, 2] < z_top) & (points[:, 2] > z_top - 0.1)
+    # the underside lies at least a thin slab below the top: a top point whose estimated normal
+    # flipped (fused views disagree on a few) is not an underside, and would make the slab 0 thick
+    down = (normals[:, 2] < -0.9) & (points[:, 2] < z_top - MIN_SLAB_M) & (points[:, 2] > z_top - 0.1)
     if np.count_nonzero(down) >= 10:
         return z_top, float(np.median(points[down, 2])), True
     top_xy = _top_points(points, normals, z_top)
