@@ -26,10 +26,11 @@ from collabot.report.html import write_html_report
 from collabot.result import EpisodeResult
 from collabot.store import ArtifactStore
 from collabot.vlm.providers import load_provider_config, provider_from_config
-from flows.progress import Tracker, all_cached, results_in_order
+from flows.progress import CACHED, Tracker, all_cached, results_in_order
 from flows.runners import artifact_store, run_flow
 from flows.states import StateCounter
 from tasks.episode import STAGE_TASKS, load_result
+from tasks.episode_memo import episode_key, read_memo, write_memo
 
 
 @dataclass(frozen=True)
@@ -54,17 +55,42 @@ def cached_stages(store: ArtifactStore, call: StateCounter):
     return execute
 
 
-def run_episode_stages(config: ExperimentConfig, task_index: int, episode_index: int,
-                 store: ArtifactStore) -> tuple[str, Counter[str]]:
-    """Every stage task of one episode (and its visuals): the result's artifact and the stages' states."""
-    entry, call = config.tasks[task_index], StateCounter(store)
+def _episode_run(config: ExperimentConfig, task_index: int, episode_index: int) -> dict[str, Any]:
+    """The run parameters of one episode's stages, its visuals' report folder included."""
+    entry = config.tasks[task_index]
     seed, object_seed = entry.episode_seeds(config.seed, task_index, episode_index)
     parameters = episode_parameters(entry.task, config.stages, seed, object_seed, episode_index)
     parameters["folder"] = str(config.report_path / "episodes")
+    return parameters
+
+
+def _wants_visuals(config: ExperimentConfig, episode_index: int, result_path: str) -> bool:
+    return episode_index < config.videos or (config.failure_visuals and not load_result(result_path).success)
+
+
+def memoised_episode(config: ExperimentConfig, task_index: int, episode_index: int,
+                     store: ArtifactStore) -> tuple[str, Counter[str]] | None:
+    """The episode's result artifact from its memo (``tasks.episode_memo``), its stages counted as
+    cached; None when it must go through its stage tasks (no intact memo, or visuals it lacks)."""
+    paths = read_memo(store, episode_key(_episode_run(config, task_index, episode_index)))
+    if paths is None or "result" not in paths:
+        return None
+    if "visuals" not in paths and _wants_visuals(config, episode_index, paths["result"]):
+        return None
+    return paths["result"], Counter({CACHED: len(paths)})
+
+
+def run_episode_stages(config: ExperimentConfig, task_index: int, episode_index: int,
+                 store: ArtifactStore) -> tuple[str, Counter[str]]:
+    """Every stage task of one episode (and its visuals): the result's artifact and the stages'
+    states. The episode's memo is written after."""
+    call = StateCounter(store)
+    parameters = _episode_run(config, task_index, episode_index)
     execute = cached_stages(store, call)
     paths = walk(EPISODE, parameters, execute)
-    if episode_index < config.videos or (config.failure_visuals and not load_result(paths["result"]).success):
+    if _wants_visuals(config, episode_index, paths["result"]):
         walk(["visuals"], parameters, execute, paths)
+    write_memo(store, episode_key(parameters), paths, call.states)
     return paths["result"], call.states
 
 
@@ -79,15 +105,28 @@ def run_episodes(jobs: Sequence[tuple[ExperimentConfig, int, int]], store: Artif
                  finished: Callable[[int, EpisodeOutput], None]) -> list[EpisodeOutput]:
     """Every (experiment, task index, episode index) job's stages: one job after another in this
     process when ``sequential``, else one submitted ``episode`` task per job, all submitted before
-    the first is waited for. ``finished(k, output)`` is called as job k ends; the outputs come back
-    in job order either way."""
+    the first is waited for; a job with an intact memo is read from it, nothing submitted.
+    ``finished(k, output)`` is called as job k ends; the outputs come back in job order either way."""
+    memos = [memoised_episode(*job, store) for job in jobs]
+    hits = sum(memo is not None for memo in memos)
+    if hits:
+        get_run_logger().info("%d of %d episodes read from their memo (no stage task asked)", hits, len(jobs))
+    outputs: list[EpisodeOutput | None] = list(memos)
+    for key, memo in enumerate(memos):
+        if memo is not None:
+            finished(key, memo)
+    pending = [key for key, memo in enumerate(memos) if memo is None]
     if not sequential:
-        return results_in_order([episode_task.submit(*job, store) for job in jobs], finished)
-    outputs = []
-    for key, job in enumerate(jobs):
-        outputs.append(run_episode_stages(*job, store))
-        finished(key, outputs[-1])
-    return outputs
+        futures = [episode_task.submit(*jobs[key], store) for key in pending]
+        computed = results_in_order(futures, lambda k, output: finished(pending[k], output))
+    else:
+        computed = []
+        for key in pending:
+            computed.append(run_episode_stages(*jobs[key], store))
+            finished(key, computed[-1])
+    for key, output in zip(pending, computed, strict=True):
+        outputs[key] = output
+    return [output for output in outputs if output is not None]
 
 
 @flow(name="experiment", flow_run_name="experiment-{config.name}", log_prints=True)

@@ -46,8 +46,8 @@ class StageCache(CachePolicy):
     def compute_key(self, task_ctx: TaskRunContext, inputs: dict[str, Any], flow_parameters: dict[str, Any],
                     **kwargs: Any) -> str | None:
         store = inputs.get("store")
-        canonical = {name: _canonical(value, store) for name, value in sorted(inputs.items()) if name != "store"}
-        text = json.dumps({"stage": self.stage, "version": self.version, "inputs": canonical}, sort_keys=True)
+        keyed = {name: canonical(value, store) for name, value in sorted(inputs.items()) if name != "store"}
+        text = json.dumps({"stage": self.stage, "version": self.version, "inputs": keyed}, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
 
 
@@ -57,13 +57,15 @@ def cached_task_options(stage: str, version: str) -> dict[str, Any]:
             "result_serializer": SERIALIZER}
 
 
-def _canonical(value: Any, store: ArtifactStore | None) -> Any:
+def canonical(value: Any, store: ArtifactStore | None) -> Any:
+    """``value`` as the JSON a key hashes: configs dumped, ``store``'s files by digest, containers
+    element by element."""
     if isinstance(value, BaseModel):
         return value.model_dump(mode="json")
     if isinstance(value, str) and store is not None and store.holds(value):
         return {"artifact": file_digest(Path(value))}
     if isinstance(value, dict):
-        return {str(key): _canonical(item, store) for key, item in sorted(value.items())}
+        return {str(key): canonical(item, store) for key, item in sorted(value.items())}
     if isinstance(value, list | tuple):
-        return [_canonical(item, store) for item in value]
+        return [canonical(item, store) for item in value]
     return value
