@@ -127,8 +127,9 @@ def rollout(
             # step would jolt the wrists), as the fingers' stiffness eases to the release setting
             ramp_out = _ramp(t, *release) if release else 0.0
             if phase in held_phase or (release and t >= release[0]):
-                tracker.update_dynamics(share * _ramp(t, settle_start, settle_end) * (1.0 - ramp_out))
-                yielding = _ramp(t, settle_start, settle_end) * (1.0 - ramp_out)
+                settled = _ramp(t, settle_start, settle_end)
+                tracker.update_dynamics(share * settled * (1.0 - ramp_out))
+                yielding = settled * (1.0 - ramp_out)  # the compliant layer eases in and out with it
             else:
                 tracker.update_dynamics(np.zeros_like(share))
                 yielding = 0.0
