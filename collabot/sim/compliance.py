@@ -22,7 +22,7 @@ import mujoco
 import numpy as np
 
 from collabot.robots.index import RobotIndex
-from collabot.sim.interaction import interaction_projector
+from collabot.sim.interaction import block_diagonal, interaction_projector, skew_matrices
 from collabot.sim.options import ComplianceOptions
 
 DLS_DAMPING = 0.05  # damped least squares: keeps joint offsets bounded near a singular wrist
@@ -68,26 +68,17 @@ class WristSensors:
         it at the control rate and applies it every physics step as one product.
         """
         data, num = self.data, len(self.sites)
-        A, b = np.zeros((6 * num, 6 * num)), np.zeros(6 * num)
-        for i, (site, body, weight, point) in enumerate(zip(self.sites, self.bodies, self.weights, points,
-                                                            strict=True)):
-            R = data.site_xmat[site].reshape(3, 3)
-            block = A[6 * i:6 * i + 6, 6 * i:6 * i + 6]
-            block[:3, :3] = block[3:, 3:] = R
-            block[3:, :3] = _skew(data.site_xpos[site] - point) @ R
-            b[6 * i:6 * i + 3] = weight
-            b[6 * i + 3:6 * i + 6] = np.cross(data.subtree_com[body] - point, weight)
-        return A, b
+        R = data.site_xmat[self.sites].reshape(num, 3, 3)
+        blocks = np.zeros((num, 6, 6))
+        blocks[:, :3, :3] = blocks[:, 3:, 3:] = R
+        blocks[:, 3:, :3] = skew_matrices(data.site_xpos[self.sites] - points) @ R
+        gravity_torque = (skew_matrices(data.subtree_com[self.bodies] - points) @ self.weights[:, :, None])[:, :, 0]
+        return block_diagonal(blocks), np.hstack([self.weights, gravity_torque]).ravel()
 
     def wrenches(self, points: np.ndarray) -> np.ndarray:
         """(N, 6) each gripper's force [N] and torque [N·m] about its ``points`` row on the object."""
         A, b = self.linear_map(points)
         return (A @ self.readings + b).reshape(-1, 6)
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    """The matrix of ``v ×``."""
-    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
 class ChainAdmittance:
@@ -117,6 +108,7 @@ class ChainAdmittance:
         self.joint_map = np.zeros((num * n, 6 * num))  # block-diagonal damped pseudo-inverses
         self._jacp = np.zeros((3, model.nv))
         self._jacr = np.zeros((3, model.nv))
+        self._jacobians = np.zeros((num, 6, n))
 
     def relinearize(self) -> None:
         """Rebuild the maps from sensor readings to interaction wrenches and from grip-site offsets
@@ -126,11 +118,11 @@ class ChainAdmittance:
         A, b = self.sensors.linear_map(points)
         projector = interaction_projector(points)
         self.interaction_map, self.interaction_bias = projector @ A, projector @ b
-        n = self.arm_dofs.shape[1]
         for i, (site, dofs) in enumerate(zip(self.grip_sites, self.arm_dofs, strict=True)):
             mujoco.mj_jacSite(self.model, self.data, self._jacp, self._jacr, site)
-            J = np.vstack([self._jacp[:, dofs], self._jacr[:, dofs]])
-            self.joint_map[n * i:n * i + n, 6 * i:6 * i + 6] = J.T @ np.linalg.inv(J @ J.T + DLS_DAMPING**2 * np.eye(6))
+            self._jacobians[i, :3], self._jacobians[i, 3:] = self._jacp[:, dofs], self._jacr[:, dofs]
+        J, Jt = self._jacobians, self._jacobians.transpose(0, 2, 1)
+        self.joint_map = block_diagonal(Jt @ np.linalg.inv(J @ Jt + DLS_DAMPING**2 * np.eye(6)))
 
     def step(self, gain: float) -> None:
         """Advance every arm's admittance by one physics step; ``gain`` (0 … 1) scales the measured

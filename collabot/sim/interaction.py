@@ -22,21 +22,35 @@ def grasp_matrix(points: np.ndarray) -> np.ndarray:
     """(6, 6N) map from the N grippers' wrenches (force; torque about each ``points`` row) to the
     net wrench about the points' centroid."""
     num = len(points)
-    arms = points - points.mean(axis=0)
-    G = np.zeros((6, 6 * num))
-    for i, (x, y, z) in enumerate(arms):
-        G[:3, 6 * i:6 * i + 3] = G[3:, 6 * i + 3:6 * i + 6] = np.eye(3)
-        G[3:, 6 * i:6 * i + 3] = [[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]]
-    return G
+    blocks = np.zeros((6, num, 6))  # G's columns robot by robot: [I 0; [r_i]× I]
+    blocks[:3, :, :3] = blocks[3:, :, 3:] = np.eye(3)[:, None, :]
+    blocks[3:, :, :3] = skew_matrices(points - points.mean(axis=0)).transpose(1, 0, 2)
+    return blocks.reshape(6, 6 * num)
+
+
+def skew_matrices(vectors: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) the matrices of ``v ×`` for (N, 3) vectors."""
+    x, y, z = vectors.T
+    out = np.zeros((len(vectors), 3, 3))
+    out[:, 0, 1], out[:, 0, 2], out[:, 1, 2] = -z, y, -x
+    out[:, 1, 0], out[:, 2, 0], out[:, 2, 1] = z, -y, x
+    return out
+
+
+def block_diagonal(blocks: np.ndarray) -> np.ndarray:
+    """The (N·a, N·b) block-diagonal matrix of (N, a, b) ``blocks``."""
+    num, rows, cols = blocks.shape
+    out = np.zeros((num, rows, num, cols))
+    out[np.arange(num), :, np.arange(num), :] = blocks
+    return out.reshape(num * rows, num * cols)
 
 
 def interaction_projector(points: np.ndarray, torque_length_m: float = TORQUE_LENGTH_M) -> np.ndarray:
     """(6N, 6N) projection of the N grippers' stacked wrenches (force; torque about each ``points``
     row) onto their interaction part: I − W⁻¹Gᵀ(GW⁻¹Gᵀ)⁻¹G, W the wrench weighting."""
     G = grasp_matrix(points)
-    inverse_weight = np.tile([1.0, 1.0, 1.0, torque_length_m**2, torque_length_m**2, torque_length_m**2],
-                             len(points))
-    return np.eye(G.shape[1]) - inverse_weight[:, None] * (G.T @ np.linalg.solve((G * inverse_weight) @ G.T, G))
+    weighted = G * np.tile([1.0, 1.0, 1.0, torque_length_m**2, torque_length_m**2, torque_length_m**2], len(points))
+    return np.eye(G.shape[1]) - weighted.T @ np.linalg.solve(weighted @ G.T, G)
 
 
 def interaction_wrenches(wrenches: np.ndarray, points: np.ndarray,
