@@ -39,7 +39,7 @@ def test_smoke_flow_reports_and_caches(tmp_path: Path, run_cli: CliRunner) -> No
     second = smoke_run(run_cli)
     assert "task runs: 9 cached" in second
     assert "nothing recomputed" in second
-    assert "1 of 1 episodes read from their memo" in second  # no stage task was even asked
+    assert "1 of 1 episodes read from their memo" in run_log(second)  # no stage task was even asked
 
     # a success tolerance only changes the judgement: every stage before it stays cached
     third = smoke_run(run_cli, "--set", "stages.success.slip_limit_m=0.05")
@@ -60,11 +60,16 @@ def test_smoke_flow_reports_and_caches(tmp_path: Path, run_cli: CliRunner) -> No
         path.unlink()
     repaired = smoke_run(run_cli)
     assert "task runs: 7 cached, 2 completed" in repaired, repaired
-    assert "from their memo" not in repaired  # the memo names a damaged artifact: not trusted
+    assert "from their memo" not in run_log(repaired)  # the memo names a damaged artifact: not trusted
     with open(tmp_path / "report" / "episodes.csv") as handle:
         (row,) = list(csv.DictReader(handle))
     assert {k: v for k, v in row.items() if not k.startswith("time_")} == \
         {k: v for k, v in rows[0].items() if not k.startswith("time_")}
+
+
+def run_log(printed: str) -> str:
+    """The full log of the run whose output is ``printed`` (it ends naming the file)."""
+    return Path(printed.rsplit("full log: ", 1)[1].strip()).read_text()
 
 
 def assert_same_row(row: dict[str, str], replay: dict) -> None:
