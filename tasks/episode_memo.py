@@ -1,10 +1,11 @@
 """One record per finished episode: a rerun finds a cached episode without asking for its stages.
 
 Every stage is a cached Prefect task, and a cached task still costs a task run (its key computed,
-its record read, its state reported to the server): about a tenth of a second, nine or ten times
-an episode. The memo maps a key of everything an episode's stages read (its run parameters whole,
-the report folder its visuals go to, every stage's name and code version) to its stages' artifacts,
-so a rerun of an unchanged experiment reads one small file per episode and submits nothing.
+its record read, its state reported to the server), nine or ten an episode: on a busy machine the
+flow of a cached ``make reproduce`` took 80 s with them and 21 s without its ten episodes' runs.
+The memo maps a key of everything an episode's stages read (its run parameters whole, the report
+folder its visuals go to, every stage's name and code version) to its stages' artifacts, so a rerun
+of an unchanged experiment reads one small file per episode and submits nothing.
 
 It is a shortcut, never the source of truth: a memo is used only if every artifact it names is
 still intact in the store (else the episode's stage tasks run as before, and rewrite it); an

@@ -25,7 +25,7 @@ from collabot.sim.compliance import WristSensors
 from collabot.sim.env import make_env
 from collabot.sim.options import ComplianceOptions
 from collabot.sim.outcome import judge_rollout
-from collabot.sim.rollout import rollout
+from collabot.sim.rollout import force_on_object, rollout
 
 pytestmark = pytest.mark.slow
 
@@ -136,8 +136,7 @@ def _contact_wrenches(env) -> np.ndarray:
         contact = data.contact[k]
         a, b = owners.owner[contact.geom1], owners.owner[contact.geom2]
         if OBJECT in (a, b) and max(a, b) >= 0:
-            mujoco.mj_contactForce(model, data, k, force)
-            on_object = contact.frame.reshape(3, 3).T @ force[:3] * (1.0 if b == OBJECT else -1.0)
+            on_object = force_on_object(model, data, k, force, b == OBJECT)
             robot = max(a, b)
             wrenches[robot] += np.r_[on_object, np.cross(contact.pos - data.site_xpos[sites[robot]], on_object)]
     return wrenches

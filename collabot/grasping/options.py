@@ -46,8 +46,8 @@ class CarryOptions(StrictModel):
     """Bounds on the carry's accelerations that a carry-aware f_max holds beside gravity
     (``collabot.grasping.metrics.CarryLoad``); 0 and 0 is the paper's f_max, gravity alone.
 
-    The planner's carries are slow: Table III's plans peak at 0.025 m/s² and 0.011 rad/s², where the
-    inertial load is about 0.3 % of the weight.
+    The planner's carries are slow: two Tbl-3 plans (episodes 20 and 21, outside Table III's 50)
+    peak at 0.025 m/s² and 0.011 rad/s², an inertial load of about 0.3 % of the weight.
     """
 
     acceleration_mps2: NonNegativeFloat = 0.0

@@ -20,7 +20,8 @@ from collabot.grasping.metrics import CarryLoad, evaluate_grasps
 from collabot.grasping.options import CarryOptions
 
 Admissible = Callable[[Sequence[Candidate]], bool]
-Selector = Callable[[Sequence[Candidate], int, np.ndarray, np.random.Generator, float, int, Admissible], Selection]
+Selector = Callable[[Sequence[Candidate], int, np.ndarray, np.random.Generator, float, int, Admissible,
+                     CarryOptions | None], Selection]
 SELECTORS: dict[str, Selector] = {}
 
 STABLE_MARGIN = 0.15  # [m] edge margin beyond which a rim grasp counts as fully stable

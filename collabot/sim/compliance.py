@@ -13,7 +13,9 @@ admittance
 moves the arm's setpoint by x_i (position and rotation of the grip site, world frame), mapped to
 arm joints by damped least squares on the site's Jacobian. The net wrench is left alone, so the
 object still follows the plan; only the fight between the arms gives way. The law runs at the
-physics rate: at the 50 Hz control rate the stiff chain makes a small damping unstable.
+physics rate: a first-order admittance stepped every Δt against a chain of stiffness k stays
+stable only while Δt·k/D < 2, so the 50 Hz control rate would need a damping ten times larger
+(a bound from the update rule; the control-rate variant was not tried).
 """
 
 from __future__ import annotations
@@ -95,11 +97,9 @@ class ChainAdmittance:
         self.grip_sites = np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, r.grip_site) for r in robots])
         self.arm_dofs = arm_dofs.reshape(len(robots), -1)  # (N, n) qvel addresses of each arm
         num, n = self.arm_dofs.shape
-        per_robot = np.r_[[options.stiffness_n_per_m] * 3, [options.rotational_stiffness_nm_per_rad] * 3]
-        self.stiffness = np.tile(per_robot, num)
-        self.damping = np.tile(np.r_[[options.damping_ns_per_m] * 3, [options.rotational_damping_nms_per_rad] * 3],
-                               num)
-        self.limit = np.tile(np.r_[[options.max_offset_m] * 3, [np.deg2rad(options.max_offset_deg)] * 3], num)
+        self.stiffness = _per_axis(options.stiffness_n_per_m, options.rotational_stiffness_nm_per_rad, num)
+        self.damping = _per_axis(options.damping_ns_per_m, options.rotational_damping_nms_per_rad, num)
+        self.limit = _per_axis(options.max_offset_m, np.deg2rad(options.max_offset_deg), num)
         # robot by robot: grip-site displacement [m] and rotation vector [rad], world frame
         self.pose_offset = np.zeros(6 * num)
         self.offsets = np.zeros((num, n))
@@ -133,3 +133,8 @@ class ChainAdmittance:
         rate = (-gain * interaction - self.stiffness * self.pose_offset) / self.damping
         self.pose_offset = np.minimum(np.maximum(self.pose_offset + rate * self.dt, -self.limit), self.limit)
         self.offsets = (self.joint_map @ self.pose_offset).reshape(self.offsets.shape)
+
+
+def _per_axis(linear: float, angular: float, num: int) -> np.ndarray:
+    """(6N,) ``linear`` on each robot's three position axes and ``angular`` on its three rotation axes."""
+    return np.tile(np.r_[[linear] * 3, [angular] * 3], num)

@@ -247,12 +247,9 @@ class Monitor:
             if (a < 0 and b < 0) or a == b:
                 continue
             if OBJECT in (a, b) and max(a, b) >= 0:  # a robot (its fingers) on the object
-                mujoco.mj_contactForce(model, data, k, force)
+                on_object = force_on_object(model, data, k, force, b == OBJECT)
                 robot = max(a, b)
                 squeeze[robot] = squeeze.get(robot, 0.0) + 0.5 * float(force[0])
-                # the contact frame's rows are the normal (geom1 -> geom2) and tangents: the force
-                # on geom2 in the world, on the object with its sign
-                on_object = contact.frame.reshape(3, 3).T @ force[:3] * (1.0 if b == OBJECT else -1.0)
                 lift[robot] = lift.get(robot, 0.0) + float(on_object[2])
                 wrenches[robot] += np.r_[on_object, np.cross(contact.pos - grip_points[robot], on_object)]
                 continue
@@ -299,6 +296,15 @@ class Monitor:
             interaction_force_n=_median_and_max([f for f, _ in self.interaction]),
             interaction_torque_nm=_median_and_max([t for _, t in self.interaction]),
         )
+
+
+def force_on_object(model: mujoco.MjModel, data: mujoco.MjData, k: int, force: np.ndarray,
+                    object_is_geom2: bool) -> np.ndarray:
+    """(3,) world force of contact ``k`` on the object; ``force`` receives MuJoCo's contact-frame
+    force (its first entry the normal push). The contact frame's rows are the normal (geom1 ->
+    geom2) and the tangents, so the force is on geom2, with its sign flipped when the object is geom1."""
+    mujoco.mj_contactForce(model, data, k, force)
+    return data.contact[k].frame.reshape(3, 3).T @ force[:3] * (1.0 if object_is_geom2 else -1.0)
 
 
 def _median_and_max(values: list[float]) -> tuple[float, float]:
