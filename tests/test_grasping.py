@@ -57,13 +57,16 @@ def test_gripper_model_detects_points_between_open_fingers_as_free():
     assert ROBOTIQ_2F85.collides(inside_palm)
 
 
-def test_cloud_without_an_upward_face_is_a_local_grasp_failure(scene):
+def test_cloud_without_an_upward_face_is_a_local_grasp_failure_for_the_rim_alone(scene):
     points = np.random.default_rng(0).normal(size=(100, 3))
     normals = np.tile([1.0, 0.0, 0.0], (100, 1))
     with pytest.raises(StageFailure) as failure:
         generate_edge_candidates(PointCloud(points, normals, np.zeros(100), "mesh"), scene.T_w_init,
-                                 ROBOTIQ_2F85, 10, 0.05, 0.02, 0.5)
+                                 ROBOTIQ_2F85, 10, 0.05, 0.02, 0.5, edges="rim")
     assert failure.value.category == "local_grasp"
+    # with the thin edges as well, a cloud with no top is searched further (a blob has no edge)
+    assert generate_edge_candidates(PointCloud(points, normals, np.zeros(100), "mesh"), scene.T_w_init,
+                                    ROBOTIQ_2F85, 10, 0.05, 0.02, 0.5) == []
 
 
 def test_hull_distance_against_brute_force():

@@ -62,3 +62,13 @@ def test_the_geometric_selector_ranks_admissible_sets_first(scene):
     assert select_grasps("random", candidates, 2, np.zeros(3), np.random.default_rng(5)).labels == \
         select_grasps("random", candidates, 2, np.zeros(3), np.random.default_rng(5),
                       admissible=admissible_placements(boxed, candidates, 0.6)).labels
+
+
+def test_a_base_for_a_pinch_from_above_stands_outside_the_object(scene):
+    """A crate wall's pinch approaches straight down: the base stands out beyond the grip point."""
+    T = np.eye(4)
+    T[:3, :3] = np.column_stack([[0.0, 0.0, -1.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0]])
+    T[:3, 3] = [0.0, 0.3, 0.4]
+    candidate = Candidate(1, GraspPose(T, 0.015, np.zeros((2, 3)), np.zeros((2, 3))), 0.3)
+    expected = (scene.T_w_init @ np.array([0.0, 0.3 + 0.6, 0.4, 1.0]))[:2]
+    np.testing.assert_allclose(base_position(candidate, scene.T_w_init, 0.6), expected, atol=1e-9)

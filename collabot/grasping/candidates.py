@@ -1,4 +1,4 @@
-"""Analytic antipodal grasps along the rim of a flat top (tables, benches, desks).
+"""Analytic antipodal grasps along the rim of a flat top (tables, benches, desks), and along thin edges.
 
 Geometry only, no learning: the top is found from the cloud's up-facing points, its outline is
 their convex hull, and its rim is the band of points just below the top along that outline
@@ -12,6 +12,8 @@ open gripper collides with no point of the cloud.
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
@@ -19,8 +21,11 @@ from collabot.errors import StageFailure
 from collabot.geometry import invert_transform, make_transform, rotation_from_approach_closing
 from collabot.grasping.grasp import Candidate, GraspPose
 from collabot.grasping.kmedoids import k_medoids
+from collabot.grasping.strips import edge_sites, strip_pinch
 from collabot.perception import PointCloud
 from collabot.robots.gripper import GripperModel
+
+EdgeKinds = Literal["rim", "rim_first", "all"]
 
 CONTACT_SUPPORT_RADIUS = 0.012  # [m] cloud points within this radius support a contact
 MIN_EDGE_LENGTH = 0.05  # [m] outline edges shorter than this are corner chords
@@ -35,35 +40,77 @@ def generate_edge_candidates(
     edge_spacing: float,
     finger_depth: float,
     friction: float,
+    edges: EdgeKinds = "rim_first",
 ) -> list[Candidate]:
-    """Up to ``num_candidates`` collision-free antipodal rim grasps, spread by k-medoids, all in one view.
+    """Up to ``num_candidates`` collision-free antipodal edge grasps, spread by k-medoids, all in one view.
+
+    ``edges`` says which edges: ``rim`` the flat top's rim alone; ``rim_first`` the rim, and where
+    it gives fewer than K sites (no flat top, or a rim too thick to pinch: crates, bookcases,
+    desks), every thin edge the cloud shows (``collabot.grasping.strips``) as well; ``all`` both
+    kinds always.
 
     Validity is judged on the fused cloud (P_CF); the candidates shown to a selector come from the
     single view that sees most of them (P^i_CF = P_CF ∩ P^i_obj, a grasp being seen by a view when
-    that view saw the top surface where its upper finger lands), clustered into K medoids and
-    numbered counter-clockwise around the object.
+    that view saw the edge where its fingers land), clustered into K medoids and numbered
+    counter-clockwise around the object.
 
     Args:
         cloud: object cloud in the world frame.
         T_w_o: (4, 4) object pose; grasps are returned in the object frame.
         gripper: collision model.
         num_candidates: K.
-        edge_spacing: minimum distance between rim sites [m].
-        finger_depth: how far inside the rim the grasp origin lies [m].
+        edge_spacing: minimum distance between edge sites [m].
+        finger_depth: how far inside the edge the grasp origin lies [m].
         friction: μ of the friction-cone check.
+        edges: which kinds of edge are sampled.
 
     Raises:
-        StageFailure: ``local_grasp`` when no top slab can be found in the cloud.
+        StageFailure: ``local_grasp`` when ``edges`` is ``rim`` and no top slab can be found.
     """
+    T_o_w = invert_transform(T_w_o)
+    try:
+        valid = _rim_grasps(cloud, gripper, edge_spacing, finger_depth, friction)
+    except StageFailure:
+        if edges == "rim":
+            raise
+        valid = []
+    if edges == "all" or (edges == "rim_first" and len(valid) < num_candidates):
+        valid += _thin_edge_grasps(cloud, T_w_o, gripper, edge_spacing, finger_depth)
+    if not valid:
+        return []
+    centers = np.array([c for _, _, c, _ in valid])
+    seen_by = _views_seeing(cloud, np.array([spot for _, _, _, spot in valid]))
+    views = sorted({v for views in seen_by for v in views})
+    view = max(views, key=lambda v: (sum(v in s for s in seen_by), -v)) if views else 0
+    members = [i for i, s in enumerate(seen_by) if view in s] or list(range(len(valid)))
+    medoids, _ = k_medoids(centers[members], num_candidates)
+    chosen = [members[m] for m in medoids]
+    middle = centers[chosen].mean(axis=0)
+    chosen.sort(key=lambda i: np.arctan2(centers[i, 1] - middle[1], centers[i, 0] - middle[0]))
+    return [Candidate(label=k + 1, grasp=_in_object_frame(*valid[i][0], T_o_w), edge_margin=valid[i][1],
+                      view_id=int(view))
+            for k, i in enumerate(chosen)]
+
+
+# a valid edge grasp in the world frame: ((T_w_g, width, contacts, inward normals), corner margin,
+# centre, the spot on the edge a view must have seen)
+EdgeGrasp = tuple[tuple[np.ndarray, float, np.ndarray, np.ndarray], float, np.ndarray, np.ndarray]
+
+
+def _rim_grasps(cloud: PointCloud, gripper: GripperModel, edge_spacing: float, finger_depth: float,
+                friction: float) -> list[EdgeGrasp]:
+    """Valid pinches along the flat top's rim (world frame, z up)."""
     points, normals = cloud.points, cloud.normals
     z_top, z_bottom, underside_seen = top_slab(points, normals)
     thickness = z_top - z_bottom
     mid = 0.5 * (z_top + z_bottom)
     top_xy = _top_points(points, normals, z_top)
-    ring = top_xy[ConvexHull(top_xy).vertices]
+    try:
+        ring = top_xy[ConvexHull(top_xy).vertices]
+    except (QhullError, ValueError):
+        raise StageFailure("local_grasp", f"{len(top_xy)} points on the top: too few to outline it") from None
     corners = _corners(top_xy)
-    T_o_w = invert_transform(T_w_o)
-    valid: list[tuple[GraspPose, float, np.ndarray]] = []
+    valid: list[EdgeGrasp] = []
     for edge_xy, n_h in _outline_sites(ring, edge_spacing):
         approach = np.array([-n_h[0], -n_h[1], 0.0])
         center = np.array([edge_xy[0], edge_xy[1], mid]) + finger_depth * approach
@@ -73,26 +120,34 @@ def generate_edge_candidates(
             continue
         T_w_g, contacts_w, inward_w = grasp_w
         margin = float(np.min(np.linalg.norm(corners - center[:2], axis=1)))
-        pose = GraspPose(
-            T_o_g=T_o_w @ T_w_g,
-            width=float(thickness),
-            contacts=contacts_w @ T_o_w[:3, :3].T + T_o_w[:3, 3],
-            normals=inward_w @ T_o_w[:3, :3].T,
-        )
-        valid.append((pose, margin, center))
-    if not valid:
-        return []
-    centers = np.array([c for _, _, c in valid])
-    seen_by = _views_seeing(cloud, centers + np.array([0.0, 0.0, thickness / 2]))
-    views = sorted({v for views in seen_by for v in views})
-    view = max(views, key=lambda v: (sum(v in s for s in seen_by), -v)) if views else 0
-    members = [i for i, s in enumerate(seen_by) if view in s] or list(range(len(valid)))
-    medoids, _ = k_medoids(centers[members], num_candidates)
-    chosen = [members[m] for m in medoids]
-    middle = centers[chosen].mean(axis=0)
-    chosen.sort(key=lambda i: np.arctan2(centers[i, 1] - middle[1], centers[i, 0] - middle[0]))
-    return [Candidate(label=k + 1, grasp=valid[i][0], edge_margin=valid[i][1], view_id=int(view))
-            for k, i in enumerate(chosen)]
+        valid.append(((T_w_g, float(thickness), contacts_w, inward_w), margin, center,
+                      center + np.array([0.0, 0.0, thickness / 2])))
+    return valid
+
+
+def _thin_edge_grasps(cloud: PointCloud, T_w_o: np.ndarray, gripper: GripperModel, edge_spacing: float,
+                      finger_depth: float) -> list[EdgeGrasp]:
+    """Valid pinches across every thin edge of the cloud (world frame); the edges are searched in
+    the object frame, whose axes the boards of furniture follow."""
+    T_o_w = invert_transform(T_w_o)
+    R, t = T_w_o[:3, :3], T_w_o[:3, 3]
+    local = cloud.points @ T_o_w[:3, :3].T + T_o_w[:3, 3]
+    valid: list[EdgeGrasp] = []
+    for site in edge_sites(local, gripper, edge_spacing, finger_depth):
+        center, approach, closing = R @ site.center + t, R @ site.approach, R @ site.closing
+        pinch = strip_pinch(center, approach, closing, site.width, cloud.points, gripper)
+        if pinch is None:
+            continue
+        T_w_g, contacts_w, inward_w = pinch
+        valid.append(((T_w_g, site.width, contacts_w, inward_w), site.margin, center,
+                      center - finger_depth * approach))
+    return valid
+
+
+def _in_object_frame(T_w_g: np.ndarray, width: float, contacts_w: np.ndarray, inward_w: np.ndarray,
+                     T_o_w: np.ndarray) -> GraspPose:
+    return GraspPose(T_o_g=T_o_w @ T_w_g, width=width, contacts=contacts_w @ T_o_w[:3, :3].T + T_o_w[:3, 3],
+                     normals=inward_w @ T_o_w[:3, :3].T)
 
 
 def _views_seeing(cloud: PointCloud, spots: np.ndarray, radius: float = 0.03) -> list[set[int]]:

@@ -12,7 +12,7 @@ from collabot.options import NonNegativeFloat, PositiveFloat, StrictModel
 class GraspOptions(StrictModel):
     """Where grasp candidates come from, and their balance refinement.
 
-    ``source: analytic`` is the rim sampler of the first episode (no learning, the baseline);
+    ``source: analytic`` is the edge sampler (no learning, the baseline; ``edges`` says which edges);
     ``lognet`` predicts local grasps with the LoGNet checkpoint at ``checkpoint``.
     """
 
@@ -23,6 +23,9 @@ class GraspOptions(StrictModel):
     edge_spacing_m: PositiveFloat = 0.05
     finger_depth_m: PositiveFloat = 0.015  # how far the fingertips reach in from the edge
     friction: PositiveFloat = 0.5  # μ for the friction-cone check
+    # which edges the analytic sampler pinches: the flat top's rim alone, the rim and every thin
+    # edge where the rim gives fewer than K sites (crates, bookcases, desks), or both always
+    edges: Literal["rim", "rim_first", "all"] = "rim_first"
 
     @model_validator(mode="after")
     def _checkpoint_given(self) -> GraspOptions:

@@ -14,9 +14,11 @@ import itertools
 
 import numpy as np
 
+from collabot.errors import StageFailure
 from collabot.grasping.candidates import antipodal_pinch, top_slab
 from collabot.grasping.grasp import GraspPose
 from collabot.grasping.selectors import hull_distance
+from collabot.grasping.strips import strip_pinch
 from collabot.perception import PointCloud
 from collabot.robots.gripper import GripperModel
 
@@ -37,7 +39,7 @@ def refine_for_balance(
     shifted pinch is invalid keep their original pose.
     """
     offsets = np.arange(-search, search + 1e-9, step)
-    _, _, underside_seen = top_slab(cloud.points, cloud.normals)  # the same slab inference as the candidates
+    underside_seen = _underside_seen(cloud)
     options = [_shifted_options(g, offsets, cloud, T_w_o, gripper, friction, underside_seen) for g in grasps]
     best = list(grasps)
     best_cost = _cost(best, com_o, 0.0)
@@ -49,6 +51,15 @@ def refine_for_balance(
     return best
 
 
+def _underside_seen(cloud: PointCloud) -> bool:
+    """The rim sampler's slab inference: whether a rim pinch's lower contact must be seen (True where
+    the cloud has no flat top, whose grasps are all thin-edge pinches checked without it)."""
+    try:
+        return top_slab(cloud.points, cloud.normals)[2]
+    except StageFailure:
+        return True
+
+
 def _cost(grasps: list[GraspPose], com_o: np.ndarray, total_shift: float) -> float:
     centers = np.array([g.T_o_g[:2, 3] for g in grasps])
     return hull_distance(com_o[:2], centers) + 1e-3 * total_shift
@@ -58,7 +69,10 @@ def _shifted_options(
     grasp: GraspPose, offsets: np.ndarray, cloud: PointCloud, T_w_o: np.ndarray, gripper: GripperModel,
     friction: float, underside_seen: bool,
 ) -> list[tuple[GraspPose, float]]:
-    """Valid shifted copies of ``grasp`` along its edge (gripper z axis), with their shifts."""
+    """Valid shifted copies of ``grasp`` along its edge (gripper z axis), with their shifts.
+
+    A rim pinch (closing vertical) is re-checked as the rim sampler checks it, any other pinch as the
+    thin-edge sampler does."""
     T_o_w = np.linalg.inv(T_w_o)
     tangent = grasp.T_o_g[:3, 2].copy()
     tangent[2] = 0.0
@@ -71,8 +85,12 @@ def _shifted_options(
             continue
         center_w = T_w_o @ np.r_[grasp.T_o_g[:3, 3] + s * tangent, 1.0]
         approach_w = T_w_o[:3, :3] @ grasp.approach
-        pinch = antipodal_pinch(center_w[:3], approach_w, cloud.points, cloud.normals, grasp.width, gripper, friction,
-                                underside_seen=underside_seen)
+        if abs(grasp.closing[2]) > 0.9:
+            pinch = antipodal_pinch(center_w[:3], approach_w, cloud.points, cloud.normals, grasp.width, gripper,
+                                    friction, underside_seen=underside_seen)
+        else:
+            pinch = strip_pinch(center_w[:3], approach_w, T_w_o[:3, :3] @ grasp.closing, grasp.width, cloud.points,
+                                gripper)
         if pinch is None:
             continue
         T_w_g, contacts_w, inward_w = pinch
@@ -103,7 +121,7 @@ def align_with_turn_axis(
             any(abs(g.approach @ axis) < 0.9 for g in grasps):
         return grasps
     across /= np.linalg.norm(across)
-    _, _, underside_seen = top_slab(cloud.points, cloud.normals)
+    underside_seen = _underside_seen(cloud)
     aligned = []
     for grasp in grasps:
         tangent = grasp.T_o_g[:3, 2].copy()

@@ -150,9 +150,10 @@ def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, c
         return generate_lognet_candidates(cloud, scene.T_w_init, model, ROBOTIQ_2F85, count,
                                           options.reference_spacing_m, options.crop_half_size_m, options.friction,
                                           np.random.default_rng([scene.seed, 3]))
-    # the rim sampler works with the top horizontal: run it in the object frame (a tilted table's too)
+    # the edge sampler works with the object upright: run it in the object frame (a tilted table's too)
     return generate_edge_candidates(cloud.transformed(invert_transform(scene.T_w_init)), np.eye(4), ROBOTIQ_2F85,
-                                    count, options.edge_spacing_m, options.finger_depth_m, options.friction)
+                                    count, options.edge_spacing_m, options.finger_depth_m, options.friction,
+                                    options.edges)
 
 
 def number_candidates(scene: Scene, perception: Perception, candidates: list[Candidate],

@@ -22,6 +22,7 @@ from collabot.planning.context import PlanningContext
 from collabot.planning.floor_obstacles import BASE_GOAL_CLEARANCE, scene_floor_obstacles
 from collabot.planning.ik import solve_ik
 from collabot.planning.options import PlanningOptions
+from collabot.planning.placement import reach_direction
 from collabot.robots.kinematics import grasp_to_site
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
@@ -145,7 +146,7 @@ def _solve_one(ctx: PlanningContext, i: int, grasp: GraspPose, label: int, q_all
         T_o_g = grasp.T_o_g @ (FLIP_ABOUT_APPROACH if flip else np.eye(4))
         T_w_site = grasp_to_site(T_w_o @ T_o_g)
         approach = T_w_o[:3, :3] @ grasp.approach
-        a_xy = approach[:2] / max(np.linalg.norm(approach[:2]), 1e-9)
+        a_xy = reach_direction(T_w_site[:3, 3], approach, T_w_o)
         base_xy = T_w_site[:2, 3] - distance * a_xy
         yaw = np.arctan2(a_xy[1], a_xy[0]) + heading
         q0 = np.r_[ctx.base_joints(i, np.array([base_xy[0], base_xy[1], yaw])), arm_seed]

@@ -1,8 +1,8 @@
 """Where each robot's base will stand for a grasp set, judged before IK: the selectors rank sets
 whose bases stage 1 can park first.
 
-A base stands ``standoff`` behind its grip point along the approach (the first place grasp IK
-tries). A set is admissible when every base keeps stage 1's clearance from the object, the scene's
+A base stands ``standoff`` behind its grip point along the approach, or outside the object for a
+pinch from above (``reach_direction``, the first place grasp IK tries). A set is admissible when every base keeps stage 1's clearance from the object, the scene's
 boxes and the walls, and from each other base (``collabot.planning.floor_obstacles``), less a
 tolerance for the stand-offs and headings IK may still try. The check is the same model IK and
 stage 1 apply, so a set ranked first is rarely refused later for where its bases stand.
@@ -22,11 +22,27 @@ from collabot.scene import Scene
 PLACEMENT_TOLERANCE_M = 0.05
 
 
+# an approach steeper than this (its horizontal part below sin 17°) comes from above: a crate's wall
+MIN_HORIZONTAL_APPROACH = 0.3
+
+
+def reach_direction(grip_w: np.ndarray, approach_w: np.ndarray, T_w_o: np.ndarray) -> np.ndarray:
+    """(2,) unit horizontal direction from a grasp's base to its grip point ``grip_w`` (world).
+
+    Along the approach when it is near horizontal (a rim pinch); for a pinch from above, from the
+    grip point towards the object's centre, so that the base stands outside the object reaching in
+    over its edge.
+    """
+    flat = np.asarray(approach_w[:2], dtype=float)
+    if np.linalg.norm(flat) < MIN_HORIZONTAL_APPROACH:
+        flat = T_w_o[:2, 3] - np.asarray(grip_w[:2], dtype=float)
+    return flat / max(float(np.linalg.norm(flat)), 1e-9)
+
+
 def base_position(candidate: Candidate, T_w_o: np.ndarray, standoff_m: float) -> np.ndarray:
     """(2,) where the base stands for ``candidate`` on the object at ``T_w_o`` (world, metres)."""
     T_w_g = T_w_o @ candidate.grasp.T_o_g
-    approach = T_w_o[:3, :3] @ candidate.grasp.approach
-    flat = approach[:2] / max(float(np.linalg.norm(approach[:2])), 1e-9)
+    flat = reach_direction(T_w_g[:3, 3], T_w_o[:3, :3] @ candidate.grasp.approach, T_w_o)
     return T_w_g[:2, 3] - standoff_m * flat
 
 
