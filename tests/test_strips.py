@@ -101,7 +101,7 @@ def test_a_pinch_inside_a_solid_block_or_in_the_air_is_invalid():
 def test_balance_refinement_slides_wall_pinches_along_the_wall():
     """Two pinches on a crate's long walls, off the centre of mass: refinement slides them along
     the walls (each re-checked as a thin-edge pinch) until the grasp line passes over it."""
-    cloud, obj = _voxel_cloud("crate")
+    cloud, _ = _voxel_cloud("crate")
     candidates = [c for c in _candidates(cloud, edges="all") if abs(c.grasp.closing[1]) > 0.99]
     sides = {np.sign(c.grasp.T_o_g[1, 3]): c.grasp for c in candidates}
     assert set(sides) == {-1.0, 1.0}

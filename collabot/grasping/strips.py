@@ -8,11 +8,12 @@ space on both faces where the fingers go.
 The fused cloud's normals are estimated over 6 cm and blur across a 2 cm board, so edges are found
 by position alone. For each of five directions e (up, and the object frame's four horizontal
 axes) the cloud becomes a height map along e on a grid of the fusion's voxel size in the plane
-normal to e. A thin edge is a run of cells across one grid axis, at the edge's height within a
-voxel's tolerance (holes in seen faces closed first), at most the stroke less a margin wide, with the map lower in the next cell on
-both sides and at least ``DROP_M`` lower (or empty) in the one after, and continuing along the other axis. The
-pinch approaches along −e and closes across the run; the contacts' normals are the board's faces
-(± the closing axis), and the open gripper must collide with no point of the cloud.
+normal to e, with holes in seen faces closed. A thin edge is a run of cells across one grid axis
+at the edge's height (within a voxel's tolerance), at most the stroke less a margin wide; on both
+sides the map is lower in the next cell and at least ``DROP_M`` lower (or empty) in the one
+after, and the run continues along the other axis. The pinch approaches along −e and closes
+across the run; the contacts' normals are the board's faces (± the closing axis), and the open
+gripper must collide with no point of the cloud.
 """
 
 from __future__ import annotations
@@ -31,8 +32,8 @@ DROP_M = 0.03  # beside the edge the map lies at least this far below it: room f
 WIDTH_MARGIN_M = 0.02  # an edge is at most the stroke less this wide (the fingers' clearance)
 MIN_RUN_CELLS = 5  # an edge continues over at least this many cells (not a hole in a face, a post or noise)
 HOLE_NEIGHBOURS = 6  # of a cell's eight, that agree on a face's height around a hole in it
-PLATE_SUPPORT_M = 0.01
-FLOOR_CLEARANCE_M = 0.01  # between the open gripper and the floor  # the cloud must show material this close to the pinch's centre line
+PLATE_SUPPORT_M = 0.01  # the cloud must show material this close to the pinch's centre line
+FLOOR_CLEARANCE_M = 0.01  # between the open gripper and the floor
 # (e, in-plane axes) in the object frame: up first, then the four horizontal faces
 DIRECTIONS = (
     (np.array([0.0, 0.0, 1.0]), np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0])),

@@ -2,10 +2,11 @@
 whose bases stage 1 can park first.
 
 A base stands ``standoff`` behind its grip point along the approach, or outside the object for a
-pinch from above (``reach_direction``, the first place grasp IK tries). A set is admissible when every base keeps stage 1's clearance from the object, the scene's
-boxes and the walls, and from each other base (``collabot.planning.floor_obstacles``), less a
-tolerance for the stand-offs and headings IK may still try. The check is the same model IK and
-stage 1 apply, so a set ranked first is rarely refused later for where its bases stand.
+pinch from above (``reach_direction``): the first place grasp IK tries. A set is admissible when
+every base keeps stage 1's clearance from the object, the scene's boxes and the walls, and from
+each other base (``collabot.planning.floor_obstacles``), less a tolerance for the stand-offs and
+headings IK may still try. The check is the same model IK and stage 1 apply, so a set ranked
+first is rarely refused later for where its bases stand.
 """
 
 from __future__ import annotations
