@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import imageio.v2 as imageio
 import mujoco
+import numpy as np
 import pytest
 
 from collabot.sim.env import make_env
-from collabot.sim.video import VideoRecorder
+from collabot.sim.video import VideoRecorder, write_mp4
 
 pytestmark = pytest.mark.slow
 
@@ -25,3 +26,11 @@ def test_recorder_writes_a_readable_video(tmp_path, scene, task_config, stages, 
     assert len(frames) == 4 and frames[0].shape[:2] == (120, 160)
     assert frames[0].std() > 5  # an actual picture of the room, not a blank frame
     assert [p.name for p in tmp_path.iterdir()] == [path.name]
+
+
+def test_mp4_frames_of_odd_size_are_padded_to_even_and_read_back(tmp_path):
+    frames = [np.full((121, 161, 3), 40 * k, dtype=np.uint8) for k in range(5)]
+    write_mp4(tmp_path / "odd.mp4", frames, fps=10)
+    back = imageio.mimread(tmp_path / "odd.mp4")
+    assert len(back) == 5 and back[0].shape[:2] == (122, 162)
+    assert abs(float(back[3].mean()) - 120.0) < 3.0  # the frames in order, not re-encoded beyond recognition

@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
 
 import imageio.v2 as imageio
+import imageio_ffmpeg
 import mujoco
 import numpy as np
 
@@ -41,5 +43,24 @@ class VideoRecorder:
             if self.path.suffix.lower() == ".gif":
                 imageio.mimsave(tmp, self.frames, duration=1.0 / self.fps, loop=0)
             else:
-                imageio.mimsave(tmp, self.frames, fps=self.fps, macro_block_size=8)
+                write_mp4(tmp, self.frames, self.fps)
             tmp.replace(self.path)
+
+
+def write_mp4(path: Path, frames: list[np.ndarray], fps: int) -> None:
+    """H.264 mp4 of (H, W, 3) uint8 frames, through the ffmpeg binary imageio-ffmpeg ships.
+
+    ffmpeg is started here rather than by imageio's writer, which spawns it with a ``preexec_fn``:
+    that forces a full fork of this process, and a fork of a process holding many simulators'
+    memory can fail for want of memory (``OSError: [Errno 12]``) where the spawn used here cannot.
+    Frames are padded to even sizes, as yuv420p needs.
+    """
+    height, width = frames[0].shape[:2]
+    pad = ((0, height % 2), (0, width % 2), (0, 0))
+    raw = b"".join(np.ascontiguousarray(np.pad(f, pad, mode="edge")).tobytes() for f in frames)
+    command = [imageio_ffmpeg.get_ffmpeg_exe(), "-y", "-loglevel", "error", "-f", "rawvideo", "-pix_fmt", "rgb24",
+               "-s", f"{width + width % 2}x{height + height % 2}", "-r", str(fps), "-i", "-", "-an",
+               "-vcodec", "libx264", "-pix_fmt", "yuv420p", "-crf", "23", str(path)]
+    done = subprocess.run(command, input=raw, capture_output=True, check=False)
+    if done.returncode != 0:
+        raise RuntimeError(f"ffmpeg could not write {path}: {done.stderr.decode(errors='replace').strip()}")
