@@ -12,16 +12,18 @@ open gripper collides with no point of the cloud.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import Literal
 
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError, cKDTree
 
-from collabot.errors import StageFailure
+from collabot.errors import ConfigError, StageFailure
 from collabot.geometry import invert_transform, make_transform, rotation_from_approach_closing
 from collabot.grasping.grasp import Candidate, GraspPose
 from collabot.grasping.kmedoids import k_medoids
 from collabot.grasping.strips import edge_sites, strip_pinch
+from collabot.objects import FAMILIES
 from collabot.perception import PointCloud
 from collabot.robots.gripper import GripperModel
 
@@ -230,14 +232,13 @@ def _outline_distance(xy: np.ndarray, ring: np.ndarray) -> np.ndarray:
 # a chair's centre of mass lies at most this fraction of the seat's depth behind the seat's centre
 # (the library's chairs: 0.12–0.16; PROTOCOL.md's seat and back ranges)
 BACK_SHIFT_LIMIT = 0.18
-# a desk's centre of mass lies at most this fraction of the top's half-length from its centre (the
-# library's desks: 0.3–0.4)
-PEDESTAL_SHIFT_LIMIT = 0.5
-CENTROID_VOXEL_M = 0.02
+PEDESTAL_BELOW_M = 0.08  # a desk's points this far below its top are the pedestal's and the legs'
+MIN_PEDESTAL_POINTS = 20
 
 
 def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray, flat_top: bool = True,
-                            depth_from_cloud: bool = False, length_from_cloud: bool = False) -> np.ndarray:
+                            depth_from_cloud: bool = False,
+                            desk_ranges: Mapping[str, tuple[float, float]] | None = None) -> np.ndarray:
     """(3,) centre of mass in the object frame, estimated from the cloud alone.
 
     The cloud is taken into the object frame first (p_init is part of the task), so a tilted
@@ -257,12 +258,14 @@ def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray, flat_top: bool
     than 10 cm, which failed the perception check). With the bound the five were 0.7–1.7 cm off; the seat's centre
     alone is 5.6–7.1 cm off.
 
-    ``length_from_cloud`` (desks, a drawer pedestal at one end): the length (object x) is the
-    voxelled cloud's centroid, kept within ``PEDESTAL_SHIFT_LIMIT`` of the top's half-length from
-    its centre. The pedestal puts the centre of mass 18–22 cm from the top's centre (six desk
-    scenes), which the outline misses by as much; the voxelled centroid was 1–6 cm off there (the
-    raw points' 3–14 cm: the cameras stand at different distances). The depth stays the outline's:
-    the cameras see a desk's front, and its centroid lies 7–8 cm in front of the true centre.
+    ``desk_ranges`` (desks, a drawer pedestal at one end; the task's ranges of the desk family):
+    the length (object x) is the centre of mass of the family's model built with what the cloud
+    shows (``_desk_length``). The pedestal puts the centre of mass 16–24 cm from the top's centre
+    (six benchmark desks), which the outline misses by as much; the voxelled cloud's centroid
+    missed it by 4–20 cm there (10–15 cm in three of six, failing the perception check), since the
+    cameras see a pedestal's outer faces and seldom its back, bottom or inner side. The depth
+    stays the outline's: the cameras see a desk's front, and its centroid lies 7–8 cm in front of
+    the true centre.
     """
     R, t = T_w_o[:3, :3], T_w_o[:3, 3]
     points, normals = (cloud.points - t) @ R, cloud.normals @ R
@@ -285,12 +288,36 @@ def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray, flat_top: bool
         behind = BACK_SHIFT_LIMIT * float(np.ptp(ring[:, 1]))
         depth = float(np.clip(points[:, 1].mean(), center[1] - behind, center[1]))
     length = center[0]
-    if length_from_cloud:
-        reach = PEDESTAL_SHIFT_LIMIT * float(np.ptp(ring[:, 0])) / 2
-        # voxelled, so that each surface counts by its area, not by how close a camera stood to it
-        cells = np.unique(np.floor(points / CENTROID_VOXEL_M), axis=0)
-        length = float(np.clip((cells[:, 0].mean() + 0.5) * CENTROID_VOXEL_M, center[0] - reach, center[0] + reach))
+    if desk_ranges is not None:
+        length = _desk_length(points, ring, center, z_top, desk_ranges)
     return np.array([length, depth, points[:, 2].mean()])
+
+
+def _desk_length(points: np.ndarray, ring: np.ndarray, center: np.ndarray, z_top: float,
+                 ranges: Mapping[str, tuple[float, float]]) -> float:
+    """A desk's centre of mass along its length (object x): its family model's, built with the
+    measured top (outline length and depth, height) and pedestal, the rest at mid-range.
+
+    The pedestal is at the end where the points well below the top spread widest along the
+    length (5th–95th percentile: a pedestal spans its 0.38–0.45 m, a leg its 4–6 cm; on six
+    benchmark desks 0.33–0.44 m against at most 0.06 m), and that spread is its width. A model the
+    family cannot build from these (a measurement outside what its checks admit) leaves the
+    outline's centre.
+    """
+    below = points[points[:, 2] < z_top - PEDESTAL_BELOW_M, 0] - center[0]
+    spans = [float(np.ptp(np.percentile(x, [5, 95]))) if len(x) >= MIN_PEDESTAL_POINTS else 0.0
+             for x in (below[below < 0], below[below > 0])]
+    if max(spans) == 0.0:
+        return float(center[0])
+    params = {key: (low + high) / 2 for key, (low, high) in ranges.items()}
+    params.update(top_length_m=float(np.ptp(ring[:, 0])), top_depth_m=float(np.ptp(ring[:, 1])), height_m=z_top,
+                  pedestal_width_m=float(np.clip(max(spans), *ranges["pedestal_width_m"])),
+                  has_pedestal_right=float(spans[1] > spans[0]))
+    try:
+        model = FAMILIES["desk"].build(params)
+    except ConfigError:
+        return float(center[0])
+    return float(center[0] + model.center_of_mass[0])
 
 
 def _corners(xy: np.ndarray, min_turn_deg: float = 30.0) -> np.ndarray:

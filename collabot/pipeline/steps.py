@@ -28,6 +28,7 @@ from collabot.grasping.candidates import estimate_center_of_mass
 from collabot.grasping.numbered_image import NumberedCandidates, draw_numbered_candidates, png_bytes, read_png
 from collabot.grasping.options import GraspOptions, SelectionOptions
 from collabot.grasping.refine import align_with_turn_axis, refine_for_balance
+from collabot.objects import family_ranges
 from collabot.objects.options import ObjectSpec
 from collabot.perception import PointCloud, sample_object_cloud
 from collabot.perception.camera import CameraIntrinsics
@@ -61,8 +62,8 @@ PLANNING_FALLBACK = frozenset({"ik_infeasible", "planning_stage1", "planning_sta
 FLAT_TOP_CATEGORIES = frozenset({"table", "desk", "bench", "chair", "stool"})
 # a back behind the seat (on −y) moves the centre of mass off the seat's centre
 BACK_HEAVY_CATEGORIES = frozenset({"chair"})
-# a drawer pedestal at one end (either) moves it along the top's length
-END_HEAVY_CATEGORIES = frozenset({"desk"})
+# a drawer pedestal at one end (either) moves it along the top's length: the family's model places it
+PEDESTAL_FAMILY = "desk"
 
 
 @dataclass(frozen=True)
@@ -128,10 +129,11 @@ def perceive(scene: Scene, obj: ObjectSpec, start: StartPose, robot: RobotSpecCo
     # the check compares the object centre the later stages will use (the top outline's centroid)
     # with the true one: a raw point centroid is biased wherever cameras saw one side only
     try:
+        desk = obj.family == PEDESTAL_FAMILY
         estimate = estimate_center_of_mass(cloud, scene.T_w_init,
                                            flat_top=scene.object.category in FLAT_TOP_CATEGORIES,
                                            depth_from_cloud=scene.object.category in BACK_HEAVY_CATEGORIES,
-                                           length_from_cloud=scene.object.category in END_HEAVY_CATEGORIES)
+                                           desk_ranges=family_ranges(obj.family, obj.ranges) if desk else None)
     except StageFailure:
         raise StageFailure("perception", "no object top found in the cloud") from None
     if np.linalg.norm(estimate[:2] - scene.object.center_of_mass[:2]) > PERCEPTION_TOLERANCE_M:

@@ -159,7 +159,7 @@ STAGES: tuple[Stage, ...] = (
     Stage("scene", "build-scene", _scene, {"task": "task", "seed": "seed", "object_seed": "object_seed"}, Scene, "3"),
     Stage("perception", "perceive-object", perceive,
           {"scene": "scene", "obj": "task.object", "start": "task.start", "robot": "task.robot",
-           "options": "stages.perception", "sim": "stages.sim"}, Perception, "10", images="views"),
+           "options": "stages.perception", "sim": "stages.sim"}, Perception, "11", images="views"),
     Stage("candidates", "generate-grasp-candidates", _candidates,
           {"scene": "scene", "perception": "perception", "options": "stages.grasping", "count": "task.num_candidates",
            "checkpoint": "checkpoint"}, list[Candidate], "6"),

@@ -34,12 +34,33 @@ FLIP_ABOUT_APPROACH = np.diag([1.0, -1.0, -1.0, 1.0])
 # wrist). A chair's seat edge (~0.42 m) is below their reach: from them IK failed on 8/8 chairs,
 # from the low seeds, shoulder and elbow opened further down, it converged on 8/8.
 LOW_REACH_BELOW_M = 0.6  # grip-site height [m] under which the low seeds are used
+STEEP_APPROACH = 0.7  # |approach z| above which a pinch comes from above (a crate's wall)
+# From above (a crate's wall, a chair back's top, grip sites 0.3-0.45 m high) the arm reaches out
+# level with the wrist pointing down (from the home pose DLS converged on 0/10 of a crate's
+# candidates; from random seeds on 60 %, with the shoulder near level); a horizontal finger line
+# at a horizontal approach (a bookcase side's front edge) has the forward seeds' wrist rolled a
+# quarter turn.
 ARM_SEEDS = {
     "UR5e": {
         "table": (np.array([0.0, -1.735, 2.48, -0.7, 1.59, 0.0]), np.array([0.0, -1.735, 2.48, -0.7, -1.59, 0.0])),
         "low": (np.array([0.0, -1.3, 2.0, -0.7, 1.59, 0.0]), np.array([0.0, -1.3, 2.0, -0.7, -1.59, 0.0])),
+        "above": (np.array([0.0, -0.3, 1.8, -3.1, -1.57, 0.0]), np.array([0.0, -0.3, 1.8, -3.1, -1.57, 1.571])),
     },
 }
+
+
+def arm_seeds(arm: str, approach_w: np.ndarray, closing_w: np.ndarray, height: float,
+              home: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The arm seeds for a grasp by how it approaches and closes (the home pose for arms with none)."""
+    seeds = ARM_SEEDS.get(arm)
+    if seeds is None:
+        return (home,)
+    if abs(approach_w[2]) > STEEP_APPROACH:
+        return seeds["above"]
+    forward = seeds["low" if height < LOW_REACH_BELOW_M else "table"]
+    if abs(closing_w[2]) < 0.5:  # the finger line horizontal: the wrist rolled a quarter turn
+        return tuple(np.r_[seed[:-1], seed[-1] + np.pi / 2] for seed in forward)
+    return forward
 
 
 @dataclass(frozen=True)
@@ -138,9 +159,9 @@ def _solve_one(ctx: PlanningContext, i: int, grasp: GraspPose, label: int, q_all
     kin = ctx.robots[i]
     best: GraspConfiguration | None = None
     height = float(grasp_to_site(T_w_o @ grasp.T_o_g)[2, 3])
-    by_height = ARM_SEEDS.get(ctx.arm)
-    arm_seeds = by_height["low" if height < LOW_REACH_BELOW_M else "table"] if by_height else (ctx.q_home[i][3:],)
-    seeds = itertools.product((standoff, standoff - 0.07, standoff + 0.08), (0, 1), arm_seeds, (0.0, 0.3, -0.3))
+    seeds_of_arm = arm_seeds(ctx.arm, T_w_o[:3, :3] @ grasp.approach, T_w_o[:3, :3] @ grasp.closing, height,
+                             ctx.q_home[i][3:])
+    seeds = itertools.product((standoff, standoff - 0.07, standoff + 0.08), (0, 1), seeds_of_arm, (0.0, 0.3, -0.3))
     reasons: list[str] = []
     for distance, flip, arm_seed, heading in itertools.islice(seeds, request.restarts):
         T_o_g = grasp.T_o_g @ (FLIP_ABOUT_APPROACH if flip else np.eye(4))
