@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import os
 import tempfile
 from pathlib import Path
@@ -18,6 +19,15 @@ from collabot.perception import sample_object_cloud
 from collabot.pipeline.options import StageOptions
 from collabot.scene import sample_scene
 from collabot.scene.options import TaskConfig
+
+
+@pytest.fixture(autouse=True, scope="module")
+def _collect_garbage_after_each_module():
+    """Environments a test builds outside the pool hold reference cycles (``collabot.sim.env_pool``):
+    collected now, they do not pile up over the session (it reached 19 GB of address space, and
+    forking ffmpeg from it failed)."""
+    yield
+    gc.collect()
 
 
 @pytest.fixture(scope="session")

@@ -8,10 +8,17 @@ solver settings), in the state a fresh build starts in.
 
 An environment is checked out by one user at a time (two threads asking for the same scene get
 two), and one whose compiled model was changed for good (a perturbed object) is not returned.
+
+robosuite's environments hold reference cycles, so one dropped lingers, with its MuJoCo model and
+data (about 0.3 GB resident, 1.5 GB of address space), until Python's full collection runs, which
+a long-lived process with many objects does rarely: six builds without one grew a process by 0.9
+GB, and a whole test session reached 19 GB of address space, where forking it failed. The pool
+therefore collects when it lets an environment go.
 """
 
 from __future__ import annotations
 
+import gc
 import hashlib
 import json
 import threading
@@ -55,15 +62,29 @@ class EnvPool:
         try:
             yield env
         finally:
+            dropped = [env]
             if keep:  # a stage failure leaves the data mid-use, which the next reset clears
                 with self._lock:
                     self._idle[key] = env
-                    while len(self._idle) > self.size:
-                        self._idle.popitem(last=False)
+                    dropped = [self._idle.popitem(last=False)[1] for _ in range(len(self._idle) - self.size)]
+            del env
+            _release(dropped)
 
     def clear(self) -> None:
         with self._lock:
+            dropped = list(self._idle.values())
             self._idle.clear()
+        _release(dropped)
+
+
+def _release(envs: list[CollaborativeCarryEnv]) -> None:
+    """Close environments the pool lets go and collect them now (see the module's note)."""
+    if not envs:
+        return
+    for env in envs:
+        env.close()
+    envs.clear()
+    gc.collect()
 
 
 def scene_key(scene: Scene, robot: RobotSpecConfig, sim: SimOptions) -> str:
