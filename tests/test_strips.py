@@ -12,6 +12,7 @@ from collabot.grasping.refine import refine_for_balance
 from collabot.grasping.strips import edge_sites, strip_pinch
 from collabot.objects.families import sample_family
 from collabot.perception import PointCloud
+from collabot.perception.camera import CameraIntrinsics, look_at
 from collabot.perception.cloud import sample_object_cloud
 
 
@@ -116,3 +117,25 @@ def test_balance_refinement_slides_wall_pinches_along_the_wall():
     for g in refined:
         T_g_o = invert_transform(g.T_o_g)
         assert not ROBOTIQ_2F85.collides(cloud.points @ T_g_o[:3, :3].T + T_g_o[:3, 3])
+
+
+def test_with_cameras_every_crate_candidate_leaves_the_true_crate_clear():
+    """Judged with four mast cameras' free space, the crate's wall pinches still come, and none of
+    their open grippers enters the crate's true boards (sampled through their volume)."""
+    cloud, obj = _voxel_cloud("crate")
+    K = CameraIntrinsics.from_fovy(320, 240, 45.0)
+    cameras = [(look_at(np.array([2.0 * np.cos(a), 2.0 * np.sin(a), 1.6]), np.array([0.0, 0.0, 0.3])), K)
+               for a in np.radians([20.0, 110.0, 200.0, 290.0])]
+    candidates = generate_edge_candidates(cloud, np.eye(4), ROBOTIQ_2F85, 10, 0.05, 0.015, 0.5, cameras=cameras)
+    assert len(candidates) == 10
+    solid = np.concatenate([_volume(part) for part in obj.parts])
+    for c in candidates:
+        T_g_o = invert_transform(c.grasp.T_o_g)
+        assert not ROBOTIQ_2F85.collides(solid @ T_g_o[:3, :3].T + T_g_o[:3, 3])
+
+
+def _volume(part, step: float = 0.004) -> np.ndarray:
+    """Points through a box part's volume (object frame)."""
+    axes = [np.arange(-h + step / 2, h, step) if h > step else np.zeros(1) for h in part.half_size]
+    local = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+    return local @ part.rotation.T + part.center

@@ -31,7 +31,7 @@ LEVEL_TOL_M = 0.012  # cells of one edge lie within this height of each other (a
 DROP_M = 0.03  # beside the edge the map lies at least this far below it: room for the fingers
 WIDTH_MARGIN_M = 0.02  # an edge is at most the stroke less this wide (the fingers' clearance)
 MIN_RUN_CELLS = 5  # an edge continues over at least this many cells (not a hole in a face, a post or noise)
-HOLE_NEIGHBOURS = 6  # of a cell's eight, that agree on a face's height around a hole in it
+HOLE_NEIGHBOURS = 13  # of the 24 cells around a cell, that agree on a face's height around a hole
 PLATE_SUPPORT_M = 0.01  # the cloud must show material this close to the pinch's centre line
 FLOOR_CLEARANCE_M = 0.01  # between the open gripper and the floor
 # (e, in-plane axes) in the object frame: up first, then the four horizontal faces
@@ -102,12 +102,13 @@ def _height_map(points: np.ndarray, e: np.ndarray, a: np.ndarray, b: np.ndarray)
 
 
 def _fill_holes(heights: np.ndarray) -> np.ndarray:
-    """The map with holes in seen faces closed: a cell that is empty, or lower than most of its eight
-    neighbours (a face's missed voxel shows what lies behind it), takes their median when at least
-    ``HOLE_NEIGHBOURS`` of them agree within the level tolerance. Beside a thin edge only the edge's
-    own two or three cells are high, so the room for the fingers stays open."""
+    """The map with holes in seen faces closed: a cell that is empty, or lower than its surroundings
+    (a face's missed voxel shows what lies behind it), takes the median of the 5 × 5 cells around
+    it when at least ``HOLE_NEIGHBOURS`` of their 24 agree within the level tolerance. Grazing views
+    leave gaps up to two rows wide across a top; beside a thin edge at most two columns of the
+    window are the edge's (ten cells), so the room for the fingers stays open."""
     ring = np.stack([_shift(_shift(heights, di, 0), dj, 1)
-                     for di in (-1, 0, 1) for dj in (-1, 0, 1) if (di, dj) != (0, 0)])
+                     for di in range(-2, 3) for dj in range(-2, 3) if (di, dj) != (0, 0)])
     with np.errstate(invalid="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN neighbourhoods
         median = np.nanmedian(ring, axis=0)
@@ -212,3 +213,16 @@ def strip_pinch(center: np.ndarray, approach: np.ndarray, closing: np.ndarray, w
     y = R[:, 1]
     contacts = np.array([center + 0.5 * width * y, center - 0.5 * width * y])
     return make_transform(R, center), contacts, np.array([-y, y])
+
+
+def finger_sweeps(center: np.ndarray, approach: np.ndarray, closing: np.ndarray, width: float, finger_depth: float,
+                  gripper: GripperModel, spacing: float = 0.005) -> tuple[np.ndarray, np.ndarray]:
+    """(M, 3) samples of the space each finger sweeps past the edge as it closes: from the open
+    finger to the board's face, from the edge (``finger_depth`` before the grasp origin) to the tip."""
+    R = rotation_from_approach_closing(approach, closing)
+    xs = np.arange(-finger_depth, gripper.finger_tip_extent + 1e-9, spacing)
+    ys = np.arange(width / 2 + 0.003, gripper.stroke / 2 + gripper.finger_thickness + 1e-9, spacing)
+    zs = np.arange(-gripper.finger_half_depth, gripper.finger_half_depth + 1e-9, spacing)
+    grid = np.stack(np.meshgrid(xs, ys, zs, indexing="ij"), axis=-1).reshape(-1, 3)
+    mirrored = grid * np.array([1.0, -1.0, 1.0])
+    return grid @ R.T + center, mirrored @ R.T + center

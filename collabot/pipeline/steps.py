@@ -141,7 +141,8 @@ def perceive(scene: Scene, obj: ObjectSpec, start: StartPose, robot: RobotSpecCo
     return Perception(cloud, estimate, report, cameras)
 
 
-def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, count: int) -> list[Candidate]:
+def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, count: int,
+                       cameras: tuple[CameraRecord, ...] = ()) -> list[Candidate]:
     """K numbered grasp candidates on the object, from the analytic rim sampler or from LoGNet."""
     if options.source == "lognet":
         # torch is imported only here: episodes with analytic candidates never pay its import time
@@ -153,9 +154,10 @@ def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, c
                                           options.reference_spacing_m, options.crop_half_size_m, options.friction,
                                           np.random.default_rng([scene.seed, 3]))
     # the edge sampler works with the object upright: run it in the object frame (a tilted table's too)
-    return generate_edge_candidates(cloud.transformed(invert_transform(scene.T_w_init)), np.eye(4), ROBOTIQ_2F85,
+    T_o_w = invert_transform(scene.T_w_init)
+    return generate_edge_candidates(cloud.transformed(T_o_w), np.eye(4), ROBOTIQ_2F85,
                                     count, options.edge_spacing_m, options.finger_depth_m, options.friction,
-                                    options.edges)
+                                    options.edges, [(T_o_w @ c.T_w_c, c.intrinsics) for c in cameras])
 
 
 def number_candidates(scene: Scene, perception: Perception, candidates: list[Candidate],

@@ -84,7 +84,7 @@ def _candidates(scene: Scene, perception: Perception, options: GraspOptions, cou
                 checkpoint: str) -> list[Candidate]:
     """K numbered candidates (``checkpoint``, the LoGNet checkpoint's digest when one is used, is an
     input so that a model retrained at the same path misses the cache)."""
-    return propose_candidates(scene, perception.cloud, options, count)
+    return propose_candidates(scene, perception.cloud, options, count, perception.cameras)
 
 
 def _selection(scene: Scene, perception: Perception, candidates: list[Candidate], numbered: NumberedCandidates | None,
