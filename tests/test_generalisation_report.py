@@ -67,5 +67,6 @@ def test_the_benchmark_config_spans_families_team_sizes_and_obstacles():
     assert sum(entry.episodes for entry in config.tasks) >= 60
     assert {t.num_robots for t in tasks} == {2, 3, 4, 6}
     assert {obstacle_placement(t) for t in tasks} == {"none", "start", "path", "goal"}
-    assert set(FAMILIES) <= {t.object.family for t in tasks}
+    # every family but the closed cabinet, which has no edge a parallel-jaw gripper can pinch
+    assert set(FAMILIES) - {"cabinet"} == {t.object.family for t in tasks} - {"table"}
     assert config.layout == "generalisation" and config.failure_visuals

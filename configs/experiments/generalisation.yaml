@@ -1,10 +1,13 @@
 # The generalisation benchmark (reports/generalisation/): furniture, team sizes and obstacles beyond
 # the five Table III tasks, run as a new user would, with the documented keys only. Every library
-# family with two robots; longer tables and benches with three and four; a table sized for six; and
+# family a team can pinch with two robots; longer tables and benches with three and four; a table sized for six; and
 # box obstacles near the start, on the path and at the goal. Masses are given for the team
 # (object.mass_kg: 3–10 kg for two robots, 11–13 kg for three, 15–17 for four, 23–25 for six, as the
 # Table III and scaling objects): the library's default densities make solid-wood furniture of
-# 20–54 kg, beyond what two UR5e arms hold (IK refuses it: a joint would need over 100 % torque). 3 episodes per task (78 in all), RGB-D
+# 20–54 kg, beyond what two UR5e arms hold (IK refuses it: a joint would need over 100 % torque).
+# Every family but the closed cabinet: its sides, top and doors meet flush, so it has no edge a
+# parallel-jaw gripper can pinch (the edge sampler finds none: tests/test_strips.py), and no team
+# of pinching robots can carry it. 3 episodes per task (75 in all), RGB-D
 # from the robots' cameras, the geometric segmenter (its size prior derived from each task's object),
 # the geometric selector with up to three grasp sets. Report: success by family × N × obstacles with
 # 95 % Wilson intervals (generalisation.md, generalisation_summary.md) and every failure's sheet.
@@ -25,14 +28,6 @@ tasks:
       num_robots: 2
       num_candidates: 10
       object: {family: bench, mass_kg: [7.0, 9.0]}
-      motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
-    episodes: 3
-  - task:
-      name: cabinet-n2
-      instruction: "Lift it, carry it to the goal and turn it, then put it down."
-      num_robots: 2
-      num_candidates: 10
-      object: {family: cabinet, mass_kg: [8.0, 10.0]}
       motion: {lift_m: [0.05, 0.10], translate_m: [1.0, 1.5], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
     episodes: 3
   - task:
@@ -226,11 +221,11 @@ tasks:
       obstacles: [{along: 1.0, lateral_m: 1.0, half_size_m: [0.2, 0.2, 0.4]}]
     episodes: 3
   - task:
-      name: cabinet-n2-goal
+      name: crate-n2-goal
       instruction: "Lift it, carry it past the box to the goal and turn it, then put it down."
       num_robots: 2
       num_candidates: 10
-      object: {family: cabinet, mass_kg: [8.0, 10.0]}
+      object: {family: crate, mass_kg: [4.0, 6.0]}
       start: {position_m: [0.0, 0.0]}
       motion: {lift_m: 0.10, translate_m: [2.0, 2.4], direction_deg: [0.0, 360.0], yaw_deg: [15.0, 45.0]}
       obstacles: [{along: 1.0, lateral_m: 1.1, half_size_m: [0.2, 0.2, 0.4]}]
