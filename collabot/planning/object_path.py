@@ -175,8 +175,13 @@ def plan_object_path_ompl(
         final_checker = FootprintChecker([inflate(piece, FINAL_MARGIN_M) for piece in pieces], problem.obstacles)
         staging = staging_pose(checker, final_checker, goal, options.resolution_m)
         if staging is None:
-            raise StageFailure("planning_stage2", f"the object's goal pose collides with obstacle {checker.hit(*goal)}"
-                                                  f" even without the robots' clearance")
+            blocker = final_checker.hit(*goal)
+            if blocker is not None:
+                raise StageFailure("planning_stage2", f"the object's goal pose collides with obstacle {blocker} "
+                                                      "even without the robots' clearance")
+            raise StageFailure("planning_stage2", f"the object's goal pose is within the robots' clearance of "
+                                                  f"obstacle {checker.hit(*goal)}, and no staging pose within "
+                                                  "1 m reaches it in a straight line")
         goal = staging
     plan = _plan_reduced if options.space == "reduced" else _plan_constrained
     states = plan(checker, start, goal, problem.T_w_init[2, 3] + lift, options)
