@@ -149,9 +149,8 @@ def _thin_edge_grasps(cloud: PointCloud, T_w_o: np.ndarray, gripper: GripperMode
                       finger_depth: float, free_space: SeenFreeSpace | None = None) -> list[EdgeGrasp]:
     """Valid pinches across every thin edge of the cloud (world frame); the edges are searched in
     the object frame, whose axes the boards of furniture follow."""
-    T_o_w = invert_transform(T_w_o)
     R, t = T_w_o[:3, :3], T_w_o[:3, 3]
-    local = cloud.points @ T_o_w[:3, :3].T + T_o_w[:3, 3]
+    local = cloud.transformed(invert_transform(T_w_o)).points
     valid: list[EdgeGrasp] = []
     for site in edge_sites(local, gripper, edge_spacing, finger_depth):
         center, approach, closing = R @ site.center + t, R @ site.approach, R @ site.closing

@@ -48,7 +48,7 @@ class SeenFreeSpace:
         """(M,) whether each (M, 3) point (the cloud's frame) was seen free by at least one camera."""
         seen = np.zeros(len(samples), dtype=bool)
         for view in self.views:
-            cells, z = _cells(samples, view)
+            cells, z = _cells(samples, view.T_w_c, view.intrinsics)
             rows, cols = view.depth.shape
             inside = (z > MIN_DEPTH_M) & (cells[:, 0] >= 0) & (cells[:, 0] < rows) & \
                      (cells[:, 1] >= 0) & (cells[:, 1] < cols)
@@ -61,9 +61,9 @@ class SeenFreeSpace:
         return seen
 
 
-def _cells(points: np.ndarray, view: ViewDepth) -> tuple[np.ndarray, np.ndarray]:
-    """(M, 2) integer (row, column) depth-buffer cells and (M,) depths of points in ``view``."""
-    uv, z = project(points, view.T_w_c, view.intrinsics)
+def _cells(points: np.ndarray, T_w_c: np.ndarray, K: CameraIntrinsics) -> tuple[np.ndarray, np.ndarray]:
+    """(M, 2) integer (row, column) depth-buffer cells and (M,) depths of points seen by a camera."""
+    uv, z = project(points, T_w_c, K)
     with np.errstate(invalid="ignore"):
         cells = np.floor(uv[:, ::-1] / DOWNSAMPLE)
     return np.nan_to_num(cells, nan=-1.0, posinf=-1.0, neginf=-1.0).astype(np.int64), z
@@ -84,8 +84,7 @@ def _clear(depth: np.ndarray) -> np.ndarray:
 def _depth_buffer(points: np.ndarray, T_w_c: np.ndarray, K: CameraIntrinsics) -> np.ndarray:
     rows, cols = -(-K.height // DOWNSAMPLE), -(-K.width // DOWNSAMPLE)
     depth = np.full((rows, cols), np.inf)
-    view = ViewDepth(T_w_c, K, depth, depth)
-    cells, z = _cells(points, view)
+    cells, z = _cells(points, T_w_c, K)
     for dr in (0, 1):  # a voxel covers about a cell and a half at the cameras' range: splat it on 2 × 2
         for dc in (0, 1):
             r, c = cells[:, 0] + dr, cells[:, 1] + dc

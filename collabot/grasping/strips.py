@@ -120,7 +120,6 @@ def _fill_holes(heights: np.ndarray) -> np.ndarray:
 def _ridges(heights: np.ndarray, axis: int, max_cells: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per cell at the centre of a thin edge running across ``axis``: the centre's offset [cells]
     along ``axis``, the edge's width [cells] (0 elsewhere) and the run's distance to its nearer end."""
-    h0 = heights
     steps = max_cells + 2
     level, below, low = {}, {}, {}
     for d in range(-steps, steps + 1):
@@ -128,9 +127,9 @@ def _ridges(heights: np.ndarray, axis: int, max_cells: int) -> tuple[np.ndarray,
             continue
         shifted = _shift(heights, d, axis)
         with np.errstate(invalid="ignore"):
-            level[d] = np.abs(shifted - h0) <= LEVEL_TOL_M
-            below[d] = np.isnan(shifted) | (shifted < h0 - LEVEL_TOL_M)
-            low[d] = np.isnan(shifted) | (shifted < h0 - DROP_M)
+            level[d] = np.abs(shifted - heights) <= LEVEL_TOL_M
+            below[d] = np.isnan(shifted) | (shifted < heights - LEVEL_TOL_M)
+            low[d] = np.isnan(shifted) | (shifted < heights - DROP_M)
     runs = {}
     for sign in (1, -1):
         run = np.zeros(heights.shape, dtype=np.int64)

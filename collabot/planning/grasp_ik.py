@@ -22,7 +22,7 @@ from collabot.planning.context import PlanningContext
 from collabot.planning.floor_obstacles import BASE_GOAL_CLEARANCE, scene_floor_obstacles
 from collabot.planning.ik import solve_ik
 from collabot.planning.options import PlanningOptions
-from collabot.planning.placement import reach_direction
+from collabot.planning.placement import comes_from_above, reach_direction
 from collabot.robots.kinematics import grasp_to_site
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
@@ -34,10 +34,10 @@ FLIP_ABOUT_APPROACH = np.diag([1.0, -1.0, -1.0, 1.0])
 # wrist). A chair's seat edge (~0.42 m) is below their reach: from them IK failed on 8/8 chairs,
 # from the low seeds, shoulder and elbow opened further down, it converged on 8/8.
 LOW_REACH_BELOW_M = 0.6  # grip-site height [m] under which the low seeds are used
-STEEP_APPROACH = 0.7  # |approach z| above which a pinch comes from above (a crate's wall)
 # From above (a crate's wall, a chair back's top, grip sites 0.3-0.45 m high) the arm reaches out
-# level with the wrist pointing down (from the home pose DLS converged on 0/10 of a crate's
-# candidates; from random seeds on 60 %, with the shoulder near level); a horizontal finger line
+# level with the wrist pointing down (from seeds in the home pose's folded, wrist-down posture DLS
+# converged on 0/10 of a crate's candidates; from random seeds on 83 of 160 tries over four of
+# them, with the shoulder near level); a horizontal finger line
 # at a horizontal approach (a bookcase side's front edge) has the forward seeds' wrist rolled a
 # quarter turn.
 ARM_SEEDS = {
@@ -55,7 +55,7 @@ def arm_seeds(arm: str, approach_w: np.ndarray, closing_w: np.ndarray, height: f
     seeds = ARM_SEEDS.get(arm)
     if seeds is None:
         return (home,)
-    if abs(approach_w[2]) > STEEP_APPROACH:
+    if comes_from_above(approach_w):
         return seeds["above"]
     forward = seeds["low" if height < LOW_REACH_BELOW_M else "table"]
     if abs(closing_w[2]) < 0.5:  # the finger line horizontal: the wrist rolled a quarter turn

@@ -27,6 +27,11 @@ PLACEMENT_TOLERANCE_M = 0.05
 MIN_HORIZONTAL_APPROACH = 0.3
 
 
+def comes_from_above(approach_w: np.ndarray) -> bool:
+    """Whether a pinch approaching along ``approach_w`` (world) comes down from above."""
+    return float(np.linalg.norm(approach_w[:2])) < MIN_HORIZONTAL_APPROACH
+
+
 def reach_direction(grip_w: np.ndarray, approach_w: np.ndarray, T_w_o: np.ndarray) -> np.ndarray:
     """(2,) unit horizontal direction from a grasp's base to its grip point ``grip_w`` (world).
 
@@ -35,7 +40,7 @@ def reach_direction(grip_w: np.ndarray, approach_w: np.ndarray, T_w_o: np.ndarra
     over its edge.
     """
     flat = np.asarray(approach_w[:2], dtype=float)
-    if np.linalg.norm(flat) < MIN_HORIZONTAL_APPROACH:
+    if comes_from_above(approach_w):
         flat = T_w_o[:2, 3] - np.asarray(grip_w[:2], dtype=float)
     return flat / max(float(np.linalg.norm(flat)), 1e-9)
 
