@@ -40,11 +40,24 @@ class StageFailure(CollabotError):
     (the taxonomy of PROTOCOL.md) with ``reason`` as detail.
     """
 
-    def __init__(self, category: str, reason: str, pose: np.ndarray | None = None) -> None:
+    def __init__(self, category: str, reason: str, pose: np.ndarray | None = None, *,
+                 robots: tuple[int, ...] = (), culprits: tuple[int, ...] = (), attempts: int = 0) -> None:
         self.category = category
         self.reason = reason
         self.pose = pose  # where it happened, when a planner can route around it (an object pose)
+        # the robots whose grasps it depends on (where the planner raised it) and those grasps'
+        # candidate labels (filled where the robots' grasps are known): any grasp set holding all
+        # the culprits fails the same way, so the planner's fallback skips it
+        self.robots = robots
+        self.culprits = culprits
+        self.attempts = attempts  # grasp sets the planner tried before giving up (stored with the failure)
         super().__init__(f"{category}: {reason}")
+
+    def blaming(self, label_of: dict[int, int]) -> StageFailure:
+        """This failure with its robots' grasp labels as culprits (``label_of``: robot -> label)."""
+        culprits = tuple(sorted({label_of[r] for r in self.robots if r in label_of})) or self.culprits
+        return StageFailure(self.category, self.reason, self.pose, robots=self.robots, culprits=culprits,
+                            attempts=self.attempts)
 
 
 class TransientFailure(CollabotError):

@@ -52,7 +52,7 @@ class ArtifactStore:
         try:
             record = {"value": to_jsonable(fn())}
         except StageFailure as failure:
-            record = {"failure": {"category": failure.category, "reason": failure.reason}}
+            record = {"failure": _failure_record(failure)}
         record["seconds"] = time.perf_counter() - started
         return self._write(stage, record)
 
@@ -65,8 +65,7 @@ class ArtifactStore:
 
     def store_failure(self, stage: str, failure: StageFailure) -> str:
         """``failure`` as the artifact of ``stage`` (it took no time: nothing was computed)."""
-        return self._write(stage, {"failure": {"category": failure.category, "reason": failure.reason},
-                                   "seconds": 0.0})
+        return self._write(stage, {"failure": _failure_record(failure), "seconds": 0.0})
 
     def write_blob(self, stage: str, data: bytes, suffix: str) -> str:
         """Store binary output (png, npz, h5, ply) as ``<root>/<stage>/<digest><suffix>``."""
@@ -97,6 +96,14 @@ class ArtifactStore:
 
 
 DIGEST_CHARS = 20  # an artifact's file name: the first characters of its SHA-256, in hex
+
+
+def _failure_record(failure: StageFailure) -> dict[str, Any]:
+    """What a stored failure keeps: its category, reason and (for planning) the grasp sets tried."""
+    record: dict[str, Any] = {"category": failure.category, "reason": failure.reason}
+    if failure.attempts:
+        record["attempts"] = failure.attempts
+    return record
 
 
 def _digest(data: bytes) -> str:
@@ -149,6 +156,7 @@ def load(path: str | Path, cls: Any) -> Loaded:
     except json.JSONDecodeError as error:
         raise ArtifactError(f"{path}: not valid JSON ({error.msg})") from None
     if "failure" in record:
-        failure = StageFailure(record["failure"]["category"], record["failure"]["reason"])
+        stored = record["failure"]
+        failure = StageFailure(stored["category"], stored["reason"], attempts=int(stored.get("attempts", 0)))
         return Loaded(None, failure, record["seconds"])
     return Loaded(from_jsonable(cls, record["value"]), None, record["seconds"])

@@ -58,10 +58,13 @@ def test_ik_refuses_a_base_where_stage1_could_not_park_it_and_the_planner_counts
     crate = StaticBox("crate", np.array([*pivots[0], 0.2]), np.array([0.3, 0.3, 0.2]))
     blocked = replace(scene, obstacles=(*scene.obstacles, crate))
     ctx = PlanningContext.from_env(make_env(blocked, task.robot, STAGES.sim))
-    with pytest.raises(StageFailure, match=r"robot 0, grasp \d+: base closer than stage 1's 0\.55 m to crate"):
+    with pytest.raises(StageFailure, match=r"robot 0, grasp \d+: base closer than stage 1's 0\.55 m to crate") as ik:
         solve_grasp_configurations(ctx, GraspIKRequest.for_scene(blocked, grasps, selection.labels, task.robot,
                                                                  STAGES.planning))
+    assert ik.value.culprits == (configs[0].label,)  # robot 0's grasp alone: the crate is no robot's
+    # the same set again holds the failure's grasp: skipped, not tried
     sets = [steps.GraspSet(selection.labels, tuple(grasps))] * 2
-    with pytest.raises(StageFailure, match="and the 1 next-best grasp sets could not be planned either") as failure:
+    with pytest.raises(StageFailure, match="and the 0 next-best grasp sets tried could not be planned either; "
+                                           "1 skipped as they held a failure's grasps") as failure:
         steps.plan(blocked, sets, task.robot, STAGES.planning, STAGES.sim)
-    assert failure.value.category == "ik_infeasible"
+    assert failure.value.category == "ik_infeasible" and failure.value.attempts == 1

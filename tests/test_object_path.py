@@ -13,7 +13,13 @@ from collabot.errors import StageFailure
 from collabot.geometry import make_transform, rotation_about_z, yaw_of
 from collabot.planning.base_route import ROOM_HALF
 from collabot.planning.footprint import convex_hull, inflate, outline, overlap, place, rectangle
-from collabot.planning.object_path import ObjectPathOptions, move_length, plan_object_path_ompl
+from collabot.planning.object_path import (
+    CarryProblem,
+    ObjectPathOptions,
+    carry_ends,
+    move_length,
+    plan_object_path_ompl,
+)
 from collabot.scene import StaticBox, sample_scene
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -114,6 +120,25 @@ def test_a_goal_beside_furniture_is_reached_from_a_staging_pose(table):
                                                              1e-9)[:, None]
     assert np.ptp(directions[:-1], axis=0).max() < 1e-6
     inside = StaticBox("cabinet", np.array([1.0 + extent - 0.05 + 0.3, 0.0, 0.4]), np.array([0.3, 0.6, 0.4]))
-    with pytest.raises(StageFailure, match="even without the robots' clearance"):
+    with pytest.raises(StageFailure, match="cabinet: the object itself would stand in it"):
         plan_object_path_ompl((table.object, _pose(-1.0, 0.0), goal, (inside,)), 0.1,
                               ObjectPathOptions(clearance_m=0.3))
+
+
+def test_a_goal_blocked_by_one_robots_place_names_that_robot(table):
+    """The carried formation's pieces say whom they belong to: a box where robot 1's base would
+    stand at the goal blames robot 1 alone (the planner then skips sets holding its grasp); a box
+    on the object's own goal blames no robot, since no grasp set can help."""
+    extent = outline(table.object.parts)[:, 0].max()
+    base = rectangle(extent + 0.5, 0.0, 0.25, 0.25)  # robot 1's base, beyond the object's +x end
+    pieces = [outline(table.object.parts), base]
+    goal = _pose(1.0, 0.0)
+    box = StaticBox("cabinet", np.array([1.0 + extent + 0.5, 0.0, 0.4]), np.array([0.2, 0.2, 0.4]))
+    problem = CarryProblem(table.object, _pose(-1.0, 0.0), goal, (box,), pieces, [None, 1])
+    with pytest.raises(StageFailure, match="cabinet: robot 1's base or arm would stand in it") as failure:
+        carry_ends(problem, ObjectPathOptions(clearance_m=0.3))
+    assert failure.value.robots == (1,)
+    on_goal = StaticBox("cabinet", np.array([1.0, 0.0, 0.4]), np.array([0.2, 0.2, 0.4]))
+    with pytest.raises(StageFailure, match="the object itself would stand in it") as failure:
+        carry_ends(problem._replace(obstacles=(on_goal,)), ObjectPathOptions(clearance_m=0.3))
+    assert failure.value.robots == ()

@@ -40,13 +40,14 @@ def test_the_store_is_where_it_was_built_whatever_the_environment_says(scene, tm
 
 def test_failures_are_stored_and_passed_on(store):
     def fail():
-        raise StageFailure("ik_infeasible", "robot 0 cannot reach")
+        raise StageFailure("ik_infeasible", "robot 0 cannot reach", attempts=4)
 
     path = store.run("motion", fail)
     loaded = load(path, Scene)
     assert loaded.value is None and loaded.failure.category == "ik_infeasible"
     forwarded = store.pass_failure("rollout", loaded)
     assert load(forwarded, Scene).failure.reason == "robot 0 cannot reach"
+    assert load(forwarded, Scene).failure.attempts == 4  # the grasp sets tried, for the result row
     assert store.pass_failure("rollout", load(store.run("x", lambda: 1), int)) is None
 
 

@@ -263,11 +263,14 @@ def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray, flat_top: bool
 
     The cloud is taken into the object frame first (p_init is part of the task), so a tilted
     object is judged as an upright one. Horizontal position: for objects with a flat top (tables,
-    desks, benches) the centre of the top outline's minimum-area bounding rectangle (furniture is
-    near-symmetric under its top; unlike a point or area centroid the rectangle is not pulled
-    towards the side the cameras saw best); for others (chairs, whose highest surface is the
-    back) the centre of the cloud's bounding box. Height: the cloud's mean height. The selectors
-    use this, not the simulator's true value.
+    desks, benches) the centre of the top outline's bounding rectangle in the object frame
+    (furniture is near-symmetric under its top; unlike a point or area centroid the rectangle is
+    not pulled towards the side the cameras saw best). The rectangle is the object frame's: a
+    minimum-area rectangle turns when a corner of the top goes unseen, which put two chairs'
+    centres 10.5 and 11.6 cm off (2.8 and 3.9 cm with the object frame's; over Table III's 50
+    scenes and the generalisation benchmark's 75 no other estimate moved by more than 8 mm).
+    Objects without a flat top: the centre of the cloud's bounding box. Height: the cloud's mean
+    height. The selectors use this, not the simulator's true value.
 
     ``depth_from_cloud`` (chairs, back on −y): the depth (object y) is the voxelled cloud's
     centroid instead, kept between the seat's centre and ``BACK_SHIFT_LIMIT`` of its depth behind
@@ -294,15 +297,7 @@ def estimate_center_of_mass(cloud: PointCloud, T_w_o: np.ndarray, flat_top: bool
         return np.array([center[0], center[1], points[:, 2].mean()])
     z_top, _, _ = top_slab(points, normals)
     ring = (top_xy := _top_points(points, normals, z_top))[ConvexHull(top_xy).vertices]
-    best_area, center = np.inf, ring.mean(axis=0)
-    for a, b in zip(ring, np.roll(ring, -1, axis=0), strict=True):
-        u = (b - a) / max(np.linalg.norm(b - a), 1e-12)
-        v = np.array([-u[1], u[0]])
-        pu, pv = ring @ u, ring @ v
-        area = np.ptp(pu) * np.ptp(pv)
-        if area < best_area:
-            best_area = area
-            center = u * (pu.max() + pu.min()) / 2 + v * (pv.max() + pv.min()) / 2
+    center = 0.5 * (ring.min(axis=0) + ring.max(axis=0))
     depth = center[1]
     if depth_from_cloud:
         behind = BACK_SHIFT_LIMIT * float(np.ptp(ring[:, 1]))

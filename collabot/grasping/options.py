@@ -69,9 +69,11 @@ class SelectionOptions(StrictModel):
     provider: str = ""
     prompt_variant: PromptVariant = "full"
     friction: PositiveFloat = 0.5  # μ of the contact-force problem (the optimal selector)
-    # the selection's grasp set and up to grasp_sets − 1 next-best ones, which the planner tries in
-    # turn when IK, stage 1 or stage 2 fails on one (model-free selectors; a VLM answers one set)
-    grasp_sets: Annotated[int, Field(ge=1)] = 3
+    # how many grasp sets the planner tries: the selection's, then next-best ones in turn when IK,
+    # stage 1 or stage 2 fails on one, skipping those that hold a failure's grasps (model-free
+    # selectors; a VLM answers one set). Align's goal beside a table needed 5 in two of ten
+    # episodes: the sets ranked first hold the grasps on the chair's side that ends up facing it
+    grasp_sets: Annotated[int, Field(ge=1)] = 8
     # what the f_max of the optimal selector and of Table I's scores holds beside gravity
     carry: CarryOptions = CarryOptions()
 

@@ -54,22 +54,14 @@ def geometric_segment(view: CameraView, prior: SizePrior, stride: int = 1) -> np
     rest = points[keep]
     if len(rest) == 0:
         return np.zeros_like(valid)
-    cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(rest)).voxel_down_sample(0.02)
-    rest = np.asarray(cloud.points)
-    # grazing views spread a surface's pixels far apart in depth: eps spans a few of them
-    labels = np.asarray(cloud.cluster_dbscan(eps=0.08, min_points=8))
-    # of the clusters the prior admits, the one nearest the optical axis: the cameras are aimed at
-    # the task's p_init, and a robot of the same size (a chair-sized arm on its base) stands aside
-    best, best_offset = -1, np.inf
-    axis_origin, axis = view.T_w_c[:3, 3], view.T_w_c[:3, 2]
-    for label in range(labels.max() + 1):
-        member = rest[labels == label]
-        if not prior.admits(float(member[:, 2].max()), float(np.ptp(member[:, :2], axis=0).max())):
-            continue
-        relative = member.mean(axis=0) - axis_origin
-        offset = float(np.linalg.norm(relative - (relative @ axis) * axis))
-        if offset < best_offset:
-            best, best_offset = label, offset
+    rest = np.asarray(o3d.geometry.PointCloud(o3d.utility.Vector3dVector(rest)).voxel_down_sample(0.02).points)
+    labels, best = _admitted_cluster(rest, prior, view)
+    if best < 0:
+        # robots crowding the object (six round one table) reach over its edge, and their arms join
+        # it into one cluster taller and wider than the prior admits: nothing above the prior's
+        # highest top can be the object, so cluster again without it
+        rest = rest[rest[:, 2] <= prior.top_height[1]]
+        labels, best = _admitted_cluster(rest, prior, view) if len(rest) else (labels, -1)
     if best < 0:
         return np.zeros_like(valid)
     # pieces of the same surface and parts hanging below it (a table's legs, seen apart from its
@@ -91,6 +83,26 @@ def geometric_segment(view: CameraView, prior: SizePrior, stride: int = 1) -> np
     v, u = np.nonzero(valid)
     mask[v[np.isfinite(distance)], u[np.isfinite(distance)]] = True
     return mask
+
+
+def _admitted_cluster(rest: np.ndarray, prior: SizePrior, view: CameraView) -> tuple[np.ndarray, int]:
+    """DBSCAN labels of the (M, 3) points and the label of the cluster the prior admits nearest the
+    optical axis (-1: none). The cameras are aimed at the task's p_init, and a robot of the same
+    size (a chair-sized arm on its base) stands aside."""
+    # grazing views spread a surface's pixels far apart in depth: eps spans a few of them
+    labels = np.asarray(o3d.geometry.PointCloud(o3d.utility.Vector3dVector(rest)).cluster_dbscan(eps=0.08,
+                                                                                                  min_points=8))
+    best, best_offset = -1, np.inf
+    axis_origin, axis = view.T_w_c[:3, 3], view.T_w_c[:3, 2]
+    for label in range(labels.max() + 1):
+        member = rest[labels == label]
+        if not prior.admits(float(member[:, 2].max()), float(np.ptp(member[:, :2], axis=0).max())):
+            continue
+        relative = member.mean(axis=0) - axis_origin
+        offset = float(np.linalg.norm(relative - (relative @ axis) * axis))
+        if offset < best_offset:
+            best, best_offset = label, offset
+    return labels, best
 
 
 def _remove_structural_planes(points: np.ndarray, max_planes: int = 5) -> np.ndarray:

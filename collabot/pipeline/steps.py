@@ -58,6 +58,11 @@ BlobWriter = Callable[[bytes, str], str]
 PERCEPTION_TOLERANCE_M = 0.10
 PLANNING_FALLBACK = frozenset({"ik_infeasible", "planning_stage1", "planning_stage2"})
 """Failures of one grasp set after which the planner tries the next-best set."""
+FALLBACK_POOL = 30
+"""Next-best label sets a model-free selection ranks for the planner. It tries at most
+``SelectionOptions.grasp_sets`` of them, skipping, without counting them, the sets that hold every
+grasp an earlier failure depended on: the ranking's next sets mostly share the best grasps, so
+without the skip one grasp whose gripper meets the object spends every try."""
 # a dominant flat top (a table's top, a chair's seat) locates the centre of mass
 FLAT_TOP_CATEGORIES = frozenset({"table", "desk", "bench", "chair", "stool"})
 # a back behind the seat (on −y) moves the centre of mass off the seat's centre
@@ -199,7 +204,7 @@ def choose_grasps(scene: Scene, com_o: np.ndarray, candidates: list[Candidate], 
             candidates = facing if len(facing) >= scene.num_robots else candidates
         admissible = admissible_placements(scene, candidates, standoff_m) if standoff_m is not None else None
         return select_grasps(options.selector, candidates, scene.num_robots, com_o, rng, options.friction,
-                             options.grasp_sets - 1, admissible, options.carry)
+                             FALLBACK_POOL, admissible, options.carry)
     if len(candidates) < scene.num_robots:
         raise StageFailure("local_grasp", f"{len(candidates)} collision-free candidates for {scene.num_robots} robots")
     if numbered is None:
@@ -225,31 +230,43 @@ def ask_vlm(scene: Scene, num_candidates: int, numbered_png: bytes, provider: Pr
 
 @dataclass(frozen=True)
 class GraspSet:
-    """One refined grasp set the planner may try: its labels and grasps, or why it could not be
-    refined (an alternative's refinement failing is the planner's business, not the stage's)."""
+    """One grasp set the planner may try: its labels and refined grasps, or why it could not be
+    refined (an alternative's refinement failing is the planner's business, not the stage's); a
+    next-best set is refined only when the planner reaches it (``refined`` false until then)."""
 
     labels: tuple[int, ...]
     grasps: tuple[GraspPose, ...] = ()
     failure_category: str = ""
     failure_reason: str = ""
 
+    @property
+    def refined(self) -> bool:
+        return bool(self.grasps or self.failure_category)
+
+
+SetRefiner = Callable[[tuple[int, ...]], GraspSet]
+"""Refines the grasp set of the given labels (``refined_set`` bound to one episode's inputs)."""
+
 
 def refine_sets(scene: Scene, cloud: PointCloud, com_o: np.ndarray, candidates: list[Candidate],
                 selection: Selection, options: GraspOptions, balance: bool = True) -> list[GraspSet]:
-    """The ordered grasp sets for the planner: the selection's refined first, then each of its
-    next-best label sets refined the same way.
+    """The ordered grasp sets for the planner: the selection's refined, then its next-best label
+    sets, left for the planner to refine as it reaches them (most episodes plan the first).
 
     Raises:
         StageFailure: when the selection itself cannot be refined.
     """
     chosen = refine(scene, cloud, com_o, candidates, selection.labels, options, balance)
-    sets = [GraspSet(selection.labels, tuple(chosen))]
-    for labels in selection.alternatives:
-        try:
-            sets.append(GraspSet(labels, tuple(refine(scene, cloud, com_o, candidates, labels, options, balance))))
-        except StageFailure as failure:
-            sets.append(GraspSet(labels, failure_category=failure.category, failure_reason=failure.reason))
-    return sets
+    return [GraspSet(selection.labels, tuple(chosen)), *(GraspSet(labels) for labels in selection.alternatives)]
+
+
+def refined_set(scene: Scene, cloud: PointCloud, com_o: np.ndarray, candidates: list[Candidate],
+                labels: tuple[int, ...], options: GraspOptions, balance: bool = True) -> GraspSet:
+    """The grasp set of ``labels`` refined as ``refine`` does, or the reason it cannot be."""
+    try:
+        return GraspSet(labels, tuple(refine(scene, cloud, com_o, candidates, labels, options, balance)))
+    except StageFailure as failure:
+        return GraspSet(labels, failure_category=failure.category, failure_reason=failure.reason)
 
 
 def refine(scene: Scene, cloud: PointCloud, com_o: np.ndarray, candidates: list[Candidate], labels: tuple[int, ...],
@@ -277,26 +294,42 @@ def turn_axis_o(scene: Scene) -> np.ndarray | None:
 
 
 def plan(scene: Scene, grasp_sets: list[GraspSet], robot: RobotSpecConfig, planning: PlanningOptions,
-         sim: SimOptions) -> PlannedMotion:
-    """Multi-robot IK, stage 1 and stage 2 on the simulated model, for the first of the refined
+         sim: SimOptions, tries: int | None = None, refiner: SetRefiner | None = None) -> PlannedMotion:
+    """Multi-robot IK, stage 1 and stage 2 on the simulated model, for the first of the
     ``grasp_sets`` that can be planned.
 
-    A set with no IK solution, no approach (stage 1) or no carry (stage 2) passes to the next; the
-    first set's failure is raised if none can be planned, saying how many were tried, and any
-    other failure (an alternative that could not be refined, say) at once.
+    A set with no IK solution, no approach (stage 1) or no carry (stage 2) passes to the next, at
+    most ``tries`` sets in all (None: every set); a set holding every grasp an earlier failure
+    depended on (its culprits) is skipped without counting. ``refiner`` refines the sets not
+    refined yet as they are reached. The first set's failure is raised if none can be planned,
+    saying how many were tried, and any other failure (an alternative that could not be refined,
+    say) at once.
     """
     started = time.perf_counter()
     with scene_env(scene, robot, sim) as env:
         ctx = PlanningContext.from_env(env)
-        return _plan_first_feasible(ctx, scene, grasp_sets, robot, planning, sim, time.perf_counter() - started)
+        return _plan_first_feasible(ctx, scene, grasp_sets, robot, planning, time.perf_counter() - started,
+                                    sim, tries or len(grasp_sets), refiner)
 
 
 def _plan_first_feasible(ctx: PlanningContext, scene: Scene, grasp_sets: list[GraspSet], robot: RobotSpecConfig,
-                         planning: PlanningOptions, sim: SimOptions, model_s: float) -> PlannedMotion:
+                         planning: PlanningOptions, model_s: float, sim: SimOptions, tries: int,
+                         refiner: SetRefiner | None) -> PlannedMotion:
     """``plan`` on the scene's model ``ctx``, whose checkout took ``model_s`` [s]."""
     first: StageFailure | None = None
-    ik_s = 0.0
-    for tried, grasp_set in enumerate(grasp_sets, start=1):
+    culprits: list[frozenset[int]] = []
+    ik_s, tried, skipped = 0.0, 0, 0
+    for grasp_set in grasp_sets:
+        if tried == tries:
+            break
+        if any(blamed <= set(grasp_set.labels) for blamed in culprits):
+            skipped += 1
+            continue
+        if not grasp_set.refined:
+            if refiner is None:
+                raise ValueError(f"grasp set {grasp_set.labels} is not refined and no refiner was given")
+            grasp_set = refiner(grasp_set.labels)
+        tried += 1
         try:
             if grasp_set.failure_category:
                 raise StageFailure(grasp_set.failure_category, grasp_set.failure_reason)
@@ -309,12 +342,17 @@ def _plan_first_feasible(ctx: PlanningContext, scene: Scene, grasp_sets: list[Gr
             if failure.category not in PLANNING_FALLBACK:
                 raise
             first = first or failure
+            if failure.culprits:
+                culprits.append(frozenset(failure.culprits))
             continue
         return PlannedMotion(tuple(configs), motion_plan, ik_s, model_s, grasp_set.labels, grasp_set.grasps, tried)
-    if len(grasp_sets) > 1:
-        raise StageFailure(first.category, f"{first.reason} (and the {len(grasp_sets) - 1} next-best grasp sets "
-                                           "could not be planned either)", first.pose)
-    raise first
+    if first is None:
+        raise ValueError("the planner was given no grasp set")
+    if tried > 1 or skipped:
+        skips = f"; {skipped} skipped as they held a failure's grasps" if skipped else ""
+        raise StageFailure(first.category, f"{first.reason} (and the {tried - 1} next-best grasp sets tried could "
+                                           f"not be planned either{skips})", first.pose, attempts=tried)
+    raise StageFailure(first.category, first.reason, first.pose, attempts=tried)
 
 
 def simulate(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: SimOptions,

@@ -49,11 +49,10 @@ def summarize(
     scene: Scene, task: TaskConfig, stages: StageOptions, episode: int, timings: dict[str, float],
     motion: PlannedMotion | None = None, record: RolloutRecord | None = None, failure: StageFailure | None = None,
     num_candidates: int = 0, selected_labels: str = "", perception: Perception | None = None,
-    grasps: list[GraspPose] | None = None, numbered_image: str = "", grasp_sets: int = 0,
+    grasps: list[GraspPose] | None = None, numbered_image: str = "",
 ) -> EpisodeResult:
     """Assemble the EpisodeResult from whatever stages ran (the grasp set planned with, when the
-    planner fell back on a next-best one). ``grasp_sets``: how many refined sets the planner had;
-    when planning failed on a set it falls back from, it tried them all."""
+    planner fell back on a next-best one; a planning failure says how many sets it tried)."""
     if motion is not None and motion.grasps:
         grasps, selected_labels = list(motion.grasps), " ".join(map(str, motion.labels))
     source = stages.perception.source
@@ -87,7 +86,7 @@ def summarize(
     if failure is not None or motion is None or record is None:
         reason = failure.reason if failure else "incomplete"
         category = failure.category if failure else "planning_stage1"
-        tried = grasp_sets if category in PLANNING_FALLBACK else 0
+        tried = failure.attempts if failure and category in PLANNING_FALLBACK else 0
         return EpisodeResult(success=False, failure_category=category, failure_reason=reason, timings=timings,
                              grasp_sets_tried=tried, **common)
     verdict = judge(scene, task, stages, record)

@@ -34,10 +34,12 @@ from collabot.pipeline.steps import (
     plan,
     propose_candidates,
     refine_sets,
+    refined_set,
     simulate,
 )
 from collabot.pipeline.summary import summarize
 from collabot.pipeline.visuals import write_episode_visuals
+from collabot.planning.options import PlanningOptions
 from collabot.result import EpisodeResult
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene, sample_scene
@@ -104,6 +106,19 @@ def _refine(scene: Scene, perception: Perception, candidates: list[Candidate], s
                        refinement.enabled)
 
 
+def _motion(scene: Scene, perception: Perception, candidates: list[Candidate], grasp_sets: list[GraspSet],
+            robot: RobotSpecConfig, planning: PlanningOptions, sim: SimOptions, selection: SelectionOptions,
+            grasping: GraspOptions, refinement: RefinementOptions) -> PlannedMotion:
+    """IK and both planning stages for the first grasp set that plans, trying at most
+    ``selection.grasp_sets``; the next-best sets are refined (as the refine stage does) when reached."""
+
+    def refiner(labels: tuple[int, ...]) -> GraspSet:
+        return refined_set(scene, perception.cloud, perception.center_of_mass_o, candidates, labels, grasping,
+                           refinement.enabled)
+
+    return plan(scene, grasp_sets, robot, planning, sim, selection.grasp_sets, refiner)
+
+
 def _result(task: TaskConfig, stages: StageOptions, episode: int, scene: Loaded, perception: Loaded,
             candidates: Loaded, numbered: Loaded, selection: Loaded, refine: Loaded, motion: Loaded,
             rollout: Loaded) -> EpisodeResult:
@@ -124,7 +139,7 @@ def _result(task: TaskConfig, stages: StageOptions, episode: int, scene: Loaded,
         num_candidates=len(candidates.value) if candidates.value else 0,
         selected_labels=" ".join(map(str, selection.value.labels)) if selection.value else "",
         perception=perception.value, grasps=list(sets[0].grasps) if sets else None,
-        numbered_image=numbered.value.png_file if numbered.value else "", grasp_sets=len(sets) if sets else 0,
+        numbered_image=numbered.value.png_file if numbered.value else "",
     )
 
 
@@ -159,7 +174,7 @@ STAGES: tuple[Stage, ...] = (
     Stage("scene", "build-scene", _scene, {"task": "task", "seed": "seed", "object_seed": "object_seed"}, Scene, "3"),
     Stage("perception", "perceive-object", perceive,
           {"scene": "scene", "obj": "task.object", "start": "task.start", "robot": "task.robot",
-           "options": "stages.perception", "sim": "stages.sim"}, Perception, "11", images="views"),
+           "options": "stages.perception", "sim": "stages.sim"}, Perception, "12", images="views"),
     Stage("candidates", "generate-grasp-candidates", _candidates,
           {"scene": "scene", "perception": "perception", "options": "stages.grasping", "count": "task.num_candidates",
            "checkpoint": "checkpoint"}, list[Candidate], "6"),
@@ -168,13 +183,15 @@ STAGES: tuple[Stage, ...] = (
           NumberedCandidates | None, "1", images="numbered"),
     Stage("selection", "select-grasps", _selection,
           {"scene": "scene", "perception": "perception", "candidates": "candidates", "numbered": "numbered",
-           "robot": "task.robot", "options": "stages.selection", "provider": "provider"}, Selection, "6"),
+           "robot": "task.robot", "options": "stages.selection", "provider": "provider"}, Selection, "7"),
     Stage("refine", "refine-grasps", _refine,
           {"scene": "scene", "perception": "perception", "candidates": "candidates", "selection": "selection",
-           "options": "stages.grasping", "refinement": "stages.refinement"}, list[GraspSet], "7"),
-    Stage("motion", "plan-motion", plan,
-          {"scene": "scene", "grasp_sets": "refine", "robot": "task.robot", "planning": "stages.planning",
-           "sim": "stages.sim"}, PlannedMotion, "12"),
+           "options": "stages.grasping", "refinement": "stages.refinement"}, list[GraspSet], "8"),
+    Stage("motion", "plan-motion", _motion,
+          {"scene": "scene", "perception": "perception", "candidates": "candidates", "grasp_sets": "refine",
+           "robot": "task.robot", "planning": "stages.planning", "sim": "stages.sim",
+           "selection": "stages.selection", "grasping": "stages.grasping", "refinement": "stages.refinement"},
+          PlannedMotion, "13"),
     Stage("rollout", "rollout-episode", _rollout,
           {"scene": "scene", "motion": "motion", "robot": "task.robot", "sim": "stages.sim",
            "perturbation": "stages.perturbation", "compliance": "stages.compliance", "video": "video"},

@@ -13,6 +13,7 @@ import numpy as np
 from collabot.errors import StageFailure
 from collabot.planning.base_route import FloorObstacles, plan_floor_route
 from collabot.planning.context import PlanningContext
+from collabot.planning.culprits import involving
 from collabot.planning.grasp_ik import GraspConfiguration
 from collabot.planning.ik import solve_ik
 
@@ -33,7 +34,10 @@ def plan_base_route(ctx: PlanningContext, i: int, q_base_start: np.ndarray, q_ba
     try:
         route = plan_floor_route(start, goal, obstacles)
     except StageFailure as failure:
-        raise StageFailure(failure.category, f"robot {i}: {failure.reason}") from None
+        # a blocked goal is its grasp's doing (and the blocker's); an unreachable one may not be
+        blocked = "blocked" in failure.reason
+        raise StageFailure(failure.category, f"robot {i}: {failure.reason}",
+                           robots=involving(i, failure.reason) if blocked else ()) from None
     length = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(route, axis=0), axis=1))])
     x0_yaw = ctx.base_mounts[i][2]
     yaw_start, yaw_goal = x0_yaw + q_base_start[2], x0_yaw + q_base_goal[2]
@@ -55,7 +59,8 @@ def cartesian_approach(ctx: PlanningContext, config: GraspConfiguration, steps: 
         T[:3, 3] = (1 - s) * start[:3, 3] + s * config.T_w_site[:3, 3]
         result = solve_ik(kin, ctx.data, T, q, q_posture=config.q_grasp, posture_weights=kin.weights(1.0, 1.0))
         if not result.converged:
-            raise StageFailure("planning_stage1", f"robot {config.robot}: straight-line approach left the workspace")
+            raise StageFailure("planning_stage1", f"robot {config.robot}: straight-line approach left the workspace",
+                               robots=(config.robot,))
         q = result.q
         path.append(q)
     path[-1] = config.q_grasp

@@ -24,6 +24,7 @@ from collabot.geometry import (
     yaw_of,
 )
 from collabot.planning.context import PlanningContext
+from collabot.planning.culprits import robots_named
 from collabot.planning.grasp_ik import GraspConfiguration
 from collabot.planning.ik import solve_ik
 
@@ -112,11 +113,12 @@ def follow_object_path(
                               max_iterations=100)
             if not result.converged:
                 raise StageFailure("planning_stage2", f"robot {c.robot} cannot follow the object at waypoint {k}",
-                                   pose=T_w_o)
+                                   pose=T_w_o, robots=(c.robot,))
             q[c.robot] = result.q
         hits = ctx.collisions(q, T_w_o, grasping=True)
         if hits:
-            raise StageFailure("planning_stage2", f"collision at object waypoint {k}: {hits[0]}", pose=T_w_o)
+            raise StageFailure("planning_stage2", f"collision at object waypoint {k}: {hits[0]}", pose=T_w_o,
+                               robots=robots_named(hits[0]))
         path[k] = q
     return path
 

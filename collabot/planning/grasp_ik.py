@@ -19,6 +19,7 @@ from collabot.errors import StageFailure
 from collabot.grasping import GraspPose
 from collabot.planning.base_route import FloorObstacles
 from collabot.planning.context import PlanningContext
+from collabot.planning.culprits import involving, robots_named
 from collabot.planning.floor_obstacles import BASE_GOAL_CLEARANCE, scene_floor_obstacles
 from collabot.planning.ik import solve_ik
 from collabot.planning.options import PlanningOptions
@@ -141,15 +142,20 @@ def solve_grasp_configurations(ctx: PlanningContext, request: GraspIKRequest) ->
     configs: list[GraspConfiguration] = []
     q_all = ctx.q_home.copy()
     pivots: dict[int, np.ndarray] = {}
+    label_of = {i: request.labels[j] for i, j in enumerate(order)}
     for i, j in enumerate(order):
         floor = scene_floor_obstacles(request.scene, pivots) if request.scene is not None else None
-        config = _solve_one(ctx, i, grasps[j], request.labels[j], q_all, request, floor)
+        try:
+            config = _solve_one(ctx, i, grasps[j], request.labels[j], q_all, request, floor)
+        except StageFailure as failure:  # the robots not yet placed stand at home: not their grasps' doing
+            raise failure.blaming({r: label_of[r] for r in range(i + 1)}) from None
         configs.append(config)
         q_all[i] = config.q_grasp
         pivots[i] = ctx.pivot_world(i, config.q_pregrasp[:3])
     hits = ctx.collisions(q_all, T_w_o, grasping=False)
     if hits:
-        raise StageFailure("ik_infeasible", f"robots collide at their grasp configurations: {hits[0]}")
+        raise StageFailure("ik_infeasible", f"robots collide at their grasp configurations: {hits[0]}",
+                           robots=robots_named(hits[0])).blaming(label_of)
     return configs
 
 
@@ -206,7 +212,7 @@ def _solve_one(ctx: PlanningContext, i: int, grasp: GraspPose, label: int, q_all
             best = GraspConfiguration(i, label, result.q, pre.q, T_w_site, T_o_site, margin)
     if best is None:
         common = max(set(reasons), key=reasons.count) if reasons else "no seeds"
-        raise StageFailure("ik_infeasible", f"robot {i}, grasp {label}: {common}")
+        raise StageFailure("ik_infeasible", f"robot {i}, grasp {label}: {common}", robots=involving(i, common))
     return best
 
 

@@ -62,6 +62,8 @@ class CarryProblem(NamedTuple):
     # their arms' corridors), each (M, 2); None: the object's own outline, grown by ``clearance_m``
     # for robots anywhere around it
     carried_outline: Sequence[np.ndarray] | None = None
+    # the robot each piece belongs to (None: the object), for naming who blocks a start or goal
+    piece_robots: Sequence[int | None] | None = None
 
 
 @dataclass(frozen=True)
@@ -155,8 +157,37 @@ def plan_object_path_ompl(
     """
     if isinstance(problem, Scene):
         problem = CarryProblem(problem.object, problem.T_w_init, problem.T_w_end, problem.obstacles)
-    else:
+    elif not isinstance(problem, CarryProblem):
         problem = CarryProblem(*problem)
+    ends = carry_ends(problem, options)
+    plan = _plan_reduced if options.space == "reduced" else _plan_constrained
+    states = plan(ends.checker, ends.start, ends.goal, problem.T_w_init[2, 3] + lift, options)
+    if ends.final is not None:
+        states = np.vstack([states, ends.final])
+    straight = plan_object_path(problem.T_w_init, problem.T_w_end, lift, options.step_m)
+    heights = (problem.T_w_init[2, 3] + lift, problem.T_w_end[2, 3] + lift)
+    return ObjectPath(lift=straight.lift, move=_waypoints(states, heights, options.step_m), lower=straight.lower)
+
+
+class CarryEnds(NamedTuple):
+    """The ends of the carry's search: its footprint checker, the start and the pose it plans to
+    ((x, y, yaw) each), and the goal itself when that pose is a staging pose before it (else None)."""
+
+    checker: FootprintChecker
+    start: np.ndarray
+    goal: np.ndarray
+    final: np.ndarray | None
+
+
+def carry_ends(problem: CarryProblem, options: ObjectPathOptions = ObjectPathOptions()) -> CarryEnds:
+    """Check the carry's start and goal footprints and find its staging pose, before any search
+    (cheap: the planner calls it right after IK, so a formation that cannot stand at the goal
+    fails before stage 1 is planned for it).
+
+    Raises:
+        StageFailure: ``planning_stage2`` naming the obstacle, with the robots whose pieces of the
+            formation meet it (none when the object's own outline does).
+    """
     pieces = [outline(problem.object.parts)] if problem.carried_outline is None else list(problem.carried_outline)
     # OMPL checks states resolution_m apart (a radian counting YAW_WEIGHT m): a point of the
     # footprint moves at most max(YAW_WEIGHT, r) * resolution_m from the nearest checked state, so
@@ -166,30 +197,47 @@ def plan_object_path_ompl(
     checker = FootprintChecker([inflate(piece, margin) for piece in pieces], problem.obstacles)
     start = np.array([*problem.T_w_init[:2, 3], yaw_of(problem.T_w_init[:3, :3])])
     goal = np.array([*problem.T_w_end[:2, 3], yaw_of(problem.T_w_end[:3, :3])])
+
+    def blocking(pose: np.ndarray, grow: float) -> tuple[int, ...]:
+        return _robots_blocking(pieces, problem.piece_robots, grow, problem.obstacles, pose)
+
     hit = checker.hit(*start)
     if hit is not None:
         raise StageFailure("planning_stage2", f"the object's start pose collides with obstacle {hit} "
-                                              f"(footprint inflated by {margin:.2f} m for the robots)")
-    final, staged = goal, checker.hit(*goal) is not None
-    if staged:  # a goal close to furniture (Align): plan to a staging pose
-        final_checker = FootprintChecker([inflate(piece, FINAL_MARGIN_M) for piece in pieces], problem.obstacles)
-        staging = staging_pose(checker, final_checker, goal, options.resolution_m)
-        if staging is None:
-            blocker = final_checker.hit(*goal)
-            if blocker is not None:
-                raise StageFailure("planning_stage2", f"the object's goal pose collides with obstacle {blocker} "
-                                                      "even without the robots' clearance")
-            raise StageFailure("planning_stage2", f"the object's goal pose is within the robots' clearance of "
-                                                  f"obstacle {checker.hit(*goal)}, and no staging pose within "
-                                                  "1 m reaches it in a straight line")
-        goal = staging
-    plan = _plan_reduced if options.space == "reduced" else _plan_constrained
-    states = plan(checker, start, goal, problem.T_w_init[2, 3] + lift, options)
-    if staged:
-        states = np.vstack([states, final])
-    straight = plan_object_path(problem.T_w_init, problem.T_w_end, lift, options.step_m)
-    heights = (problem.T_w_init[2, 3] + lift, problem.T_w_end[2, 3] + lift)
-    return ObjectPath(lift=straight.lift, move=_waypoints(states, heights, options.step_m), lower=straight.lower)
+                                              f"(footprint inflated by {margin:.2f} m for the robots)",
+                           robots=blocking(start, margin))
+    if checker.hit(*goal) is None:
+        return CarryEnds(checker, start, goal, None)
+    # a goal close to furniture (Align): plan to a staging pose
+    final_checker = FootprintChecker([inflate(piece, FINAL_MARGIN_M) for piece in pieces], problem.obstacles)
+    staging = staging_pose(checker, final_checker, goal, options.resolution_m)
+    if staging is not None:
+        return CarryEnds(checker, start, staging, goal)
+    blocker = final_checker.hit(*goal)
+    if blocker is not None:
+        robots = blocking(goal, FINAL_MARGIN_M)
+        whose = (f"robot {', '.join(map(str, robots))}'s base or arm" if robots
+                 else "the object itself")
+        raise StageFailure("planning_stage2", f"the object's goal pose collides with obstacle {blocker}: "
+                                              f"{whose} would stand in it", robots=robots)
+    raise StageFailure("planning_stage2", f"the object's goal pose is within the robots' clearance of "
+                                          f"obstacle {checker.hit(*goal)}, and no staging pose within "
+                                          "1 m reaches it in a straight line", robots=blocking(goal, margin))
+
+
+def _robots_blocking(pieces: list[np.ndarray], piece_robots: Sequence[int | None] | None, grow: float,
+                     obstacles: tuple[StaticBox, ...], pose: np.ndarray) -> tuple[int, ...]:
+    """The robots whose pieces, grown by ``grow``, meet an obstacle at ``pose``; none when the
+    object's own outline does (then no other grasp set can help) or the pieces have no owners."""
+    if piece_robots is None:
+        return ()
+    owners = set()
+    for piece, robot in zip(pieces, piece_robots, strict=True):
+        if FootprintChecker([inflate(piece, grow)], obstacles).hit(*pose) is not None:
+            if robot is None:
+                return ()
+            owners.add(robot)
+    return tuple(sorted(owners))
 
 
 def staging_pose(checker: FootprintChecker, final: FootprintChecker, goal: np.ndarray, resolution_m: float,

@@ -19,12 +19,19 @@ from collabot.planning.carry import (
     plan_turnover_path,
 )
 from collabot.planning.context import PlanningContext
+from collabot.planning.culprits import robots_named
 from collabot.planning.floor_obstacles import scene_floor_obstacles
 from collabot.planning.footprint import convex_hull, outline
 from collabot.planning.grasp_ik import GraspConfiguration
 from collabot.planning.ik import solve_ik
 from collabot.planning.neo import timed_object_poses, track_object_path
-from collabot.planning.object_path import CarryProblem, ObjectPathOptions, move_length, plan_object_path_ompl
+from collabot.planning.object_path import (
+    CarryProblem,
+    ObjectPathOptions,
+    carry_ends,
+    move_length,
+    plan_object_path_ompl,
+)
 from collabot.planning.options import PlanningOptions
 from collabot.planning.stage1 import Stage1Options, plan_arm_path_ompl, plan_base_path_ompl
 from collabot.planning.timing import JointLimits, builder_phase, ruckig_segment, time_shared_path
@@ -70,8 +77,20 @@ def plan_motion(
     Raises:
         StageFailure: ``planning_stage1`` / ``planning_stage2`` with the reason.
     """
-    started = time.perf_counter()
     configs = sorted(configs, key=lambda c: c.robot)
+    try:
+        return _plan_motion(ctx, scene, configs, options, grip_close_s, settle_s)
+    except StageFailure as failure:  # name the grasps it depends on, for the planner's fallback
+        raise failure.blaming({c.robot: c.label for c in configs}) from None
+
+
+def _plan_motion(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration], options: PlanningOptions,
+                 grip_close_s: float, settle_s: float) -> Plan:
+    """``plan_motion`` for ``configs`` sorted by robot."""
+    started = time.perf_counter()
+    if _level(scene) and options.object_path == "ompl":
+        # the formation must be able to stand at the carry's ends: checked before stage 1 is planned
+        carry_ends(_carry_problem(ctx, scene, configs, ()), _path_options(options, scene))
     failures: list[StageFailure] = []
     # the paper's sequential order first; if a parked robot blocks a route, the next order
     for order in itertools.permutations(range(len(configs))):
@@ -166,7 +185,7 @@ def _follow(ctx: PlanningContext, configs: list[GraspConfiguration], q: np.ndarr
         hits = ctx.collisions(path[row], references[row], grasping=True)
         if hits:
             raise StageFailure("planning_stage2", f"collision at object waypoint {k}: {hits[0]}",
-                               pose=references[row])
+                               pose=references[row], robots=robots_named(hits[0]))
     return path[rows]
 
 
@@ -175,23 +194,40 @@ def _object_path(ctx: PlanningContext, scene: Scene, configs: list[GraspConfigur
     """OMPL's level carry around the scene's boxes (and the poses marked collision-prone), or the
     straight line. A start or goal that is not level (tipped onto a block, laid on its back) turns
     over on the direct path about the grasps' centroid (righting or flipping it in place needs no detour)."""
-    level = all(abs(T[2, 2] - 1.0) < 1e-6 for T in (scene.T_w_init, scene.T_w_end))
-    if not level:
+    if not _level(scene):
         pivot_o = np.mean([c.T_o_site[:3, 3] for c in configs], axis=0)
         return plan_turnover_path(scene.object.mesh().vertices, scene.T_w_init, scene.T_w_end, scene.lift_m,
                                   options.waypoint_step_m, pivot_o)
     if options.object_path == "straight":
         return plan_object_path(scene.T_w_init, scene.T_w_end, scene.lift_m, options.waypoint_step_m)
-    problem = CarryProblem(scene.object, scene.T_w_init, scene.T_w_end, scene.obstacles + blocked,
-                           carried_outline=_carried_outline(ctx, scene, configs))
-    return plan_object_path_ompl(problem, scene.lift_m, ObjectPathOptions(
-        clearance_m=options.object_clearance_m, step_m=options.waypoint_step_m, time_budget_s=options.stage2_budget_s,
-        iterations=options.stage2_iterations, seed=scene.seed % (2**31)))
+    return plan_object_path_ompl(_carry_problem(ctx, scene, configs, blocked), scene.lift_m,
+                                 _path_options(options, scene))
 
 
-def _carried_outline(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration]) -> list[np.ndarray]:
+def _level(scene: Scene) -> bool:
+    """Whether the object starts and ends upright (a level carry)."""
+    return all(abs(T[2, 2] - 1.0) < 1e-6 for T in (scene.T_w_init, scene.T_w_end))
+
+
+def _path_options(options: PlanningOptions, scene: Scene) -> ObjectPathOptions:
+    return ObjectPathOptions(clearance_m=options.object_clearance_m, step_m=options.waypoint_step_m,
+                             time_budget_s=options.stage2_budget_s, iterations=options.stage2_iterations,
+                             seed=scene.seed % (2**31))
+
+
+def _carry_problem(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration],
+                   blocked: tuple[StaticBox, ...]) -> CarryProblem:
+    """Stage 2's problem for the formation ``configs`` hold, round the scene's boxes and ``blocked``."""
+    pieces, owners = _carried_outline(ctx, scene, configs)
+    return CarryProblem(scene.object, scene.T_w_init, scene.T_w_end, scene.obstacles + blocked,
+                        carried_outline=pieces, piece_robots=owners)
+
+
+def _carried_outline(ctx: PlanningContext, scene: Scene,
+                     configs: list[GraspConfiguration]) -> tuple[list[np.ndarray], list[int | None]]:
     """Object-frame convex floor pieces of the carried formation: the object's outline, every
-    robot's base disc at its grasp configuration, and the strip its arm spans from there to the grasp.
+    robot's base disc at its grasp configuration, and the strip its arm spans from there to the
+    grasp; and the robot each belongs to (None: the object).
 
     The robots keep their places around the object while carrying (the closed chain), so this is
     the formation's floor outline; the object-path planner only adds its clearance to it. The
@@ -201,7 +237,9 @@ def _carried_outline(ctx: PlanningContext, scene: Scene, configs: list[GraspConf
     angles = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
     disc = BASE_FOOTPRINT_RADIUS_M * np.column_stack([np.cos(angles), np.sin(angles)])
     pieces = [outline(scene.object.parts)]
+    owners: list[int | None] = [None]
     for c in configs:
+        owners += [c.robot, c.robot]
         pivot_w = ctx.pivot_world(c.robot, c.q_grasp[:3])
         pivot_o = (T_o_w[:3, :3] @ np.r_[pivot_w, 0.0] + T_o_w[:3, 3])[:2]
         grasp_o = c.T_o_site[:2, 3]
@@ -209,7 +247,7 @@ def _carried_outline(ctx: PlanningContext, scene: Scene, configs: list[GraspConf
         along = grasp_o - pivot_o
         side = ARM_HALF_WIDTH_M * np.array([-along[1], along[0]]) / max(np.linalg.norm(along), 1e-9)
         pieces.append(convex_hull(np.array([pivot_o + side, pivot_o - side, grasp_o - side, grasp_o + side])))
-    return pieces
+    return pieces, owners
 
 
 def _plan_stage1(

@@ -30,6 +30,7 @@ import ompl.geometric as og
 from collabot.errors import StageFailure
 from collabot.planning.base_route import CLEARANCE, FOOTPRINT_RADIUS, ROOM_HALF, FloorObstacles
 from collabot.planning.context import PlanningContext
+from collabot.planning.culprits import involving
 from collabot.planning.object_path import se2_problem, seed_ompl, wrap_angle
 
 YAW_WEIGHT = 0.5  # [m/rad] OMPL's SE(2) weight of turning, also used to space the waypoints
@@ -108,7 +109,7 @@ def plan_base_path_ompl(ctx: PlanningContext, i: int, q_base_start: np.ndarray, 
     goal_clearance, nearest = obstacles.nearest(goal)
     if goal_clearance < needed:
         raise StageFailure("planning_stage1", f"robot {i}: the base's goal pose is blocked by {nearest} (clearance "
-                                              f"{goal_clearance:.2f} m < {needed:.2f} m)")
+                                              f"{goal_clearance:.2f} m < {needed:.2f} m)", robots=involving(i, nearest))
     # a start closer to a parked robot than the clearance may still drive out, as on the grid
     relaxed = min(needed, start_clearance)
 
@@ -151,11 +152,13 @@ def plan_arm_path_ompl(ctx: PlanningContext, q_all: np.ndarray, robot: int, q_go
 
     arm_start, arm_goal = q_all[robot, 3:].copy(), np.asarray(q_goal[3:], dtype=float)
     if np.any(arm_goal < lower) or np.any(arm_goal > upper):
-        raise StageFailure("planning_stage1", f"robot {robot}: the arm's goal is outside its joint limits")
+        raise StageFailure("planning_stage1", f"robot {robot}: the arm's goal is outside its joint limits",
+                           robots=(robot,))
     for label, arm in (("start", arm_start), ("goal", arm_goal)):
         found = hits(arm)
         if found:
-            raise StageFailure("planning_stage1", f"robot {robot}: the arm's {label} collides ({found[0]})")
+            raise StageFailure("planning_stage1", f"robot {robot}: the arm's {label} collides ({found[0]})",
+                               robots=involving(robot, found[0]))
     dof = len(arm_start)
     space = ob.RealVectorStateSpace(dof)
     bounds = ob.RealVectorBounds(dof)

@@ -233,7 +233,7 @@ tasks:
 stages:
   perception: {source: cameras, segmenter: geometric, image_width: 320, image_height: 240}
   grasping: {friction: 0.5}
-  selection: {selector: geometric, grasp_sets: 3}
+  selection: {selector: geometric}
 runner: {kind: processes, workers: 2}
 layout: generalisation
 failure_visuals: true
