@@ -63,8 +63,13 @@ class EpisodeResult:
     chain_drift_deg: float = float("nan")
     planned_chain_error_m: float = float("nan")
     object_path_length_m: float = float("nan")  # the planned carry (metres plus 0.5 m per radian turned)
-    # 1: the selection's set was planned; more: next-best sets were needed; a planning failure: all were tried
+    # 1: the selection's set was planned; more: next-best sets were needed (on a planning failure:
+    # how many the planner tried)
     grasp_sets_tried: int = 0
+    # carries stopped on incipient slip or drift, set down and planned again with another grasp set
+    # (``stages.recovery``), and why each was stopped
+    recoveries: int = 0
+    recovery_log: str = ""
     max_contact_force_n: float = float("nan")
     grip_force_n: float = float("nan")  # one finger's mean push on the object while carried (rollout)
     load_share_max: float = float("nan")  # the most-loaded robot's share of the lift while moving (1/N is even)

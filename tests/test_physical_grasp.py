@@ -17,13 +17,15 @@ from collabot.grasping import ROBOTIQ_2F85, GraspPose
 from collabot.perception.options import PerceptionOptions
 from collabot.pipeline import steps
 from collabot.pipeline.options import StageOptions
+from collabot.planning.context import PlanningContext
+from collabot.planning.plan import plan_set_down
 from collabot.robots.geoms import OBJECT
 from collabot.robots.trajectory import SAMPLE_RATE_HZ, JointTrajectory
 from collabot.scene import sample_scene
 from collabot.scene.options import Motion, TaskConfig
 from collabot.sim.compliance import WristSensors
 from collabot.sim.env import make_env
-from collabot.sim.options import ComplianceOptions
+from collabot.sim.options import ComplianceOptions, RecoveryOptions
 from collabot.sim.outcome import judge_rollout
 from collabot.sim.rollout import force_on_object, rollout
 
@@ -62,7 +64,7 @@ def held_in_the_air(trajectory: JointTrajectory, seconds: float) -> JointTraject
     )
 
 
-def _hold(task, stages, scene, selection, grasps, compliance=None, on_control=None):
+def _hold(task, stages, scene, selection, grasps, compliance=None, on_control=None, watch=None):
     """Roll out lift-and-hold; also return each gripper's position in the object frame over time."""
     motion = steps.plan(scene, [steps.GraspSet(selection.labels, tuple(grasps))],
                         task.robot, stages.planning, stages.sim)
@@ -76,13 +78,14 @@ def _hold(task, stages, scene, selection, grasps, compliance=None, on_control=No
         samples.append((t, np.array([T_o_w[:3, :3] @ env.mj_data.site_xpos[k] + T_o_w[:3, 3] for k in sites])))
 
     observer = on_control(env) if on_control is not None else None
-    record = rollout(env, trajectory, on_frame=sample, frame_every_s=0.1, on_control=observer, compliance=compliance)
-    return record, env, samples, trajectory.phase_span("lift")[1]
+    record = rollout(env, trajectory, on_frame=sample, frame_every_s=0.1, on_control=observer, compliance=compliance,
+                     watch=watch)
+    return record, env, samples, trajectory.phase_span("lift")[1], motion
 
 
 def test_a_good_grasp_holds_the_table_in_the_air_without_slipping(lift_in_place):
     task, stages, scene, selection, grasps = lift_in_place
-    record, env, samples, hold_start = _hold(task, stages, scene, selection, grasps)
+    record, env, samples, hold_start, _ = _hold(task, stages, scene, selection, grasps)
     # still up after the hold, and the fingers did not creep along the edge while it hung there
     assert record.final_T_w_o[2, 3] - scene.T_w_init[2, 3] > 0.07
     assert record.max_slip_m < stages.success.slip_limit_m
@@ -119,11 +122,36 @@ def test_a_fingertip_grasp_slips_and_is_classified_as_slip_or_drop(lift_in_place
     # table slid out before it rose 1 cm)
     bad = [fingertip_grasp(g, stages.grasping.finger_depth_m, -0.004) for g in grasps]
     record, *_ = _hold(task, stages, scene, selection, bad)
+    assert record.stop is None  # not watched: the carry runs to its end
     verdict = judge_rollout(record, scene.T_w_init, stages.success, tilt_limit_deg=10.0)
     assert not verdict.success
     assert verdict.category == "slip_or_drop" and "slipped" in verdict.reason, verdict.reason
     # it was a grasp: the fingers pressed on the edge and lifted the table before it slid out
     assert record.lift_height_m > 0.01 and record.grip_force_n > 5.0
+
+
+def test_a_watched_carry_stops_when_a_grasp_starts_to_slip_and_is_set_down(lift_in_place):
+    """Slip recovery's first half on the fingertip grasp: the watch stops the carry while the
+    slide is still below the slip check's limit, and the set-down puts the table back on the floor
+    and lets go; with no carry after it, the stop is the episode's failure."""
+    task, stages, scene, selection, grasps = lift_in_place
+    bad = [fingertip_grasp(g, stages.grasping.finger_depth_m, -0.004) for g in grasps]
+    watch = RecoveryOptions(enabled=True)
+    record, env, _, _, motion = _hold(task, stages, scene, selection, bad, watch=watch)
+    stop = record.stop
+    assert stop is not None and stop.robot in (0, 1) and "slid" in stop.reason
+    assert record.max_slip_m < stages.success.slip_limit_m  # caught before the check would fail it
+    set_down = plan_set_down(PlanningContext.from_env(env), list(motion.configs), stop.q, scene.T_w_init[2, 3],
+                             stages.planning, stages.sim.grip_close_s, stages.sim.settle_s)
+    rollout(env, set_down)
+    assert abs(env.object_pose()[2, 3] - scene.T_w_init[2, 3]) < 0.01  # resting on its legs again
+    owners = env.geom_owners
+    touching = [k for k in range(env.mj_data.ncon) if OBJECT in (owners.owner[env.mj_data.contact[k].geom1],
+                                                                owners.owner[env.mj_data.contact[k].geom2])
+                and max(owners.owner[env.mj_data.contact[k].geom1], owners.owner[env.mj_data.contact[k].geom2]) >= 0]
+    assert not touching  # the fingers let go and backed off
+    verdict = judge_rollout(record, scene.T_w_init, stages.success, tilt_limit_deg=10.0)
+    assert verdict.category == "slip_or_drop" and verdict.reason.startswith("the carry was stopped")
 
 
 def _contact_wrenches(env) -> np.ndarray:
@@ -171,7 +199,7 @@ def test_the_wrist_sensors_read_what_the_fingers_put_on_the_table(lift_in_place)
 def test_the_compliant_chain_holds_the_table_with_a_fraction_of_the_interaction_force(lift_in_place):
     _, stages, scene, *_ = lift_in_place
     rigid, *_ = _hold(*lift_in_place)
-    compliant, _, samples, hold_start = _hold(*lift_in_place, compliance=ComplianceOptions(enabled=True))
+    compliant, _, samples, hold_start, _ = _hold(*lift_in_place, compliance=ComplianceOptions(enabled=True))
     assert compliant.interaction_force_n[0] < 0.5 * rigid.interaction_force_n[0], (
         compliant.interaction_force_n, rigid.interaction_force_n)
     # it is still held up, without slipping or creeping

@@ -6,7 +6,7 @@ from collabot.grasping.options import GraspOptions, RefinementOptions, Selection
 from collabot.options import StrictModel
 from collabot.perception.options import PerceptionOptions
 from collabot.planning.options import PlanningOptions
-from collabot.sim.options import ComplianceOptions, PerturbationOptions, SimOptions, SuccessOptions
+from collabot.sim.options import ComplianceOptions, PerturbationOptions, RecoveryOptions, SimOptions, SuccessOptions
 
 
 class StageOptions(StrictModel):
@@ -19,5 +19,6 @@ class StageOptions(StrictModel):
     planning: PlanningOptions = PlanningOptions()
     sim: SimOptions = SimOptions()
     compliance: ComplianceOptions = ComplianceOptions()
+    recovery: RecoveryOptions = RecoveryOptions()
     success: SuccessOptions = SuccessOptions()
     perturbation: PerturbationOptions = PerturbationOptions()

@@ -35,17 +35,18 @@ from collabot.perception.camera import CameraIntrinsics
 from collabot.perception.capture import PerceptionReport, perceive_from_cameras
 from collabot.perception.options import PerceptionOptions
 from collabot.perception.size_prior import size_prior
+from collabot.pipeline.recovery import Recovery, Run, carry_with_recovery
 from collabot.planning.context import PlanningContext
 from collabot.planning.grasp_ik import GraspConfiguration, GraspIKRequest, solve_grasp_configurations
 from collabot.planning.options import PlanningOptions
 from collabot.planning.placement import admissible_placements
-from collabot.planning.plan import Plan, plan_motion
+from collabot.planning.plan import Plan, is_level_carry, plan_motion
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
 from collabot.scene.options import StartPose
 from collabot.sim.env import CollaborativeCarryEnv
 from collabot.sim.env_pool import scene_env
-from collabot.sim.options import ComplianceOptions, PerturbationOptions, SimOptions
+from collabot.sim.options import ComplianceOptions, PerturbationOptions, RecoveryOptions, SimOptions
 from collabot.sim.perturbation import perturb_object
 from collabot.sim.rollout import ControlObserver, RolloutRecord, rollout
 from collabot.vlm.prompt import grasp_selection_prompt
@@ -308,21 +309,22 @@ def plan(scene: Scene, grasp_sets: list[GraspSet], robot: RobotSpecConfig, plann
     started = time.perf_counter()
     with scene_env(scene, robot, sim) as env:
         ctx = PlanningContext.from_env(env)
-        return _plan_first_feasible(ctx, scene, grasp_sets, robot, planning, time.perf_counter() - started,
-                                    sim, tries or len(grasp_sets), refiner)
+        return plan_first_feasible(ctx, scene, grasp_sets, robot, planning, time.perf_counter() - started,
+                                   sim, tries or len(grasp_sets), refiner)
 
 
-def _plan_first_feasible(ctx: PlanningContext, scene: Scene, grasp_sets: list[GraspSet], robot: RobotSpecConfig,
-                         planning: PlanningOptions, model_s: float, sim: SimOptions, tries: int,
-                         refiner: SetRefiner | None) -> PlannedMotion:
-    """``plan`` on the scene's model ``ctx``, whose checkout took ``model_s`` [s]."""
+def plan_first_feasible(ctx: PlanningContext, scene: Scene, grasp_sets: list[GraspSet], robot: RobotSpecConfig,
+                        planning: PlanningOptions, model_s: float, sim: SimOptions, tries: int,
+                        refiner: SetRefiner | None, culprits: tuple[frozenset[int], ...] = ()) -> PlannedMotion:
+    """``plan`` on the scene's model ``ctx``, whose checkout took ``model_s`` [s], skipping from the
+    start the sets that hold all of one of ``culprits`` (label sets)."""
     first: StageFailure | None = None
-    culprits: list[frozenset[int]] = []
+    blamed = list(culprits)
     ik_s, tried, skipped = 0.0, 0, 0
     for grasp_set in grasp_sets:
         if tried == tries:
             break
-        if any(blamed <= set(grasp_set.labels) for blamed in culprits):
+        if any(labels <= set(grasp_set.labels) for labels in blamed):
             skipped += 1
             continue
         if not grasp_set.refined:
@@ -343,7 +345,7 @@ def _plan_first_feasible(ctx: PlanningContext, scene: Scene, grasp_sets: list[Gr
                 raise
             first = first or failure
             if failure.culprits:
-                culprits.append(frozenset(failure.culprits))
+                blamed.append(frozenset(failure.culprits))
             continue
         return PlannedMotion(tuple(configs), motion_plan, ik_s, model_s, grasp_set.labels, grasp_set.grasps, tried)
     if first is None:
@@ -359,13 +361,14 @@ def simulate(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: S
              video: Path | None = None,
              observer: Callable[[CollaborativeCarryEnv], ControlObserver] | None = None,
              perturbation: PerturbationOptions | None = None,
-             compliance: ComplianceOptions | None = None) -> RolloutRecord:
+             compliance: ComplianceOptions | None = None, recovery: Recovery | None = None) -> RolloutRecord:
     """robosuite physics rollout of the plan, optionally recording a video.
 
     ``observer`` builds the rollout's ``on_control`` observer for the new environment (a
     demonstration recorder: ``collabot.baselines.demonstrations``); ``perturbation`` changes the
     simulated object from the one the plan was made for; ``compliance`` switches on the compliant
-    closed-chain layer.
+    closed-chain layer; ``recovery`` watches the carry and recovers from incipient slip
+    (``collabot.pipeline.recovery``).
     """
     perturbed = perturbation is not None and not perturbation.nominal
     with scene_env(scene, robot, sim, keep=not perturbed) as env:
@@ -373,11 +376,33 @@ def simulate(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: S
             perturb_object(env, perturbation)
         on_control = observer(env) if observer is not None else None
         if video is None:
-            return rollout(env, motion.plan.trajectory, on_control=on_control, compliance=compliance)
+            return _carry(env, scene, motion, recovery, lambda trajectory, watch: rollout(
+                env, trajectory, on_control=on_control, compliance=compliance, watch=watch))
         from collabot.sim.video import VideoRecorder
 
         with VideoRecorder(env, video) as recorder:
-            return rollout(env, motion.plan.trajectory, on_frame=recorder.capture,
-                           frame_every_s=1.0 / recorder.fps, on_control=on_control, compliance=compliance)
+            return _carry(env, scene, motion, recovery, lambda trajectory, watch: rollout(
+                env, trajectory, on_frame=recorder.capture, frame_every_s=1.0 / recorder.fps, on_control=on_control,
+                compliance=compliance, watch=watch))
+
+
+def _carry(env: CollaborativeCarryEnv, scene: Scene, motion: PlannedMotion, recovery: Recovery | None,
+           run: Run) -> RolloutRecord:
+    """The plan's rollout through ``run``, with slip recovery when ``recovery`` is given and enabled
+    and the carry is level (an object turned over mid-air cannot be set down where it is)."""
+    if recovery is None or not recovery.options.enabled or not is_level_carry(scene):
+        return run(motion.plan.trajectory, None)
+    return carry_with_recovery(env, scene, motion, recovery, run)
+
+
+def recovery_for(grasp_sets: list[GraspSet], refiner: SetRefiner | None, robot: RobotSpecConfig,
+                 planning: PlanningOptions, sim: SimOptions, options: RecoveryOptions, tries: int) -> Recovery:
+    """The recovery of an episode whose planner had ``grasp_sets``: it plans again with the same
+    fallback (at most ``tries`` sets), from the joints and object pose where the carry stopped."""
+
+    def replan(ctx: PlanningContext, here: Scene, blamed: frozenset[int]) -> PlannedMotion:
+        return plan_first_feasible(ctx, here, grasp_sets, robot, planning, 0.0, sim, tries, refiner, (blamed,))
+
+    return Recovery(options, replan, planning, sim)
 
 

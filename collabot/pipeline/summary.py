@@ -103,5 +103,6 @@ def summarize(
         interaction_torque_median_nm=record.interaction_torque_nm[0],
         interaction_torque_max_nm=record.interaction_torque_nm[1],
         load_shares=" ".join(f"{share:.3f}" for share in record.load_shares),
+        recoveries=len(record.recoveries), recovery_log="; ".join(record.recoveries),
         sim_time_s=record.sim_time_s, timings=timings, **common,
     )

@@ -23,16 +23,19 @@ from collabot.grasping import Candidate, Selection
 from collabot.grasping.numbered_image import NumberedCandidates
 from collabot.grasping.options import GraspOptions, RefinementOptions, SelectionOptions
 from collabot.pipeline.options import StageOptions
+from collabot.pipeline.recovery import Recovery
 from collabot.pipeline.steps import (
     BlobWriter,
     GraspSet,
     Perception,
     PlannedMotion,
+    SetRefiner,
     choose_grasps,
     number_candidates,
     perceive,
     plan,
     propose_candidates,
+    recovery_for,
     refine_sets,
     refined_set,
     simulate,
@@ -44,7 +47,7 @@ from collabot.result import EpisodeResult
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene, sample_scene
 from collabot.scene.options import TaskConfig
-from collabot.sim.options import ComplianceOptions, PerturbationOptions, SimOptions
+from collabot.sim.options import ComplianceOptions, PerturbationOptions, RecoveryOptions, SimOptions
 from collabot.sim.rollout import RolloutRecord
 from collabot.store import Loaded
 from collabot.vlm.providers import ProviderConfig
@@ -106,17 +109,32 @@ def _refine(scene: Scene, perception: Perception, candidates: list[Candidate], s
                        refinement.enabled)
 
 
-def _motion(scene: Scene, perception: Perception, candidates: list[Candidate], grasp_sets: list[GraspSet],
-            robot: RobotSpecConfig, planning: PlanningOptions, sim: SimOptions, selection: SelectionOptions,
-            grasping: GraspOptions, refinement: RefinementOptions) -> PlannedMotion:
-    """IK and both planning stages for the first grasp set that plans, trying at most
-    ``selection.grasp_sets``; the next-best sets are refined (as the refine stage does) when reached."""
+def _refiner(scene: Scene, perception: Perception, candidates: list[Candidate], grasping: GraspOptions,
+             refinement: RefinementOptions) -> SetRefiner:
+    """Refines a next-best grasp set as the refine stage does, when the planner reaches it."""
 
     def refiner(labels: tuple[int, ...]) -> GraspSet:
         return refined_set(scene, perception.cloud, perception.center_of_mass_o, candidates, labels, grasping,
                            refinement.enabled)
 
-    return plan(scene, grasp_sets, robot, planning, sim, selection.grasp_sets, refiner)
+    return refiner
+
+
+def _motion(scene: Scene, perception: Perception, candidates: list[Candidate], grasp_sets: list[GraspSet],
+            robot: RobotSpecConfig, planning: PlanningOptions, sim: SimOptions, selection: SelectionOptions,
+            grasping: GraspOptions, refinement: RefinementOptions) -> PlannedMotion:
+    """IK and both planning stages for the first grasp set that plans, trying at most
+    ``selection.grasp_sets``; the next-best sets are refined (as the refine stage does) when reached."""
+    return plan(scene, grasp_sets, robot, planning, sim, selection.grasp_sets,
+                _refiner(scene, perception, candidates, grasping, refinement))
+
+
+def _recovery(scene: Scene, perception: Perception, candidates: list[Candidate], grasp_sets: list[GraspSet],
+              robot: RobotSpecConfig, options: RecoveryOptions, planning: PlanningOptions, sim: SimOptions,
+              selection: SelectionOptions, grasping: GraspOptions, refinement: RefinementOptions) -> Recovery:
+    """The episode's slip recovery: it plans again as the motion stage does."""
+    return recovery_for(grasp_sets, _refiner(scene, perception, candidates, grasping, refinement), robot, planning,
+                        sim, options, selection.grasp_sets)
 
 
 def _result(task: TaskConfig, stages: StageOptions, episode: int, scene: Loaded, perception: Loaded,
@@ -143,25 +161,35 @@ def _result(task: TaskConfig, stages: StageOptions, episode: int, scene: Loaded,
     )
 
 
-def _visuals(task: TaskConfig, stages: StageOptions, folder: str, scene: Loaded, motion: Loaded, candidates: Loaded,
-             numbered: Loaded, result: Loaded) -> list[str]:
+def _visuals(task: TaskConfig, stages: StageOptions, folder: str, scene: Loaded, perception: Loaded, motion: Loaded,
+             candidates: Loaded, refine: Loaded, numbered: Loaded, result: Loaded) -> list[str]:
     """The episode's video and image sheet under ``folder`` (named ``<task>-<episode>``)."""
     row: EpisodeResult = result.value
     verdict = "success" if row.success else f"{row.failure_category}: {row.failure_reason}"
     chosen = [int(label) for label in row.selected_labels.split()]
     image = Path(numbered.value.png_file) if numbered.value else None
+    recovery = None
+    if motion.value is not None:  # the replay recovers as the rollout did
+        recovery = _recovery(scene.value, perception.value, candidates.value, refine.value, task.robot,
+                             stages.recovery, stages.planning, stages.sim, stages.selection, stages.grasping,
+                             stages.refinement)
     return [str(f) for f in write_episode_visuals(
         scene.value, motion.value, task.robot, stages, candidates.value or [], chosen, image, verdict,
-        Path(folder), f"{task.name}-{row.episode}")]
+        Path(folder), f"{task.name}-{row.episode}", recovery)]
 
 
-def _rollout(scene: Scene, motion: PlannedMotion, robot: RobotSpecConfig, sim: SimOptions,
-             perturbation: PerturbationOptions, compliance: ComplianceOptions, video: str | None) -> RolloutRecord:
+def _rollout(scene: Scene, perception: Perception, candidates: list[Candidate], grasp_sets: list[GraspSet],
+             motion: PlannedMotion, robot: RobotSpecConfig, sim: SimOptions, perturbation: PerturbationOptions,
+             compliance: ComplianceOptions, recovery: RecoveryOptions, planning: PlanningOptions,
+             selection: SelectionOptions, grasping: GraspOptions, refinement: RefinementOptions,
+             video: str | None) -> RolloutRecord:
     """robosuite physics rollout of the plan (recording a video when ``video`` names a file), on
     the object as ``perturbation`` changes it, with the compliant layer as ``compliance`` says
-    (their own parts of the key: no earlier stage reads them)."""
+    (their own parts of the key: no earlier stage reads them) and the slip recovery as
+    ``recovery`` says (it plans again with the motion stage's inputs)."""
     return simulate(scene, motion, robot, sim, Path(video) if video else None, perturbation=perturbation,
-                    compliance=compliance)
+                    compliance=compliance, recovery=_recovery(scene, perception, candidates, grasp_sets, robot,
+                                                              recovery, planning, sim, selection, grasping, refinement))
 
 
 def _numbered(scene: Scene, perception: Perception, candidates: list[Candidate],
@@ -193,16 +221,19 @@ STAGES: tuple[Stage, ...] = (
            "selection": "stages.selection", "grasping": "stages.grasping", "refinement": "stages.refinement"},
           PlannedMotion, "13"),
     Stage("rollout", "rollout-episode", _rollout,
-          {"scene": "scene", "motion": "motion", "robot": "task.robot", "sim": "stages.sim",
-           "perturbation": "stages.perturbation", "compliance": "stages.compliance", "video": "video"},
-          RolloutRecord, "8"),
+          {"scene": "scene", "perception": "perception", "candidates": "candidates", "grasp_sets": "refine",
+           "motion": "motion", "robot": "task.robot", "sim": "stages.sim", "perturbation": "stages.perturbation",
+           "compliance": "stages.compliance", "recovery": "stages.recovery", "planning": "stages.planning",
+           "selection": "stages.selection", "grasping": "stages.grasping", "refinement": "stages.refinement",
+           "video": "video"}, RolloutRecord, "9"),
     Stage("result", "summarize-episode", _result,
           {"task": "task", "stages": "stages", "episode": "episode", "scene": "scene", "perception": "perception",
            "candidates": "candidates", "numbered": "numbered", "selection": "selection", "refine": "refine",
            "motion": "motion", "rollout": "rollout"}, EpisodeResult, "9", failures=True),
     Stage("visuals", "record-visuals", _visuals,
-          {"task": "task", "stages": "stages", "folder": "folder", "scene": "scene", "motion": "motion",
-           "candidates": "candidates", "numbered": "numbered", "result": "result"}, list[str], "3", failures=True),
+          {"task": "task", "stages": "stages", "folder": "folder", "scene": "scene", "perception": "perception",
+           "motion": "motion", "candidates": "candidates", "refine": "refine", "numbered": "numbered",
+           "result": "result"}, list[str], "4", failures=True),
 )
 STAGE = {stage.name: stage for stage in STAGES}
 EPISODE = ("scene", "perception", "candidates", "numbered", "selection", "refine", "motion", "rollout", "result")

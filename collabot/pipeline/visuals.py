@@ -13,6 +13,7 @@ from collabot.grasping import Candidate
 from collabot.grasping.numbered_image import png_bytes, read_png
 from collabot.pipeline.episode_sheet import draw_episode_sheet
 from collabot.pipeline.options import StageOptions
+from collabot.pipeline.recovery import Recovery
 from collabot.pipeline.steps import PlannedMotion, simulate
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
@@ -34,18 +35,19 @@ def render_overview(scene: Scene, robot: RobotSpecConfig, sim: SimOptions, width
 
 def write_episode_visuals(scene: Scene, motion: PlannedMotion | None, robot: RobotSpecConfig, stages: StageOptions,
                           candidates: Sequence[Candidate], chosen: Sequence[int], numbered_png: Path | None,
-                          verdict: str, folder: Path, stem: str) -> list[Path]:
+                          verdict: str, folder: Path, stem: str, recovery: Recovery | None = None) -> list[Path]:
     """``<stem>.mp4`` (the rollout replayed, when there was a plan) and ``<stem>.png`` (the sheet).
 
-    The rollout is deterministic, so the replay (with the episode's perturbation and compliance)
-    shows the very episode the result describes.
+    The rollout is deterministic, so the replay (with the episode's perturbation, compliance and
+    ``recovery``) shows the very episode the result describes.
     """
     sim = stages.sim
     folder = Path(folder)
     files = []
     if motion is not None:
         video = folder / f"{stem}.mp4"
-        simulate(scene, motion, robot, sim, video, perturbation=stages.perturbation, compliance=stages.compliance)
+        simulate(scene, motion, robot, sim, video, perturbation=stages.perturbation, compliance=stages.compliance,
+                 recovery=recovery)
         files.append(video)
     numbered = read_png(numbered_png) if numbered_png is not None and numbered_png.is_file() else None
     poses = motion.plan.object_poses if motion is not None else None

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -88,7 +89,7 @@ def _plan_motion(ctx: PlanningContext, scene: Scene, configs: list[GraspConfigur
                  grip_close_s: float, settle_s: float) -> Plan:
     """``plan_motion`` for ``configs`` sorted by robot."""
     started = time.perf_counter()
-    if _level(scene) and options.object_path == "ompl":
+    if is_level_carry(scene) and options.object_path == "ompl":
         # the formation must be able to stand at the carry's ends: checked before stage 1 is planned
         carry_ends(_carry_problem(ctx, scene, configs, ()), _path_options(options, scene))
     failures: list[StageFailure] = []
@@ -134,6 +135,42 @@ def _plan_motion(ctx: PlanningContext, scene: Scene, configs: list[GraspConfigur
     stage2 = time.perf_counter() - started
     return Plan(builder.build(), position_error, rotation_error, stage1, stage2, move_length(path.move),
                 np.concatenate([path.lift, path.move, path.lower]))
+
+
+def plan_set_down(ctx: PlanningContext, configs: Sequence[GraspConfiguration], q: np.ndarray, rest_z: float,
+                  options: PlanningOptions, grip_close_s: float, settle_s: float) -> JointTrajectory:
+    """The motion that puts a held object straight down where the (N, n) joints ``q`` hold it,
+    lets go and backs every gripper off (slip recovery): the object's pose is where the grip sites
+    say (robot 0's, through its grasp), lowered until its frame is at ``rest_z`` (its resting
+    height on the floor), the arms following it as in stage 2.
+
+    The trajectory's phases are named as a carry's (settle, lift and move hold still) so the
+    rollout eases the payload's feed-forward out over the release as it does after a carry.
+
+    Raises:
+        StageFailure: ``planning_stage2`` when a robot cannot follow the object down.
+    """
+    robot0 = next(c for c in configs if c.robot == 0)
+    kin = ctx.robots[0]
+    kin.set(ctx.data, q[0])
+    T_w_o = kin.site_pose(ctx.data) @ invert_transform(robot0.T_o_site)
+    drop = max(float(T_w_o[2, 3] - rest_z), 0.0)
+    steps = max(int(np.ceil(drop / 0.01)), 1)
+    poses = np.repeat(T_w_o[None], steps, axis=0)
+    poses[:, 2, 3] -= drop * np.arange(1, steps + 1) / steps
+    # the arms keep the posture they hold the object in now (the plan's grasp posture may differ
+    # by a whole turn of a base's yaw)
+    holding = [GraspConfiguration(c.robot, c.label, q[c.robot].copy(), q[c.robot].copy(), c.T_w_site, c.T_o_site,
+                                  c.limit_margin) for c in configs]
+    lowered = follow_object_path(ctx, holding, q, poses)
+    builder = TrajectoryBuilder(q_start=q.copy(), grip_start=np.ones(len(configs)))
+    for name in ("settle", "lift", "move"):
+        builder.add_hold(name, 2.0 / SAMPLE_RATE_HZ)
+    builder.add_path("lower", lowered, min_duration=_object_duration(np.concatenate([T_w_o[None], poses]), options))
+    builder.add_hold("release", grip_close_s, grip=np.zeros(len(configs)))
+    builder.add_path("retreat", _retreat(ctx, holding, lowered[-1], poses[-1], options.pregrasp_offset_m))
+    builder.add_hold("final", settle_s)
+    return builder.build()
 
 
 def _plan_carry(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration], q: np.ndarray,
@@ -194,7 +231,7 @@ def _object_path(ctx: PlanningContext, scene: Scene, configs: list[GraspConfigur
     """OMPL's level carry around the scene's boxes (and the poses marked collision-prone), or the
     straight line. A start or goal that is not level (tipped onto a block, laid on its back) turns
     over on the direct path about the grasps' centroid (righting or flipping it in place needs no detour)."""
-    if not _level(scene):
+    if not is_level_carry(scene):
         pivot_o = np.mean([c.T_o_site[:3, 3] for c in configs], axis=0)
         return plan_turnover_path(scene.object.mesh().vertices, scene.T_w_init, scene.T_w_end, scene.lift_m,
                                   options.waypoint_step_m, pivot_o)
@@ -204,7 +241,7 @@ def _object_path(ctx: PlanningContext, scene: Scene, configs: list[GraspConfigur
                                  _path_options(options, scene))
 
 
-def _level(scene: Scene) -> bool:
+def is_level_carry(scene: Scene) -> bool:
     """Whether the object starts and ends upright (a level carry)."""
     return all(abs(T[2, 2] - 1.0) < 1e-6 for T in (scene.T_w_init, scene.T_w_end))
 

@@ -37,6 +37,23 @@ class ComplianceOptions(StrictModel):
     max_offset_deg: PositiveFloat = 5.0
 
 
+class RecoveryOptions(StrictModel):
+    """Slip recovery (``collabot.pipeline.recovery``): while the object is lifted or carried, a
+    gripper sliding ``slip_trigger_m`` on it, or the grippers drifting ``drift_trigger_m`` /
+    ``drift_trigger_deg`` from their planned relative poses, stops the carry; the team sets the
+    object down where it is, lets go, backs off and plans the next grasp set from there (the
+    slipping robot's grasp left out), at most ``max_recoveries`` times. The episode is judged on the
+    carry that ends it, by the same checks."""
+
+    enabled: bool = False
+    # below the slip check's 3 cm (successful carries slide 0.5-1.4 cm) and before a drop: a crate
+    # that fell slid 2.1 cm by the end of its lift, 8.7 cm two seconds later
+    slip_trigger_m: PositiveFloat = 0.02
+    drift_trigger_m: PositiveFloat = 0.025  # of the closed-chain check's 3 cm
+    drift_trigger_deg: PositiveFloat = 4.0  # of its 5°
+    max_recoveries: Annotated[int, Field(ge=1)] = 2
+
+
 class PerturbationOptions(StrictModel):
     """How the simulated object differs from the one every earlier stage knows (robustness studies).
 

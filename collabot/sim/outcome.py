@@ -36,7 +36,11 @@ def judge_rollout(record: RolloutRecord, T_w_end: np.ndarray, options: SuccessOp
     T = record.final_T_w_o
     position_error = float(np.linalg.norm(T[:3, 3] - T_w_end[:3, 3]))
     angle_error = float(np.rad2deg(angle_between_rotations(T[:3, :3], T_w_end[:3, :3])))
+    stop = record.stop
     checks = [
+        # a carry stopped for recovery with none after it (``collabot.pipeline.recovery``)
+        ("slip_or_drop" if stop is None or stop.robot >= 0 else "closed_chain", stop is not None,
+         f"the carry was stopped: {stop.reason}" if stop is not None else ""),
         ("slip_or_drop", record.max_slip_m > options.slip_limit_m,
          f"gripper slipped {100 * record.max_slip_m:.1f} cm relative to the object"),
         ("slip_or_drop", record.object_touched_floor, "the object touched the floor while being carried"),

@@ -20,7 +20,7 @@ from collabot.robots.trajectory import JointTrajectory
 from collabot.sim.compliance import ChainAdmittance
 from collabot.sim.env import CollaborativeCarryEnv
 from collabot.sim.interaction import interaction_wrenches
-from collabot.sim.options import ComplianceOptions
+from collabot.sim.options import ComplianceOptions, RecoveryOptions
 from collabot.sim.tracking import JointTracker
 
 MONITOR_EVERY = 10  # physics steps between monitoring samples (50 Hz at 2 ms)
@@ -72,14 +72,29 @@ class RolloutRecord:
     load_shares: tuple[float, ...] = ()
     interaction_force_n: tuple[float, float] = (float("nan"), float("nan"))
     interaction_torque_nm: tuple[float, float] = (float("nan"), float("nan"))
+    stop: CarryStop | None = None
+    recoveries: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class CarryStop:
+    """Where a watched rollout stopped the carry (``RecoveryOptions``): the simulated time [s],
+    why, the robot whose gripper slid (-1 for a drift of the whole chain) and the (N, n) joints
+    commanded at that moment."""
+
+    time_s: float
+    reason: str
+    robot: int
+    q: np.ndarray
 
 
 def rollout(
     env: CollaborativeCarryEnv, trajectory: JointTrajectory, on_frame: Callable[[float], None] | None = None,
     frame_every_s: float = 0.1, on_control: ControlObserver | None = None,
-    compliance: ComplianceOptions | None = None,
+    compliance: ComplianceOptions | None = None, watch: RecoveryOptions | None = None,
 ) -> RolloutRecord:
-    """Track ``trajectory`` with physics from the environment's reset state.
+    """Track ``trajectory`` with physics from the environment's current state (a reset one, or
+    where a stopped carry left it).
 
     Args:
         env: a freshly reset environment of the scene the plan was made for.
@@ -90,6 +105,8 @@ def rollout(
             (demonstration recording). It only reads, so the rollout is the same with or without it.
         compliance: the compliant closed-chain layer's options (off when unset or not enabled):
             while the object is held, each arm's command gives way to its interaction wrench.
+        watch: stop the carry (lift or move) when a gripper slides or the chain drifts past its
+            triggers; the record's ``stop`` says where (None: not watched, or it never tripped).
     """
     started = time.perf_counter()
     model, data = env.mj_model, env.mj_data
@@ -102,6 +119,7 @@ def rollout(
     sites = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, r.grip_site) for r in env.robot_indices]
     carry_phase = {trajectory.phase_names.index(name) for name in CARRY_PHASES}
     move_phase = trajectory.phase_names.index("move")
+    watched = {trajectory.phase_names.index(name) for name in ("lift", "move")}
     held_phase = {trajectory.phase_names.index(name) for name in ("settle", *CARRY_PHASES)}
     settle_start, settle_end = trajectory.phase_span("settle")
     num = len(env.robot_indices)
@@ -141,6 +159,10 @@ def rollout(
             site_poses = [site_pose(data, sid) for sid in sites]
             carrying = phase in carry_phase
             state.observe(carrying, T_w_o, site_poses, planned.poses(q_des) if carrying else [], z0)
+            if watch is not None and phase in watched:
+                stop = incipient_failure(state, watch)
+                if stop is not None:
+                    return state.record(env, t, started, CarryStop(t, stop[1], stop[0], q_des.copy()))
             if (step // MONITOR_EVERY) % CONTACT_EVERY == 0:
                 state.observe_contacts(model, data, owners, phase == move_phase, carrying, data.site_xpos[sites])
             if on_control is not None:
@@ -155,6 +177,18 @@ def rollout(
             on_frame(t)
             next_frame += frame_every_s
     return state.record(env, steps * dt, started)
+
+
+def incipient_failure(state: Monitor, watch: RecoveryOptions) -> tuple[int, str] | None:
+    """(robot, reason) when the carry's latest sample passes a recovery trigger (robot -1: the
+    chain as a whole), else None."""
+    worst = int(np.argmax(state.slip_now)) if state.slip_now else -1
+    if worst >= 0 and state.slip_now[worst] > watch.slip_trigger_m:
+        return worst, f"robot {worst}'s gripper slid {100 * state.slip_now[worst]:.1f} cm on the object"
+    position, rotation = state.chain_now
+    if position > watch.drift_trigger_m or np.rad2deg(rotation) > watch.drift_trigger_deg:
+        return -1, f"the grippers drifted {100 * position:.1f} cm / {np.rad2deg(rotation):.1f}° from their plan"
+    return None
 
 
 def interpolated_commands(trajectory: JointTrajectory, steps: int,
@@ -210,6 +244,8 @@ class Monitor:
         self.grip_forces: list[float] = []
         self.lift_sums: dict[int, float] = {}  # robot -> summed upward force on the object while moving
         self.interaction: list[tuple[float, float]] = []  # (force, torque) of the largest interaction wrench
+        self.slip_now: list[float] = []  # each gripper's slide on the object at the latest carried sample
+        self.chain_now = (0.0, 0.0)  # the chain's largest position [m] and rotation [rad] drift then
 
     def observe(self, carrying: bool, T_w_o: np.ndarray, sites: list[np.ndarray], planned: list[np.ndarray],
                 z0: float) -> None:
@@ -220,16 +256,20 @@ class Monitor:
         in_object = [T_o_w @ T for T in sites]
         if self.reference_in_object is None:
             self.reference_in_object = in_object
-        for now, ref in zip(in_object, self.reference_in_object, strict=True):
-            self.max_slip = max(self.max_slip, float(np.linalg.norm(now[:3, 3] - ref[:3, 3])))
+        self.slip_now = [float(np.linalg.norm(now[:3, 3] - ref[:3, 3]))
+                         for now, ref in zip(in_object, self.reference_in_object, strict=True)]
+        self.max_slip = max(self.max_slip, *self.slip_now)
         R0 = planned[0][:3, :3]
+        position = rotation = 0.0
         for actual, plan in zip(sites[1:], planned[1:], strict=True):
             offset_actual = R0.T @ (actual[:3, 3] - sites[0][:3, 3])
             offset_plan = R0.T @ (plan[:3, 3] - planned[0][:3, 3])
-            self.chain_p = max(self.chain_p, float(np.linalg.norm(offset_actual - offset_plan)))
+            position = max(position, float(np.linalg.norm(offset_actual - offset_plan)))
             relative_actual = sites[0][:3, :3].T @ actual[:3, :3]
             relative_plan = R0.T @ plan[:3, :3]
-            self.chain_r = max(self.chain_r, angle_between_rotations(relative_actual, relative_plan))
+            rotation = max(rotation, angle_between_rotations(relative_actual, relative_plan))
+        self.chain_now = (position, rotation)
+        self.chain_p, self.chain_r = max(self.chain_p, position), max(self.chain_r, rotation)
         self.max_tilt = max(self.max_tilt, tilt_angle(T_w_o[:3, :3]))
 
     def observe_contacts(self, model: mujoco.MjModel, data: mujoco.MjData, owners: GeomOwners, moving: bool,
@@ -277,7 +317,8 @@ class Monitor:
             return ()
         return tuple(self.lift_sums.get(robot, 0.0) / total for robot in range(num_robots))
 
-    def record(self, env: CollaborativeCarryEnv, sim_time_s: float, started: float) -> RolloutRecord:
+    def record(self, env: CollaborativeCarryEnv, sim_time_s: float, started: float,
+               stop: CarryStop | None = None) -> RolloutRecord:
         """The rollout's record: these maxima, the object's final pose and the durations."""
         return RolloutRecord(
             final_T_w_o=env.object_pose(),
@@ -295,6 +336,7 @@ class Monitor:
             load_shares=self.load_shares(len(env.robot_indices)),
             interaction_force_n=_median_and_max([f for f, _ in self.interaction]),
             interaction_torque_nm=_median_and_max([t for _, t in self.interaction]),
+            stop=stop,
         )
 
 
