@@ -6,14 +6,12 @@ the gripper force, the friction of the object library and the contact solver tog
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import mujoco
 import numpy as np
 import pytest
+from fingertip import fingertip_grasp
 
 from collabot.geometry import invert_transform
-from collabot.grasping import ROBOTIQ_2F85, GraspPose
 from collabot.perception.options import PerceptionOptions
 from collabot.pipeline import steps
 from collabot.pipeline.options import StageOptions
@@ -100,20 +98,6 @@ def test_a_good_grasp_holds_the_table_in_the_air_without_slipping(lift_in_place)
     weight = env.object_model.mass * 9.81
     assert 0.0 < median <= peak and median < 2.0 * weight, (record.interaction_force_n, weight)
     assert np.isfinite(record.interaction_torque_nm).all()
-
-
-def fingertip_grasp(grasp: GraspPose, rim_depth_m: float, overlap_m: float) -> GraspPose:
-    """``grasp`` (its origin ``rim_depth_m`` in from the edge) backed off along its approach until
-    the fingers overlap the edge by ``overlap_m`` by the gripper box model: a deliberately bad grasp.
-
-    The simulated Robotiq's pads reach a little beyond the model's fingertip, so a small negative
-    overlap leaves only their tips on the wood (at +4 mm the fingers' squeeze, 86 N median over the
-    Table III carries, still held the table).
-    """
-    reach = rim_depth_m + ROBOTIQ_2F85.finger_tip_extent  # how far the fingers now overlap the wood
-    T = grasp.T_o_g.copy()
-    T[:3, 3] -= grasp.approach * (reach - overlap_m)
-    return replace(grasp, T_o_g=T)
 
 
 def test_a_fingertip_grasp_slips_and_is_classified_as_slip_or_drop(lift_in_place):
