@@ -4,7 +4,10 @@ and test_recovery)."""
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
+from collabot.errors import StageFailure
+from collabot.pipeline.steps import GraspSet, plan_first_feasible
 from collabot.sim.options import RecoveryOptions, SuccessOptions
 from collabot.sim.outcome import judge_rollout
 from collabot.sim.rollout import CarryStop, Monitor, RolloutRecord, incipient_failure
@@ -40,3 +43,11 @@ def test_a_stopped_carry_fails_as_slip_or_chain_drift_and_an_unstopped_one_is_ju
     drift = judge_rollout(_record(CarryStop(3.0, "the grippers drifted", -1, np.zeros((2, 10)))), np.eye(4),
                           options, 10.0)
     assert drift.category == "closed_chain"
+
+
+def test_a_recovery_with_every_set_holding_the_slipping_grasp_fails_cleanly():
+    """The replan skips every set that holds the slipping grasp; when that is every set, it says so
+    (a stage failure the recovery reports), without planning anything."""
+    sets = [GraspSet((1, 2)), GraspSet((1, 3)), GraspSet((2, 1))]
+    with pytest.raises(StageFailure, match="each of the 3 grasp sets holds a grasp that failed"):
+        plan_first_feasible(None, None, sets, None, None, 0.0, None, 8, None, (frozenset({1}),))

@@ -332,13 +332,15 @@ def plan_first_feasible(ctx: PlanningContext, scene: Scene, grasp_sets: list[Gra
                 raise ValueError(f"grasp set {grasp_set.labels} is not refined and no refiner was given")
             grasp_set = refiner(grasp_set.labels)
         tried += 1
+        started = time.perf_counter()
         try:
             if grasp_set.failure_category:
                 raise StageFailure(grasp_set.failure_category, grasp_set.failure_reason)
-            started = time.perf_counter()
-            configs = solve_grasp_configurations(ctx, GraspIKRequest.for_scene(scene, grasp_set.grasps,
-                                                                               grasp_set.labels, robot, planning))
-            ik_s += time.perf_counter() - started
+            try:
+                configs = solve_grasp_configurations(ctx, GraspIKRequest.for_scene(scene, grasp_set.grasps,
+                                                                                   grasp_set.labels, robot, planning))
+            finally:  # a set's IK counts whether it solved or not
+                ik_s += time.perf_counter() - started
             motion_plan = plan_motion(ctx, scene, configs, planning, sim.grip_close_s, sim.settle_s)
         except StageFailure as failure:
             if failure.category not in PLANNING_FALLBACK:
@@ -349,6 +351,8 @@ def plan_first_feasible(ctx: PlanningContext, scene: Scene, grasp_sets: list[Gra
             continue
         return PlannedMotion(tuple(configs), motion_plan, ik_s, model_s, grasp_set.labels, grasp_set.grasps, tried)
     if first is None:
+        if skipped:  # a recovery's culprits (the slipping grasp) were in every set left
+            raise StageFailure("local_grasp", f"each of the {skipped} grasp sets holds a grasp that failed")
         raise ValueError("the planner was given no grasp set")
     if tried > 1 or skipped:
         skips = f"; {skipped} skipped as they held a failure's grasps" if skipped else ""
