@@ -57,7 +57,9 @@ def test_the_geometric_selector_ranks_admissible_sets_first(scene):
     checked = select_grasps("geometric", candidates, 2, np.zeros(3), np.random.default_rng(0),
                             admissible=admissible_placements(boxed, candidates, 0.6))
     assert plain.labels == (1, 2) and checked.labels == (3, 4)
-    assert all(1 not in labels for labels in checked.alternatives)  # the sets with robot 1 at the crate rank last
+    # of the other sets only (1, 2) keeps the centre of mass near its grasps' line (an end and a side
+    # leave it 0.33 m off: no fallback), and it puts robot 1 at the crate
+    assert checked.alternatives == ((1, 2),) and plain.alternatives == ((3, 4),)
     # the random selector is a baseline: it does not look
     assert select_grasps("random", candidates, 2, np.zeros(3), np.random.default_rng(5)).labels == \
         select_grasps("random", candidates, 2, np.zeros(3), np.random.default_rng(5),

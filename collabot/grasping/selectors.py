@@ -27,6 +27,12 @@ SELECTORS: dict[str, Selector] = {}
 STABLE_MARGIN = 0.15  # [m] edge margin beyond which a rim grasp counts as fully stable
 COM_WEIGHT = 10.0  # score lost per metre the centre of mass lies outside the grasp hull
 ALTERNATIVES = 2  # next-best label sets a selection carries for the planner to fall back on, by default
+# the farthest [m] a next-best set's grasps may leave the centre of mass outside their hull: beyond
+# it the pads, which have no torsional friction, let the object turn about the grasp line. On the
+# generalisation benchmark's three tables carried past a box, the planner's fifth and sixth sets
+# (0.18-0.27 m off) planned and the tables tipped a leg onto the floor; Table III's first ten sets
+# of Align lie within 0.09 m
+COM_REACH_M = 0.10
 
 
 def register(name: str) -> Callable[[Selector], Selector]:
@@ -127,13 +133,16 @@ def select_geometric(
     alternatives: int, admissible: Admissible, carry: CarryOptions | None,
 ) -> Selection:
     """Exhaustive search over label sets for the best ``geometric_score`` (ties: lowest labels), the
-    admissible ones first."""
+    admissible ones first; the next-best sets only among those that keep the centre of mass within
+    ``COM_REACH_M`` of their grasps' hull."""
     ranked = sorted(itertools.combinations(candidates, num_robots),
                     key=lambda s: (not admissible(s), -geometric_score(s, com_o)))
     best = ranked[0]
     labels = tuple(c.label for c in best)
+    holding = [s for s in ranked[1:] if hull_distance(com_o[:2], np.array([c.grasp.T_o_g[:2, 3] for c in s]))
+               <= COM_REACH_M]
     return Selection(labels, "geometric", f"labels {list(labels)}", "ok", geometric_score(best, com_o),
-                     _labels(ranked[1:1 + alternatives]))
+                     _labels(holding[:alternatives]))
 
 
 @register("random")
