@@ -39,9 +39,10 @@ if TYPE_CHECKING:
 
 Run = Callable[[JointTrajectory, RecoveryOptions | None], RolloutRecord]
 """Runs one trajectory in the episode's environment from its current state (watched or not)."""
-Replan = Callable[[PlanningContext, Scene, frozenset[int]], "PlannedMotion"]
+Replan = Callable[[PlanningContext, Scene, tuple[frozenset[int], ...]], "PlannedMotion"]
 """Plans the episode's next grasp set from the context's joints and the scene's (current) object
-pose, skipping every set that holds all the given labels (the planner's fallback loop)."""
+pose, skipping every set that holds all the labels of one of the given sets (the planner's
+fallback loop)."""
 
 
 @dataclass(frozen=True)
@@ -62,6 +63,7 @@ def carry_with_recovery(env: CollaborativeCarryEnv, scene: Scene, motion: Planne
     carries = [run(motion.plan.trajectory, options)]
     set_downs: list[RolloutRecord] = []
     reasons: list[str] = []
+    slipped: list[frozenset[int]] = []  # every grasp that has slipped (or set that drifted) so far
     while carries[-1].stop is not None:
         stop = carries[-1].stop
         reasons.append(f"{stop.reason} at {stop.time_s:.1f} s")
@@ -74,11 +76,11 @@ def carry_with_recovery(env: CollaborativeCarryEnv, scene: Scene, motion: Planne
             break
         set_downs.append(run(set_down, None))
         label_of = {c.robot: c.label for c in motion.configs}
-        blamed = frozenset([label_of[stop.robot]] if stop.robot in label_of else motion.labels)
+        slipped.append(frozenset([label_of[stop.robot]] if stop.robot in label_of else motion.labels))
         started = time.perf_counter()
         try:
             motion = recovery.replan(PlanningContext.from_env(env), replace(scene, T_w_init=env.object_pose()),
-                                     blamed)
+                                     tuple(slipped))
         except StageFailure as failure:
             carries[-1] = _unrecovered(carries[-1], f"no other grasp set could be planned in "
                                                     f"{time.perf_counter() - started:.1f} s ({failure.reason})")

@@ -404,8 +404,8 @@ def recovery_for(grasp_sets: list[GraspSet], refiner: SetRefiner | None, robot: 
     """The recovery of an episode whose planner had ``grasp_sets``: it plans again with the same
     fallback (at most ``tries`` sets), from the joints and object pose where the carry stopped."""
 
-    def replan(ctx: PlanningContext, here: Scene, blamed: frozenset[int]) -> PlannedMotion:
-        return plan_first_feasible(ctx, here, grasp_sets, robot, planning, 0.0, sim, tries, refiner, (blamed,))
+    def replan(ctx: PlanningContext, here: Scene, slipped: tuple[frozenset[int], ...]) -> PlannedMotion:
+        return plan_first_feasible(ctx, here, grasp_sets, robot, planning, 0.0, sim, tries, refiner, slipped)
 
     return Recovery(options, replan, planning, sim)
 
