@@ -29,9 +29,9 @@ COM_WEIGHT = 10.0  # score lost per metre the centre of mass lies outside the gr
 ALTERNATIVES = 2  # next-best label sets a selection carries for the planner to fall back on, by default
 # the farthest [m] a next-best set's grasps may leave the centre of mass outside their hull: beyond
 # it the pads, which have no torsional friction, let the object turn about the grasp line. On the
-# generalisation benchmark's three tables carried past a box, the planner's fifth and sixth sets
-# (0.18-0.27 m off) planned and the tables tipped a leg onto the floor; Table III's first ten sets
-# of Align lie within 0.09 m
+# generalisation benchmark's tables carried past a box, sets deep in the ranking planned and the
+# tables tipped a leg onto the floor (episode 0: its fifth set, 0.27 m off); on Align episodes 1,
+# 4 and 8 of Table III the first ten sets lie within 0.09 m
 COM_REACH_M = 0.10
 
 

@@ -2,7 +2,8 @@
 again with another grasp set, planned from where everything is now.
 
 A friction grasp that is going to drop the object slides first: a crate that fell slid 2.1 cm by
-the end of its lift and 8.7 cm two seconds later, while successful carries slide 0.5–1.4 cm. The
+the end of its lift and 8.7 cm two seconds later, while successful carries slide at most 1.4 cm on
+Table III and 1.95 cm on the generalisation benchmark. The
 rollout watches each gripper's slide on the object and the chain's drift while lifting and
 carrying (``RecoveryOptions``); when one passes its trigger the carry stops where it is. The
 team lowers the object straight down (the arms following it as in stage 2), opens, backs off,

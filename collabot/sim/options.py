@@ -46,8 +46,9 @@ class RecoveryOptions(StrictModel):
     carry that ends it, by the same checks."""
 
     enabled: bool = False
-    # below the slip check's 3 cm (successful carries slide 0.5-1.4 cm) and before a drop: a crate
-    # that fell slid 2.1 cm by the end of its lift, 8.7 cm two seconds later
+    # below the slip check's 3 cm and before a drop (a crate that fell slid 2.1 cm by the end of its
+    # lift, 8.7 cm two seconds later), just above the successful carries' largest slides (1.4 cm on
+    # Table III, 1.95 cm on the generalisation benchmark)
     slip_trigger_m: PositiveFloat = 0.02
     drift_trigger_m: PositiveFloat = 0.025  # of the closed-chain check's 3 cm
     drift_trigger_deg: PositiveFloat = 4.0  # of its 5°
