@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -111,8 +112,10 @@ def _refine(scene: Scene, perception: Perception, candidates: list[Candidate], s
 
 def _refiner(scene: Scene, perception: Perception, candidates: list[Candidate], grasping: GraspOptions,
              refinement: RefinementOptions) -> SetRefiner:
-    """Refines a next-best grasp set as the refine stage does, when the planner reaches it."""
+    """Refines a next-best grasp set as the refine stage does, when the planner reaches it (each
+    set once: a recovery's replan reaches the sets the first plan refined)."""
 
+    @cache
     def refiner(labels: tuple[int, ...]) -> GraspSet:
         return refined_set(scene, perception.cloud, perception.center_of_mass_o, candidates, labels, grasping,
                            refinement.enabled)

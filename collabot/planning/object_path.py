@@ -143,13 +143,15 @@ class FootprintChecker:
 
 
 def plan_object_path_ompl(
-    problem: Scene | CarryProblem | tuple, lift: float, options: ObjectPathOptions = ObjectPathOptions()
+    problem: Scene | CarryProblem | tuple, lift: float, options: ObjectPathOptions = ObjectPathOptions(),
+    ends: CarryEnds | None = None,
 ) -> ObjectPath:
     """Collision-free level object path: vertical lift, planned carry at lift height, vertical lower.
 
     Args:
         problem: a scene, or (object, T_w_init, T_w_end, obstacles).
         lift: carry height [m] above the start pose.
+        ends: ``carry_ends`` of this problem and options, when the caller has checked them already.
 
     Raises:
         StageFailure: ``planning_stage2`` if the start or goal footprint collides, or no path is
@@ -159,7 +161,7 @@ def plan_object_path_ompl(
         problem = CarryProblem(problem.object, problem.T_w_init, problem.T_w_end, problem.obstacles)
     elif not isinstance(problem, CarryProblem):
         problem = CarryProblem(*problem)
-    ends = carry_ends(problem, options)
+    ends = ends or carry_ends(problem, options)
     plan = _plan_reduced if options.space == "reduced" else _plan_constrained
     states = plan(ends.checker, ends.start, ends.goal, problem.T_w_init[2, 3] + lift, options)
     if ends.final is not None:

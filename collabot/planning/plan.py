@@ -27,6 +27,7 @@ from collabot.planning.grasp_ik import GraspConfiguration
 from collabot.planning.ik import solve_ik
 from collabot.planning.neo import timed_object_poses, track_object_path
 from collabot.planning.object_path import (
+    CarryEnds,
     CarryProblem,
     ObjectPathOptions,
     carry_ends,
@@ -89,9 +90,10 @@ def _plan_motion(ctx: PlanningContext, scene: Scene, configs: list[GraspConfigur
                  grip_close_s: float, settle_s: float) -> Plan:
     """``plan_motion`` for ``configs`` sorted by robot."""
     started = time.perf_counter()
+    ends = None
     if is_level_carry(scene) and options.object_path == "ompl":
         # the formation must be able to stand at the carry's ends: checked before stage 1 is planned
-        carry_ends(_carry_problem(ctx, scene, configs, ()), _path_options(options, scene))
+        ends = carry_ends(_carry_problem(ctx, scene, configs, ()), _path_options(options, scene))
     failures: list[StageFailure] = []
     # the paper's sequential order first; if a parked robot blocks a route, the next order
     for order in itertools.permutations(range(len(configs))):
@@ -113,7 +115,7 @@ def _plan_motion(ctx: PlanningContext, scene: Scene, configs: list[GraspConfigur
     builder.add_hold("close", grip_close_s, grip=np.ones(len(configs)))
     builder.add_hold("settle", 0.5)
     q = builder.q_last.copy()
-    path, carried = _plan_carry(ctx, scene, aligned, q, options)
+    path, carried = _plan_carry(ctx, scene, aligned, q, options, ends)
     limits = [JointLimits.for_robot(kin, options.carry_acceleration_scale) for kin in ctx.robots]
     for name, poses, segment in zip(("lift", "move", "lower"), (path.lift, path.move, path.lower), carried,
                                     strict=True):
@@ -174,8 +176,9 @@ def plan_set_down(ctx: PlanningContext, configs: Sequence[GraspConfiguration], q
 
 
 def _plan_carry(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration], q: np.ndarray,
-                options: PlanningOptions) -> tuple[ObjectPath, list[np.ndarray]]:
-    """The object path and the (K, N, n) joint paths that follow it, segment by segment.
+                options: PlanningOptions, ends: CarryEnds | None = None) -> tuple[ObjectPath, list[np.ndarray]]:
+    """The object path and the (K, N, n) joint paths that follow it, segment by segment (``ends``:
+    the carry's ends as checked before stage 1, reused by the first search).
 
     Where a robot cannot follow the object (IK fails or it collides), that pose is marked
     collision-prone: a box is placed there and the object path replanned, at most
@@ -183,7 +186,7 @@ def _plan_carry(ctx: PlanningContext, scene: Scene, configs: list[GraspConfigura
     """
     blocked: list[StaticBox] = []
     for attempt in range(options.stage2_replans + 1):
-        path = _object_path(ctx, scene, configs, options, tuple(blocked))
+        path = _object_path(ctx, scene, configs, options, tuple(blocked), None if blocked else ends)
         q_segment, carried, T_prev = q.copy(), [], scene.T_w_init
         try:
             for poses in (path.lift, path.move, path.lower):
@@ -227,7 +230,7 @@ def _follow(ctx: PlanningContext, configs: list[GraspConfiguration], q: np.ndarr
 
 
 def _object_path(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration], options: PlanningOptions,
-                 blocked: tuple[StaticBox, ...]) -> ObjectPath:
+                 blocked: tuple[StaticBox, ...], ends: CarryEnds | None = None) -> ObjectPath:
     """OMPL's level carry around the scene's boxes (and the poses marked collision-prone), or the
     straight line. A start or goal that is not level (tipped onto a block, laid on its back) turns
     over on the direct path about the grasps' centroid (righting or flipping it in place needs no detour)."""
@@ -238,7 +241,7 @@ def _object_path(ctx: PlanningContext, scene: Scene, configs: list[GraspConfigur
     if options.object_path == "straight":
         return plan_object_path(scene.T_w_init, scene.T_w_end, scene.lift_m, options.waypoint_step_m)
     return plan_object_path_ompl(_carry_problem(ctx, scene, configs, blocked), scene.lift_m,
-                                 _path_options(options, scene))
+                                 _path_options(options, scene), ends)
 
 
 def is_level_carry(scene: Scene) -> bool:
