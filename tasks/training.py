@@ -24,6 +24,7 @@ from collabot.lognet.options import TrainingConfig
 from collabot.lognet.runtime import load_checkpoint
 from collabot.lognet.training import EpochRecord, read_metrics, train_lognet, training_digest
 from collabot.provenance import write_provenance
+from collabot.report.html import write_html_report
 from collabot.report.lognet import write_lognet_report
 from tasks.cache import cached_task_options
 
@@ -93,6 +94,7 @@ def evaluate_models(config: TrainingConfig, local: dict[str, str], whole: dict[s
     budget = _budget(config, local, curves)
     files = write_lognet_report(config.report_path, rows, curves, budget)
     write_provenance(config.report_path, {"training": config})
+    write_html_report(config.report_path)  # the folder's page, so that it never shows the last run's figures
     create_table_artifact([{"method": method, **row} for method, row in rows.items()],
                           key=_artifact_key(f"lognet-{config.name}-eval"),
                           description="LoGNet evaluation on the object-level test split")

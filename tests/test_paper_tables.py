@@ -231,6 +231,7 @@ def test_a_tiny_paper_run_writes_every_table_then_recomputes_nothing(tmp_path: P
     assert robustness["variant"].tolist() == ["base", "friction 0.5"]
     assert robustness["selected_labels"].nunique() == 1  # the base row is table3's episode
     assert (report / "index.html").is_file() and (report / "robustness" / "index.html").is_file()
+    assert (report / "lognet" / "index.html").is_file()  # every section's page is written by its run
     assert "nothing recomputed" not in first
     provenance = json.loads((report / "provenance.json").read_text())
     assert provenance["run"]["task_runs"]["Completed"] > 0 and provenance["run"]["seconds"] > 0
