@@ -170,11 +170,15 @@ def test_selections_carry_distinct_next_best_sets_for_the_planner(name, scene, c
     com = scene.object.center_of_mass
     selection = select_grasps(name, candidates, 2, com, np.random.default_rng(0))
     sets = [selection.labels, *selection.alternatives]
-    assert len(selection.alternatives) == 2 and len(set(sets)) == 3
+    assert len(set(sets)) == len(sets)
     by_label = {c.label: c for c in candidates}
-    if name == "geometric":
+    if name == "geometric":  # the two next-best, and a set without each of the best set's grasps
+        assert 2 <= len(selection.alternatives) <= 4
+        assert all(any(label not in other for other in selection.alternatives) for label in selection.labels)
         scores = [geometric_score([by_label[k] for k in labels], com) for labels in sets]
         assert scores == sorted(scores, reverse=True)
+    else:
+        assert len(selection.alternatives) == 2
     if name == "optimal":
         forces = [evaluate_grasps([by_label[k].grasp for k in labels], com, 1.0, 0.5).f_max for labels in sets]
         assert forces == sorted(forces)
@@ -197,3 +201,23 @@ def test_the_optimal_selector_with_a_carry_load_minimises_the_carry_aware_f_max(
     every = [evaluate_grasps([c.grasp for c in subset], com, 1.0, 0.5, carry=load).f_max
              for subset in itertools.combinations(candidates, 2)]
     assert -chosen.score == pytest.approx(np.nanmin(every))
+
+
+def test_the_fallback_pool_holds_a_set_without_each_grasp_and_pair_of_the_best():
+    """Six robots: the ranking's top sets all share grasps 0 and 1 (they vary one grasp at a time),
+    so a failure blaming that pair would leave the planner nothing; the pool adds the best set
+    without it, and without each single grasp, in ranking order and once each."""
+    from types import SimpleNamespace
+
+    from collabot.grasping.selectors import fallback_pool
+
+    grasps = {k: SimpleNamespace(label=k) for k in range(12)}
+    ranked = [[grasps[k] for k in labels] for labels in itertools.combinations(range(12), 6)]
+    best = (0, 1, 2, 3, 4, 5)
+    pool = [tuple(c.label for c in s) for s in fallback_pool(best, ranked[1:], 3)]
+    assert pool[:3] == [tuple(c.label for c in s) for s in ranked[1:4]]
+    assert len(pool) == len(set(pool)) and pool == sorted(pool)  # ranking order: lexicographic here
+    for size in (1, 2):
+        for blamed in itertools.combinations(best, size):
+            assert any(not set(blamed) <= set(labels) for labels in pool), blamed
+    assert fallback_pool(best, ranked[1:3], 5) == ranked[1:3]  # a short ranking is the pool

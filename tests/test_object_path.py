@@ -15,6 +15,7 @@ from collabot.planning.base_route import ROOM_HALF
 from collabot.planning.footprint import convex_hull, inflate, outline, overlap, place, rectangle
 from collabot.planning.object_path import (
     CarryProblem,
+    FootprintChecker,
     ObjectPathOptions,
     carry_ends,
     move_length,
@@ -123,6 +124,29 @@ def test_a_goal_beside_furniture_is_reached_from_a_staging_pose(table):
     with pytest.raises(StageFailure, match="cabinet: the object itself would stand in it"):
         plan_object_path_ompl((table.object, _pose(-1.0, 0.0), goal, (inside,)), 0.1,
                               ObjectPathOptions(clearance_m=0.3))
+
+
+def test_a_start_beside_furniture_leaves_in_a_straight_line_to_a_departure_pose(table):
+    """The object starts 10 cm from a box, inside the robots' clearance band (where IK stood the
+    team, clear of it): the path leaves straight to a clear departure pose, then plans on; a start
+    that overlaps the box still fails and says so."""
+    extent = outline(table.object.parts)[:, 0].max()
+    box = StaticBox("cabinet", np.array([-1.0 - extent - 0.1 - 0.3, 0.0, 0.4]), np.array([0.3, 0.6, 0.4]))
+    start, goal = _pose(-1.0, 0.0), _pose(1.0, 0.0)
+    options = ObjectPathOptions(clearance_m=0.3, step_m=0.02)
+    ends = carry_ends(CarryProblem(table.object, start, goal, (box,)), options)
+    assert ends.initial is not None and ends.checker.hit(*ends.start) is None
+    path = plan_object_path_ompl((table.object, start, goal, (box,)), 0.1, options)
+    assert np.linalg.norm(path.move[0][:2, 3] - start[:2, 3]) <= options.step_m + 1e-9  # one step on
+    np.testing.assert_allclose(path.move[-1][:2, 3], goal[:2, 3], atol=1e-9)
+    near = path.move[[np.linalg.norm(T[:2, 3] - start[:2, 3]) < 0.1 for T in path.move]]
+    directions = (near[:, :2, 3] - start[:2, 3]) / np.linalg.norm(near[:, :2, 3] - start[:2, 3], axis=1)[:, None]
+    assert len(near) >= 3 and np.ptp(directions, axis=0).max() < 1e-6
+    outline_only = FootprintChecker([outline(table.object.parts)], (box,))
+    assert all(outline_only.hit(T[0, 3], T[1, 3], yaw_of(T[:3, :3])) is None for T in path.move)
+    inside = StaticBox("cabinet", np.array([-1.0 - extent + 0.05 - 0.3, 0.0, 0.4]), np.array([0.3, 0.6, 0.4]))
+    with pytest.raises(StageFailure, match=r"start pose collides with obstacle cabinet .*no departure pose"):
+        carry_ends(CarryProblem(table.object, start, goal, (inside,)), options)
 
 
 def test_a_goal_blocked_by_one_robots_place_names_that_robot(table):

@@ -142,7 +142,28 @@ def select_geometric(
     holding = [s for s in ranked[1:] if hull_distance(com_o[:2], np.array([c.grasp.T_o_g[:2, 3] for c in s]))
                <= COM_REACH_M]
     return Selection(labels, "geometric", f"labels {list(labels)}", "ok", geometric_score(best, com_o),
-                     _labels(holding[:alternatives]))
+                     _labels(fallback_pool(labels, holding, alternatives)))
+
+
+def fallback_pool(best: tuple[int, ...], ranked: Sequence[Sequence[Candidate]],
+                  alternatives: int) -> list[Sequence[Candidate]]:
+    """The first ``alternatives`` of the ``ranked`` next-best sets, and (when the ranking holds
+    more) for each grasp and each pair of grasps of the ``best`` set, the best set without it.
+
+    The planner skips every set that holds all the grasps a failure blamed: one robot's grasp, or
+    two whose bases met in IK. The top of a ranking varies one grasp at a time, so with six robots
+    every one of its first 30 sets held the pair two bases met on; these sets are where the planner
+    goes next. In ranking order.
+    """
+    chosen = set(range(min(alternatives, len(ranked))))
+    label_sets = [frozenset(c.label for c in s) for s in ranked]
+    for size in (1, 2):
+        for blamed in itertools.combinations(best, size):
+            if any(not set(blamed) <= label_sets[i] for i in chosen):
+                continue  # a set without it is in the pool already
+            chosen.update(itertools.islice((i for i, labels in enumerate(label_sets)
+                                            if not set(blamed) <= labels), 1))
+    return [ranked[i] for i in sorted(chosen)]
 
 
 @register("random")

@@ -164,6 +164,8 @@ def plan_object_path_ompl(
     ends = ends or carry_ends(problem, options)
     plan = _plan_reduced if options.space == "reduced" else _plan_constrained
     states = plan(ends.checker, ends.start, ends.goal, problem.T_w_init[2, 3] + lift, options)
+    if ends.initial is not None:
+        states = np.vstack([ends.initial, states])
     if ends.final is not None:
         states = np.vstack([states, ends.final])
     straight = plan_object_path(problem.T_w_init, problem.T_w_end, lift, options.step_m)
@@ -172,13 +174,15 @@ def plan_object_path_ompl(
 
 
 class CarryEnds(NamedTuple):
-    """The ends of the carry's search: its footprint checker, the start and the pose it plans to
-    ((x, y, yaw) each), and the goal itself when that pose is a staging pose before it (else None)."""
+    """The ends of the carry's search: its footprint checker, the pose it starts from and the pose
+    it plans to ((x, y, yaw) each), the goal itself when that pose is a staging pose before it, and
+    the object's start when the search starts from a departure pose after it (else None)."""
 
     checker: FootprintChecker
     start: np.ndarray
     goal: np.ndarray
     final: np.ndarray | None
+    initial: np.ndarray | None = None
 
 
 def carry_ends(problem: CarryProblem, options: ObjectPathOptions = ObjectPathOptions()) -> CarryEnds:
@@ -203,18 +207,25 @@ def carry_ends(problem: CarryProblem, options: ObjectPathOptions = ObjectPathOpt
     def blocking(pose: np.ndarray, grow: float) -> tuple[int, ...]:
         return _robots_blocking(pieces, problem.piece_robots, grow, problem.obstacles, pose)
 
+    final_checker = FootprintChecker([inflate(piece, FINAL_MARGIN_M) for piece in pieces], problem.obstacles)
+    initial = None
     hit = checker.hit(*start)
     if hit is not None:
-        raise StageFailure("planning_stage2", f"the object's start pose collides with obstacle {hit} "
-                                              f"(footprint inflated by {margin:.2f} m for the robots)",
-                           robots=blocking(start, margin))
+        # a start beside a box (the team stands where IK put it, clear of it): leave in a straight
+        # line to a departure pose with the full clearance, as a staging pose is reached at the goal
+        departure = staging_pose(checker, final_checker, start, options.resolution_m)
+        if departure is None:
+            raise StageFailure("planning_stage2", f"the object's start pose collides with obstacle {hit} "
+                                                  f"(footprint inflated by {margin:.2f} m for the robots, "
+                                                  "and no departure pose within 1 m leaves it in a straight line)",
+                               robots=blocking(start, margin))
+        initial, start = start, departure
     if checker.hit(*goal) is None:
-        return CarryEnds(checker, start, goal, None)
+        return CarryEnds(checker, start, goal, None, initial)
     # a goal close to furniture (Align): plan to a staging pose
-    final_checker = FootprintChecker([inflate(piece, FINAL_MARGIN_M) for piece in pieces], problem.obstacles)
     staging = staging_pose(checker, final_checker, goal, options.resolution_m)
     if staging is not None:
-        return CarryEnds(checker, start, staging, goal)
+        return CarryEnds(checker, start, staging, goal, initial)
     blocker = final_checker.hit(*goal)
     if blocker is not None:
         robots = blocking(goal, FINAL_MARGIN_M)
@@ -250,7 +261,8 @@ def staging_pose(checker: FootprintChecker, final: FootprintChecker, goal: np.nd
 
     A goal beside furniture (a chair set 10–20 cm from a table) is inside the clearance band the
     search keeps round the formation: the search plans to the staging pose and the last stretch
-    is that straight, slow approach, as a person pushes a chair in.
+    is that straight, slow approach, as a person pushes a chair in. A start beside a box is left
+    the same way, by the same straight line to a departure pose (``goal`` is then the start).
     """
     if final.hit(*goal) is not None:
         return None
