@@ -65,7 +65,24 @@ def _episode_run(config: ExperimentConfig, task_index: int, episode_index: int) 
 
 
 def _wants_visuals(config: ExperimentConfig, episode_index: int, result_path: str) -> bool:
-    return episode_index < config.videos or (config.failure_visuals and not load_result(result_path).success)
+    return _visuals_wanted(config, episode_index, load_result(result_path).success)
+
+
+def _visuals_wanted(config: ExperimentConfig, episode_index: int, success: bool) -> bool:
+    return episode_index < config.videos or (config.failure_visuals and not success)
+
+
+def remove_stale_visuals(config: ExperimentConfig, results: Sequence[EpisodeResult]) -> list[Path]:
+    """Delete the sheets and videos under the report's ``episodes/`` that this run's episodes did
+    not ask for (an earlier run's failure that now succeeds, a task since renamed or removed): the
+    page shows an episode's sheet whenever its file exists, so a stale one showed an old failure's
+    sheet on a success's card. Returns what was deleted."""
+    wanted = {f"{r.task}-{r.episode}" for r in results if _visuals_wanted(config, r.episode, r.success)}
+    folder = config.report_path / "episodes"
+    stale = sorted(p for suffix in (".png", ".mp4") for p in folder.glob(f"*{suffix}") if p.stem not in wanted)
+    for path in stale:
+        path.unlink()
+    return stale
 
 
 def memoised_episode(config: ExperimentConfig, task_index: int, episode_index: int,
@@ -152,6 +169,8 @@ def experiment_flow(config: ExperimentConfig) -> ExperimentOutcome:
     for result_path, episode_states in outputs:
         results.append(load_result(result_path))
         states.update(episode_states)
+    for path in remove_stale_visuals(config, results):
+        logger.info("removed %s: no episode of this run asked for it", path)
     files = write_episode_report(results, config.report_path, config.name, config.layout,
                                  [entry.task for entry in config.tasks])
     files.append(write_provenance(config.report_path, {"experiment": config}))

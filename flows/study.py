@@ -26,7 +26,7 @@ from collabot.report.html import write_html_report
 from collabot.report.study import study_frame, write_study_report
 from collabot.result import EpisodeResult
 from collabot.study_options import StudyConfig
-from flows.experiment import run_episodes
+from flows.experiment import remove_stale_visuals, run_episodes
 from flows.progress import Tracker, all_cached
 from flows.runners import artifact_store, run_flow
 from tasks.episode import load_result
@@ -72,6 +72,7 @@ def study_flow(config: StudyConfig) -> StudyOutcome:
         states.update(episode_states)
     files: list[Path] = []
     for (name, run), (_, results) in zip(runs, rows, strict=True):
+        remove_stale_visuals(run, results)
         files += write_episode_report(results, run.report_path, f"{config.name}: {name}", run.layout)
         files.append(write_html_report(run.report_path))
     numbers = study_frame(config, rows)

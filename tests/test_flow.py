@@ -36,8 +36,12 @@ def test_smoke_flow_reports_and_caches(tmp_path: Path, run_cli: CliRunner) -> No
     (labels,) = [image.pixels for image in stored if image is not None and image.png_file == str(numbered)]
     assert len(labels) == int(rows[0]["num_candidates"])
 
+    stale = tmp_path / "report" / "episodes" / "table2-5.png"  # an earlier run's failure sheet
+    stale.parent.mkdir(exist_ok=True)
+    stale.write_bytes(b"\x89PNG")
     second = smoke_run(run_cli)
     assert "task runs: 9 cached" in second
+    assert not stale.exists()  # no episode of this run asked for it: the page would show it
     assert "nothing recomputed" in second
     assert "1 of 1 episodes read from their memo" in run_log(second)  # no stage task was even asked
 
