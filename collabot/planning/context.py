@@ -12,6 +12,8 @@ from collabot.robots.geoms import GeomOwners, find_collisions
 from collabot.robots.kinematics import RobotKinematics
 from collabot.robots.model import SimulatedScene
 
+PARKING_M = 50.0  # [m] where robots not yet placed wait, far outside any room
+
 
 @dataclass
 class PlanningContext:
@@ -62,6 +64,15 @@ class PlanningContext:
         mujoco.mj_kinematics(self.model, self.data)
         mujoco.mj_collision(self.model, self.data)
         return find_collisions(self.model, self.data, self.owners, grasping)
+
+    def parked(self) -> np.ndarray:
+        """(N, n) the home joints with every base moved out of the room, 3 m apart: the robots
+        grasp IK has not placed yet, which will leave home before the others arrive (stage 1
+        orders the moves), so they are no obstacle to where a placed robot stands."""
+        q = self.q_home.copy()
+        for i in range(len(self.robots)):
+            q[i, :3] = self.base_joints(i, np.array([PARKING_M + 3.0 * i, PARKING_M, 0.0]))
+        return q
 
     def base_world(self, i: int, q_base: np.ndarray) -> np.ndarray:
         """(3,) world (x, y, yaw) of robot ``i``'s base body for base joints (forward, side, yaw).

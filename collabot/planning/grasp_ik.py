@@ -140,14 +140,16 @@ def solve_grasp_configurations(ctx: PlanningContext, request: GraspIKRequest) ->
     grasps, T_w_o = list(request.grasps), request.T_w_o
     order = assign_grasps(ctx, grasps, T_w_o)
     configs: list[GraspConfiguration] = []
-    q_all = ctx.q_home.copy()
+    # the robots not placed yet are parked out of the way, as the floor model leaves them out:
+    # with six robots round a table one's grasp stood where another waited at home
+    q_all = ctx.parked()
     pivots: dict[int, np.ndarray] = {}
     label_of = {i: request.labels[j] for i, j in enumerate(order)}
     for i, j in enumerate(order):
         floor = scene_floor_obstacles(request.scene, pivots) if request.scene is not None else None
         try:
             config = _solve_one(ctx, i, grasps[j], request.labels[j], q_all, request, floor)
-        except StageFailure as failure:  # the robots not yet placed stand at home: not their grasps' doing
+        except StageFailure as failure:  # the robots not yet placed are parked: not their grasps' doing
             raise failure.blaming({r: label_of[r] for r in range(i + 1)}) from None
         configs.append(config)
         q_all[i] = config.q_grasp
