@@ -68,3 +68,25 @@ def test_ik_refuses_a_base_where_stage1_could_not_park_it_and_the_planner_counts
                                            "1 skipped as they held a failure's grasps") as failure:
         steps.plan(blocked, sets, task.robot, STAGES.planning, STAGES.sim)
     assert failure.value.category == "ik_infeasible" and failure.value.attempts == 1
+
+
+@pytest.mark.slow
+def test_two_grasps_on_one_side_closer_than_two_bases_get_a_base_shifted_sideways():
+    """Two pinches on one long side of the table, 0.6-0.8 m apart: straight behind their grips the
+    bases would stand closer than stage 1 lets two bases stand; IK shifts one sideways instead."""
+    task = load_task(ROOT / "configs/tasks/table2.yaml")
+    scene = sample_scene(task, 1)
+    perception = steps.perceive(scene, task.object, task.start, task.robot, STAGES.perception, STAGES.sim)
+    candidates = steps.propose_candidates(scene, perception.cloud, STAGES.grasping, 20)
+    pair = next((a, b) for a in candidates for b in candidates
+                if a.grasp.approach @ b.grasp.approach > 0.99 and abs(a.grasp.approach[2]) < 0.1
+                and 0.6 <= np.linalg.norm(a.grasp.T_o_g[:2, 3] - b.grasp.T_o_g[:2, 3]) <= 0.8)
+    ctx = PlanningContext.from_env(make_env(scene, task.robot, STAGES.sim))
+    request = GraspIKRequest.for_scene(scene, [c.grasp for c in pair], tuple(c.label for c in pair), task.robot,
+                                       STAGES.planning)
+    configs = solve_grasp_configurations(ctx, request)
+    pivots = np.array([ctx.pivot_world(c.robot, c.q_pregrasp[:3]) for c in configs])
+    assert np.linalg.norm(pivots[0] - pivots[1]) >= BASE_GOAL_CLEARANCE + 0.45
+    grips = np.array([c.T_w_site[:2, 3] for c in configs])
+    side = grips[1] - grips[0]
+    assert np.linalg.norm(pivots[1] - pivots[0]) > np.linalg.norm(side) + 0.1  # spread wider than the grips

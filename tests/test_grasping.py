@@ -221,3 +221,30 @@ def test_the_fallback_pool_holds_a_set_without_each_grasp_and_pair_of_the_best()
         for blamed in itertools.combinations(best, size):
             assert any(not set(blamed) <= set(labels) for labels in pool), blamed
     assert fallback_pool(best, ranked[1:3], 5) == ranked[1:3]  # a short ranking is the pool
+
+
+@pytest.mark.parametrize("num_robots", [1, 2, 3, 6])
+def test_the_vectorised_scores_are_the_set_by_set_ones(num_robots):
+    """``geometric_scores`` and ``hull_distances`` against ``geometric_score`` and ``hull_distance``
+    on random candidates, the centre of mass inside some hulls and outside others."""
+    from types import SimpleNamespace
+
+    from collabot.grasping.selectors import geometric_score, geometric_scores, hull_distances
+
+    rng = np.random.default_rng(num_robots)
+    candidates = []
+    for label in range(9):
+        closing = rng.normal(size=3)
+        T = np.eye(4)
+        T[:3, 3] = rng.uniform(-0.8, 0.8, 3)
+        grasp = SimpleNamespace(T_o_g=T, closing=closing / np.linalg.norm(closing))
+        candidates.append(SimpleNamespace(label=label, grasp=grasp, edge_margin=float(rng.uniform(0.0, 0.3))))
+    combos = np.array(list(itertools.combinations(range(9), num_robots)))
+    com = np.array([0.1, -0.05, 0.3])
+    expected = [geometric_score([candidates[k] for k in row], com) for row in combos]
+    np.testing.assert_allclose(geometric_scores(candidates, combos, com), expected, rtol=0, atol=1e-12)
+    centers = np.array([c.grasp.T_o_g[:2, 3] for c in candidates])
+    distances = hull_distances(com[:2], centers[combos])
+    np.testing.assert_allclose(distances, [hull_distance(com[:2], centers[row]) for row in combos], atol=1e-12)
+    if num_robots >= 3:
+        assert (distances == 0).any() and (distances > 0).any()

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from collabot.grasping import Candidate, GraspPose, select_grasps
-from collabot.planning.placement import admissible_placements, base_position
+from collabot.planning.placement import base_position, placement_tiers
 from collabot.scene import StaticBox, sample_scene
 from collabot.scene.options import TaskConfig
 
@@ -39,12 +39,23 @@ def test_the_base_stands_behind_the_grip_point(scene):
 def test_bases_too_close_together_or_to_a_box_are_not_admissible(scene):
     ends = [_rim(1, (0.6, 0.0), (-1.0, 0.0)), _rim(2, (-0.6, 0.0), (1.0, 0.0))]
     same_side = [_rim(3, (0.2, 0.4), (0.0, -1.0)), _rim(4, (-0.2, 0.4), (0.0, -1.0))]  # bases 0.4 m apart
-    admissible = admissible_placements(scene, ends + same_side, 0.6)
-    assert admissible(ends) and not admissible(same_side)
+    tiers = placement_tiers(scene, ends + same_side, 0.6)
+    np.testing.assert_array_equal(tiers(np.array([[1, 2], [3, 4]])), [0, 2])
     # a box where robot 1's base would stand
     base = base_position(ends[0], scene.T_w_init, 0.6)
     boxed = replace(scene, obstacles=(StaticBox("crate", np.array([*base, 0.2]), np.array([0.2, 0.2, 0.2])),))
-    assert not admissible_placements(boxed, ends, 0.6)(ends)
+    assert placement_tiers(boxed, ends, 0.6)(np.array([[1, 2]]))[0] == 2
+
+
+def test_a_base_shifted_sideways_makes_room_for_two_pinches_on_one_side(scene):
+    """Two pinches on one side 0.74 m apart (a shelf board's front edge): straight behind them the
+    bases stand too close; the second base shifted 0.3 m outwards (as grasp IK tries) fits."""
+    pair = [_rim(1, (-0.37, 0.4), (0.0, -1.0)), _rim(2, (0.37, 0.4), (0.0, -1.0))]
+    behind = [base_position(c, scene.T_w_init, 0.6) for c in pair]
+    assert np.linalg.norm(behind[0] - behind[1]) == pytest.approx(0.74)
+    shifted = base_position(pair[1], scene.T_w_init, 0.6, 0.3)
+    assert np.linalg.norm(shifted - behind[0]) == pytest.approx(1.04)
+    assert placement_tiers(scene, pair, 0.6)(np.array([[1, 2]]))[0] == 1  # after the sets that fit straight behind
 
 
 def test_the_geometric_selector_ranks_admissible_sets_first(scene):
@@ -55,7 +66,7 @@ def test_the_geometric_selector_ranks_admissible_sets_first(scene):
     boxed = replace(scene, obstacles=(StaticBox("crate", np.array([*base, 0.2]), np.array([0.2, 0.2, 0.2])),))
     plain = select_grasps("geometric", candidates, 2, np.zeros(3), np.random.default_rng(0))
     checked = select_grasps("geometric", candidates, 2, np.zeros(3), np.random.default_rng(0),
-                            admissible=admissible_placements(boxed, candidates, 0.6))
+                            tiers=placement_tiers(boxed, candidates, 0.6))
     assert plain.labels == (1, 2) and checked.labels == (3, 4)
     # of the other sets only (1, 2) keeps the centre of mass near its grasps' line (an end and a side
     # leave it 0.33 m off: no fallback), and it puts robot 1 at the crate
@@ -63,7 +74,7 @@ def test_the_geometric_selector_ranks_admissible_sets_first(scene):
     # the random selector is a baseline: it does not look
     assert select_grasps("random", candidates, 2, np.zeros(3), np.random.default_rng(5)).labels == \
         select_grasps("random", candidates, 2, np.zeros(3), np.random.default_rng(5),
-                      admissible=admissible_placements(boxed, candidates, 0.6)).labels
+                      tiers=placement_tiers(boxed, candidates, 0.6)).labels
 
 
 def test_a_base_for_a_pinch_from_above_stands_outside_the_object(scene):

@@ -19,8 +19,8 @@ from collabot.grasping.grasp import Candidate, Selection
 from collabot.grasping.metrics import CarryLoad, evaluate_grasps
 from collabot.grasping.options import CarryOptions
 
-Admissible = Callable[[Sequence[Candidate]], bool]
-Selector = Callable[[Sequence[Candidate], int, np.ndarray, np.random.Generator, float, int, Admissible,
+PlacementTiers = Callable[[np.ndarray], np.ndarray]  # (M, N) candidate labels -> (M,) 0 best, 2 worst
+Selector = Callable[[Sequence[Candidate], int, np.ndarray, np.random.Generator, float, int, PlacementTiers,
                      CarryOptions | None], Selection]
 SELECTORS: dict[str, Selector] = {}
 
@@ -49,7 +49,7 @@ def register(name: str) -> Callable[[Selector], Selector]:
 
 def select_grasps(
     name: str, candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator,
-    friction: float = 0.5, alternatives: int = ALTERNATIVES, admissible: Admissible | None = None,
+    friction: float = 0.5, alternatives: int = ALTERNATIVES, tiers: PlacementTiers | None = None,
     carry: CarryOptions | None = None,
 ) -> Selection:
     """Run the selector ``name``.
@@ -62,8 +62,8 @@ def select_grasps(
         rng: random generator (only stochastic selectors use it).
         friction: contact μ (only selectors that solve for contact forces use it).
         alternatives: how many next-best label sets the selection carries for the planner.
-        admissible: which label sets the robots' bases can be parked for
-            (``collabot.planning.placement``); the ranking selectors put those first. None: all.
+        tiers: how well each label set's bases can be parked (``collabot.planning.placement``);
+            the ranking selectors rank by tier first. None: all alike.
         carry: the carry's acceleration bounds the optimal selector's f_max holds (None: gravity).
 
     Raises:
@@ -73,7 +73,7 @@ def select_grasps(
         raise KeyError(f"selector {name!r} not found; available: {', '.join(sorted(SELECTORS))}")
     if len(candidates) < num_robots:
         raise StageFailure("local_grasp", f"{len(candidates)} collision-free candidates for {num_robots} robots")
-    return SELECTORS[name](candidates, num_robots, com_o, rng, friction, alternatives, admissible or _any_set, carry)
+    return SELECTORS[name](candidates, num_robots, com_o, rng, friction, alternatives, tiers or _all_alike, carry)
 
 
 def hull_distance(point: np.ndarray, vertices: np.ndarray) -> float:
@@ -127,22 +127,63 @@ def geometric_score(chosen: Sequence[Candidate], com_o: np.ndarray) -> float:
     return float(spread + gravity + stability - COM_WEIGHT * outside)
 
 
+def geometric_scores(candidates: Sequence[Candidate], combos: np.ndarray, com_o: np.ndarray) -> np.ndarray:
+    """``geometric_score`` of every row of (M, N) ``combos`` (indices into ``candidates``) at once,
+    and ``hull_distance`` likewise: with six robots and 30 candidates that is 593,775 sets, 180 s
+    one by one (``geometric_score``, which stays the reference a test compares this with)."""
+    centers = np.array([c.grasp.T_o_g[:3, 3] for c in candidates])
+    gravity = np.array([abs(c.grasp.closing[2]) for c in candidates])[combos].mean(axis=1)
+    stability = (np.minimum([c.edge_margin for c in candidates], STABLE_MARGIN) / STABLE_MARGIN)[combos].mean(axis=1)
+    pairs = list(itertools.combinations(range(combos.shape[1]), 2))
+    if pairs:
+        gaps = np.linalg.norm(centers[:, None] - centers[None], axis=-1)
+        spread = np.min([gaps[combos[:, a], combos[:, b]] for a, b in pairs], axis=0)
+    else:
+        spread = np.zeros(len(combos))
+    return spread + gravity + stability - COM_WEIGHT * hull_distances(com_o[:2], centers[:, :2][combos])
+
+
+def hull_distances(point: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """(M,) ``hull_distance`` from a 2-D point to each of (M, N, 2) vertex sets' convex hulls.
+
+    The point is outside a hull exactly when the vertices' bearings from it leave a gap wider
+    than π; then its distance is the nearest of the segments between any two vertices (a hull
+    edge is one of them and every other lies inside the hull)."""
+    offsets = vertices - point
+    if vertices.shape[1] == 1:
+        return np.linalg.norm(offsets[:, 0], axis=1)
+    bearings = np.sort(np.arctan2(offsets[..., 1], offsets[..., 0]), axis=1)
+    gaps = np.concatenate([np.diff(bearings, axis=1), (2 * np.pi - (bearings[:, -1] - bearings[:, 0]))[:, None]],
+                          axis=1)
+    outside = gaps.max(axis=1) > np.pi
+    nearest = np.full(len(vertices), np.inf)
+    for a, b in itertools.combinations(range(vertices.shape[1]), 2):
+        start, edge = vertices[:, a], vertices[:, b] - vertices[:, a]
+        length2 = np.einsum("ij,ij->i", edge, edge)
+        t = np.clip(np.einsum("ij,ij->i", point - start, edge) / np.where(length2 > 0, length2, 1.0), 0.0, 1.0)
+        nearest = np.minimum(nearest, np.linalg.norm(point - (start + t[:, None] * edge), axis=1))
+    return np.where(outside, nearest, 0.0)
+
+
 @register("geometric")
 def select_geometric(
     candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float,
-    alternatives: int, admissible: Admissible, carry: CarryOptions | None,
+    alternatives: int, tiers: PlacementTiers, carry: CarryOptions | None,
 ) -> Selection:
-    """Exhaustive search over label sets for the best ``geometric_score`` (ties: lowest labels), the
-    admissible ones first; the next-best sets only among those that keep the centre of mass within
-    ``COM_REACH_M`` of their grasps' hull."""
-    ranked = sorted(itertools.combinations(candidates, num_robots),
-                    key=lambda s: (not admissible(s), -geometric_score(s, com_o)))
-    best = ranked[0]
+    """Exhaustive search over label sets for the best ``geometric_score`` (ties: lowest labels),
+    ranked by placement tier first; the next-best sets only among those that keep the centre of
+    mass within ``COM_REACH_M`` of their grasps' hull."""
+    combos = np.array(list(itertools.combinations(range(len(candidates)), num_robots)), dtype=np.intp)
+    scores = geometric_scores(candidates, combos, com_o)
+    tier = tiers(np.array([c.label for c in candidates])[combos])
+    order = np.lexsort((-scores, tier))  # stable: ties keep enumeration order
+    centers = np.array([c.grasp.T_o_g[:2, 3] for c in candidates])
+    reach = hull_distances(com_o[:2], centers[combos[order[1:]]])
+    ranked = [[candidates[k] for k in combos[i]] for i in order[1:][reach <= COM_REACH_M]]
+    best = [candidates[k] for k in combos[order[0]]]
     labels = tuple(c.label for c in best)
-    holding = [s for s in ranked[1:] if hull_distance(com_o[:2], np.array([c.grasp.T_o_g[:2, 3] for c in s]))
-               <= COM_REACH_M]
-    return Selection(labels, "geometric", f"labels {list(labels)}", "ok", geometric_score(best, com_o),
-                     _labels(fallback_pool(labels, holding, alternatives)))
+    return Selection(labels, "geometric", f"labels {list(labels)}", "ok", float(scores[order[0]]),
+                     _labels(fallback_pool(labels, ranked, alternatives)))
 
 
 def fallback_pool(best: tuple[int, ...], ranked: Sequence[Sequence[Candidate]],
@@ -169,9 +210,9 @@ def fallback_pool(best: tuple[int, ...], ranked: Sequence[Sequence[Candidate]],
 @register("random")
 def select_random(
     candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float,
-    alternatives: int, admissible: Admissible, carry: CarryOptions | None,
+    alternatives: int, tiers: PlacementTiers, carry: CarryOptions | None,
 ) -> Selection:
-    """N distinct labels uniformly at random (a baseline: it ignores ``admissible``)."""
+    """N distinct labels uniformly at random (a baseline: it ignores ``tiers``)."""
     picks = rng.choice(len(candidates), size=num_robots, replace=False)
     chosen = [candidates[int(i)] for i in sorted(picks)]
     labels = tuple(c.label for c in chosen)
@@ -184,12 +225,12 @@ def select_random(
 @register("optimal")
 def select_optimal(
     candidates: Sequence[Candidate], num_robots: int, com_o: np.ndarray, rng: np.random.Generator, friction: float,
-    alternatives: int, admissible: Admissible, carry: CarryOptions | None,
+    alternatives: int, tiers: PlacementTiers, carry: CarryOptions | None,
 ) -> Selection:
     """Every N-subset of the K candidates, the one with the lowest f_max (paper Eq. 6) under gravity −z.
 
     An upper-bound reference on f_max that no selector can beat on the same candidates (the score
-    is −f_max per unit weight), so it ignores ``admissible``. K = 15, N = 3 is 455 solves of the parametrised
+    is −f_max per unit weight), so it ignores ``tiers``. K = 15, N = 3 is 455 solves of the parametrised
     force problem.
 
     Raises:
@@ -222,8 +263,8 @@ def candidates_carry_load(candidates: Sequence[Candidate], com_o: np.ndarray,
     return CarryLoad.bounded(carry.acceleration_mps2, carry.angular_acceleration_radps2, radius)
 
 
-def _any_set(subset: Sequence[Candidate]) -> bool:
-    return True
+def _all_alike(sets: np.ndarray) -> np.ndarray:
+    return np.zeros(len(sets), dtype=int)
 
 
 def _labels(sets: Sequence[Sequence[Candidate]]) -> tuple[tuple[int, ...], ...]:

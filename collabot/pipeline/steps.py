@@ -39,7 +39,7 @@ from collabot.pipeline.recovery import Recovery, Run, carry_with_recovery
 from collabot.planning.context import PlanningContext
 from collabot.planning.grasp_ik import GraspConfiguration, GraspIKRequest, solve_grasp_configurations
 from collabot.planning.options import PlanningOptions
-from collabot.planning.placement import admissible_placements
+from collabot.planning.placement import placement_tiers
 from collabot.planning.plan import Plan, is_level_carry, plan_motion
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
@@ -203,9 +203,9 @@ def choose_grasps(scene: Scene, com_o: np.ndarray, candidates: list[Candidate], 
             # the task), so they choose among those when there are enough
             facing = [c for c in candidates if abs(c.grasp.approach @ axis) > 0.9]
             candidates = facing if len(facing) >= scene.num_robots else candidates
-        admissible = admissible_placements(scene, candidates, standoff_m) if standoff_m is not None else None
+        tiers = placement_tiers(scene, candidates, standoff_m) if standoff_m is not None else None
         return select_grasps(options.selector, candidates, scene.num_robots, com_o, rng, options.friction,
-                             FALLBACK_POOL, admissible, options.carry)
+                             FALLBACK_POOL, tiers, options.carry)
     if len(candidates) < scene.num_robots:
         raise StageFailure("local_grasp", f"{len(candidates)} collision-free candidates for {scene.num_robots} robots")
     if numbered is None:

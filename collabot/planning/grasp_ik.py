@@ -2,8 +2,9 @@
 
 Each robot gets one of the selected grasps (the assignment with the shortest total base
 travel), then several seeded IK restarts over base stand-off, heading offset and the gripper's
-180° symmetry. A restart counts only if it converges, is collision-free at the grasp and at
-the pre-grasp (backed off along the approach), and the best one keeps the most margin to the
+180° symmetry; when none of those is valid, restarts with the base shifted to the grip point's
+side. A restart counts only if it converges, is collision-free at the grasp and at the
+pre-grasp (backed off along the approach), and the best one keeps the most margin to the
 joint limits.
 """
 
@@ -23,7 +24,7 @@ from collabot.planning.culprits import involving, robots_named
 from collabot.planning.floor_obstacles import BASE_GOAL_CLEARANCE, scene_floor_obstacles
 from collabot.planning.ik import solve_ik
 from collabot.planning.options import PlanningOptions
-from collabot.planning.placement import comes_from_above, reach_direction
+from collabot.planning.placement import LATERAL_SHIFTS_M, comes_from_above, reach_direction
 from collabot.robots.kinematics import grasp_to_site
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
@@ -163,59 +164,78 @@ def solve_grasp_configurations(ctx: PlanningContext, request: GraspIKRequest) ->
 
 def _solve_one(ctx: PlanningContext, i: int, grasp: GraspPose, label: int, q_all: np.ndarray,
                request: GraspIKRequest, floor: FloorObstacles | None) -> GraspConfiguration:
-    T_w_o, standoff = request.T_w_o, request.standoff_m
-    kin = ctx.robots[i]
-    best: GraspConfiguration | None = None
+    """Robot ``i``'s best configuration for ``grasp``: seeds with the base behind the grip point
+    first, then (only if none is valid) seeds with the base shifted sideways."""
+    T_w_o = request.T_w_o
     height = float(grasp_to_site(T_w_o @ grasp.T_o_g)[2, 3])
     seeds_of_arm = arm_seeds(ctx.arm, T_w_o[:3, :3] @ grasp.approach, T_w_o[:3, :3] @ grasp.closing, height,
                              ctx.q_home[i][3:])
-    seeds = itertools.product((standoff, standoff - 0.07, standoff + 0.08), (0, 1), seeds_of_arm, (0.0, 0.3, -0.3))
+    behind = itertools.product((request.standoff_m, request.standoff_m - 0.07, request.standoff_m + 0.08), (0.0,),
+                               (0, 1), seeds_of_arm, (0.0, 0.3, -0.3))
+    # one arm seed per shift and flip, so that the budget reaches the wider shifts
+    sideways = itertools.product((request.standoff_m,), LATERAL_SHIFTS_M, (0, 1), seeds_of_arm[:1], (0.0,))
     reasons: list[str] = []
-    for distance, flip, arm_seed, heading in itertools.islice(seeds, request.restarts):
-        T_o_g = grasp.T_o_g @ (FLIP_ABOUT_APPROACH if flip else np.eye(4))
-        T_w_site = grasp_to_site(T_w_o @ T_o_g)
-        approach = T_w_o[:3, :3] @ grasp.approach
-        a_xy = reach_direction(T_w_site[:3, 3], approach, T_w_o)
-        base_xy = T_w_site[:2, 3] - distance * a_xy
-        yaw = np.arctan2(a_xy[1], a_xy[0]) + heading
-        q0 = np.r_[ctx.base_joints(i, np.array([base_xy[0], base_xy[1], yaw])), arm_seed]
-        result = solve_ik(kin, ctx.data, T_w_site, q0, q_posture=q0, posture_weights=kin.weights(1.0, 1.0),
-                          max_iterations=300)
-        if not result.converged:
-            reasons.append("no convergence")
-            continue
-        T_pre = T_w_site.copy()
-        T_pre[:3, 3] -= request.pregrasp_offset_m * approach
-        weights = kin.weights(5.0, 1.0)
-        pre = solve_ik(kin, ctx.data, T_pre, result.q, q_posture=result.q, posture_weights=weights)
-        if not pre.converged:
-            reasons.append("pre-grasp unreachable")
-            continue
-        if floor is not None:
-            clearance, nearest = floor.nearest(ctx.pivot_world(i, pre.q[:3]))
-            if clearance < BASE_GOAL_CLEARANCE:
-                reasons.append(f"base closer than stage 1's {BASE_GOAL_CLEARANCE:.2f} m to {nearest}")
-                continue
-        hits = []
-        for q_i in (result.q, pre.q):
-            q_check = q_all.copy()
-            q_check[i] = q_i
-            hits += ctx.collisions(q_check, T_w_o, grasping=False)
-        if hits:
-            reasons.append(f"collision {hits[0]}")
-            continue
-        torque = kin.static_torque_fraction(ctx.data, result.q, request.payload_n)
-        if torque > request.max_torque_fraction:
-            reasons.append(f"needs {100 * torque:.0f}% of a joint's torque")
-            continue
-        margin = min(_limit_margin(kin.lower, kin.upper, result.q), 1.0 - torque)
-        if best is None or margin > best.limit_margin:
-            T_o_site = np.linalg.inv(T_w_o) @ T_w_site
-            best = GraspConfiguration(i, label, result.q, pre.q, T_w_site, T_o_site, margin)
-    if best is None:
-        common = max(set(reasons), key=reasons.count) if reasons else "no seeds"
-        raise StageFailure("ik_infeasible", f"robot {i}, grasp {label}: {common}", robots=involving(i, common))
-    return best
+    for seeds in (behind, sideways):
+        best: GraspConfiguration | None = None
+        for seed in itertools.islice(seeds, request.restarts):
+            config = _try_seed(ctx, i, grasp, label, q_all, request, floor, *seed, reasons)
+            if config is not None and (best is None or config.limit_margin > best.limit_margin):
+                best = config
+        if best is not None:
+            return best
+    common = max(set(reasons), key=reasons.count) if reasons else "no seeds"
+    raise StageFailure("ik_infeasible", f"robot {i}, grasp {label}: {common}", robots=involving(i, common))
+
+
+def _try_seed(ctx: PlanningContext, i: int, grasp: GraspPose, label: int, q_all: np.ndarray, request: GraspIKRequest,
+              floor: FloorObstacles | None, distance: float, lateral: float, flip: int, arm_seed: np.ndarray,
+              heading: float, reasons: list[str]) -> GraspConfiguration | None:
+    """One IK restart: the base ``distance`` behind the grip point and ``lateral`` to its side
+    (turned to face it, then by ``heading``), the gripper flipped or not; the configuration if it
+    is valid, else None with the reason appended to ``reasons``."""
+    T_w_o = request.T_w_o
+    kin = ctx.robots[i]
+    T_o_g = grasp.T_o_g @ (FLIP_ABOUT_APPROACH if flip else np.eye(4))
+    T_w_site = grasp_to_site(T_w_o @ T_o_g)
+    approach = T_w_o[:3, :3] @ grasp.approach
+    a_xy = reach_direction(T_w_site[:3, 3], approach, T_w_o)
+    base_xy = T_w_site[:2, 3] - distance * a_xy + lateral * np.array([-a_xy[1], a_xy[0]])
+    facing = a_xy if lateral == 0.0 else T_w_site[:2, 3] - base_xy  # (the first: as before, to the bit)
+    yaw = np.arctan2(facing[1], facing[0]) + heading
+    q0 = np.r_[ctx.base_joints(i, np.array([base_xy[0], base_xy[1], yaw])), arm_seed]
+    # a shifted base stays where it was put, the arm reaching (else IK slides it back behind the grip)
+    shifted = lateral != 0.0
+    result = solve_ik(kin, ctx.data, T_w_site, q0, q_posture=q0, posture_weights=kin.weights(1.0, 1.0),
+                      max_iterations=300, fixed_base=shifted)
+    if not result.converged:
+        reasons.append("no convergence")
+        return None
+    T_pre = T_w_site.copy()
+    T_pre[:3, 3] -= request.pregrasp_offset_m * approach
+    pre = solve_ik(kin, ctx.data, T_pre, result.q, q_posture=result.q, posture_weights=kin.weights(5.0, 1.0),
+                   fixed_base=shifted)
+    if not pre.converged:
+        reasons.append("pre-grasp unreachable")
+        return None
+    if floor is not None:
+        clearance, nearest = floor.nearest(ctx.pivot_world(i, pre.q[:3]))
+        if clearance < BASE_GOAL_CLEARANCE:
+            reasons.append(f"base closer than stage 1's {BASE_GOAL_CLEARANCE:.2f} m to {nearest}")
+            return None
+    hits = []
+    for q_i in (result.q, pre.q):
+        q_check = q_all.copy()
+        q_check[i] = q_i
+        hits += ctx.collisions(q_check, T_w_o, grasping=False)
+    if hits:
+        reasons.append(f"collision {hits[0]}")
+        return None
+    torque = kin.static_torque_fraction(ctx.data, result.q, request.payload_n)
+    if torque > request.max_torque_fraction:
+        reasons.append(f"needs {100 * torque:.0f}% of a joint's torque")
+        return None
+    margin = min(_limit_margin(kin.lower, kin.upper, result.q), 1.0 - torque)
+    return GraspConfiguration(i, label, result.q, pre.q, T_w_site, np.linalg.inv(T_w_o) @ T_w_site, margin)
 
 
 def _limit_margin(lower: np.ndarray, upper: np.ndarray, q: np.ndarray) -> float:

@@ -45,6 +45,7 @@ def solve_ik(
     damping: float = 1e-3,
     position_tolerance: float = 1e-4,
     rotation_tolerance: float = 1e-3,
+    fixed_base: bool = False,
 ) -> IKResult:
     """Solve for joints that put the grip site at ``T_w_site``.
 
@@ -55,6 +56,7 @@ def solve_ik(
         q_start: (n,) initial guess.
         q_posture: (n,) posture the null space is pulled towards (default: ``q_start``).
         posture_weights: (n,) per-joint weight of that pull (default: arm only).
+        fixed_base: hold the base joints at ``q_start``, the arm alone reaching.
     """
     q = kin.clip(np.asarray(q_start, dtype=float).copy())
     q_ref = q.copy() if q_posture is None else np.asarray(q_posture, dtype=float)
@@ -68,6 +70,8 @@ def solve_ik(
         if np.linalg.norm(error[:3]) < position_tolerance and np.linalg.norm(error[3:]) < rotation_tolerance:
             break
         J = kin.jacobian(data)
+        if fixed_base:
+            J[:, :3] = 0.0  # no task motion on the base; the posture pull holds it at q_start
         JJt = J @ J.T + regulariser
         J_pinv = J.T @ np.linalg.solve(JJt, _EYE6)
         step = J_pinv @ np.minimum(np.maximum(error, -0.2), 0.2)

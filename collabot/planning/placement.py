@@ -2,16 +2,16 @@
 whose bases stage 1 can park first.
 
 A base stands ``standoff`` behind its grip point along the approach, or outside the object for a
-pinch from above (``reach_direction``): the first place grasp IK tries. A set is admissible when
-every base keeps stage 1's clearance from the object, the scene's boxes and the walls, and from
-each other base (``collabot.planning.floor_obstacles``), less a tolerance for the stand-offs and
-headings IK may still try. The check is the same model IK and stage 1 apply, so a set ranked
-first is rarely refused later for where its bases stand.
+pinch from above (``reach_direction``): the first place grasp IK tries; then shifted sideways,
+the places IK tries next. A base fits where it keeps stage 1's clearance from the object, the
+scene's boxes and the walls, and from each other base (``collabot.planning.floor_obstacles``),
+less a tolerance for the stand-offs and headings IK may still try. Sets whose bases all fit
+straight behind rank first, then those that fit with shifts. The check is the same model IK and
+stage 1 apply, so a set ranked first is rarely refused later for where its bases stand.
 """
 
 from __future__ import annotations
 
-import itertools
 from collections.abc import Callable, Sequence
 
 import numpy as np
@@ -21,6 +21,11 @@ from collabot.planning.floor_obstacles import BASE_GOAL_CLEARANCE, OTHER_ROBOT_R
 from collabot.scene import Scene
 
 PLACEMENT_TOLERANCE_M = 0.05
+# [m] sideways shifts of a base from straight behind its grip point, in the order grasp IK tries
+# them when no base straight behind works: two robots pinching one shelf board from the front
+# stand 0.4-0.7 m apart straight behind their grips, closer than stage 1 lets two bases stand
+LATERAL_SHIFTS_M = (0.15, -0.15, 0.3, -0.3, 0.45, -0.45)
+PlacementTiers = Callable[[np.ndarray], np.ndarray]  # (M, N) candidate labels -> (M,) tiers 0, 1, 2
 
 
 # an approach steeper than this (its horizontal part below sin 17°) comes from above: a crate's wall
@@ -45,24 +50,51 @@ def reach_direction(grip_w: np.ndarray, approach_w: np.ndarray, T_w_o: np.ndarra
     return flat / max(float(np.linalg.norm(flat)), 1e-9)
 
 
-def base_position(candidate: Candidate, T_w_o: np.ndarray, standoff_m: float) -> np.ndarray:
-    """(2,) where the base stands for ``candidate`` on the object at ``T_w_o`` (world, metres)."""
+def base_position(candidate: Candidate, T_w_o: np.ndarray, standoff_m: float, lateral_m: float = 0.0) -> np.ndarray:
+    """(2,) where the base stands for ``candidate`` on the object at ``T_w_o`` (world, metres):
+    ``standoff_m`` behind the grip point, and ``lateral_m`` to its left (as grasp IK shifts it)."""
     T_w_g = T_w_o @ candidate.grasp.T_o_g
     flat = reach_direction(T_w_g[:3, 3], T_w_o[:3, :3] @ candidate.grasp.approach, T_w_o)
-    return T_w_g[:2, 3] - standoff_m * flat
+    return T_w_g[:2, 3] - standoff_m * flat + lateral_m * np.array([-flat[1], flat[0]])
 
 
-def admissible_placements(scene: Scene, candidates: Sequence[Candidate],
-                          standoff_m: float) -> Callable[[Sequence[Candidate]], bool]:
-    """A predicate on label sets of ``candidates``: can every base of the set be parked there?"""
+def placement_tiers(scene: Scene, candidates: Sequence[Candidate], standoff_m: float) -> PlacementTiers:
+    """How well each label set of ``candidates`` can have its bases parked: a vectorised function
+    of (M, N) label arrays giving (M,) tiers, 0 when every base fits straight behind its grip
+    point (the first place grasp IK tries), 1 when it fits only with some bases shifted sideways by
+    ``LATERAL_SHIFTS_M`` (the places IK tries next), 2 when it does not fit.
+
+    A base fits where it keeps stage 1's clearance from the floor's obstacles and from the bases
+    placed before it; shifted, each base in the set's order takes the first of its places that
+    fits.
+    """
     floor = scene_floor_obstacles(scene, {})
-    bases = {c.label: base_position(c, scene.T_w_init, standoff_m) for c in candidates}
-    clear = {label: floor.nearest(xy)[0] >= BASE_GOAL_CLEARANCE - PLACEMENT_TOLERANCE_M
-             for label, xy in bases.items()}
+    shifts = (0.0, *LATERAL_SHIFTS_M)
+    labels = np.array([c.label for c in candidates])
+    row_of = np.full(int(labels.max()) + 1, -1)
+    row_of[labels] = np.arange(len(labels))
+    places = np.array([[base_position(c, scene.T_w_init, standoff_m, shift) for shift in shifts]
+                       for c in candidates])  # (K, S, 2)
+    clear = np.array([[floor.nearest(xy)[0] >= BASE_GOAL_CLEARANCE - PLACEMENT_TOLERANCE_M for xy in row]
+                      for row in places])  # (K, S)
     apart = BASE_GOAL_CLEARANCE + OTHER_ROBOT_RADIUS - PLACEMENT_TOLERANCE_M
 
-    def admissible(subset: Sequence[Candidate]) -> bool:
-        return all(clear[c.label] for c in subset) and all(
-            np.linalg.norm(bases[a.label] - bases[b.label]) >= apart for a, b in itertools.combinations(subset, 2))
+    def fits(rows: np.ndarray, choices: int) -> np.ndarray:
+        """Whether every base of each row fits at the first of its first ``choices`` places that does."""
+        ok = np.ones(len(rows), dtype=bool)
+        chosen = np.zeros((len(rows), rows.shape[1], 2))
+        for j in range(rows.shape[1]):
+            free = clear[rows[:, j], :choices].copy()  # (M, choices)
+            for k in range(j):
+                free &= np.linalg.norm(places[rows[:, j], :choices] - chosen[:, k, None], axis=-1) >= apart
+            first = np.argmax(free, axis=1)
+            ok &= free[np.arange(len(rows)), first]
+            chosen[:, j] = places[rows[:, j], first]
+        return ok
 
-    return admissible
+    def tiers(sets: np.ndarray) -> np.ndarray:
+        rows = row_of[np.asarray(sets)]
+        straight = fits(rows, 1)
+        return np.where(straight, 0, np.where(fits(rows, len(shifts)), 1, 2))
+
+    return tiers
