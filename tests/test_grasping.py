@@ -207,20 +207,17 @@ def test_the_fallback_pool_holds_a_set_without_each_grasp_and_pair_of_the_best()
     """Six robots: the ranking's top sets all share grasps 0 and 1 (they vary one grasp at a time),
     so a failure blaming that pair would leave the planner nothing; the pool adds the best set
     without it, and without each single grasp, in ranking order and once each."""
-    from types import SimpleNamespace
-
     from collabot.grasping.selectors import fallback_pool
 
-    grasps = {k: SimpleNamespace(label=k) for k in range(12)}
-    ranked = [[grasps[k] for k in labels] for labels in itertools.combinations(range(12), 6)]
+    ranked = np.array(list(itertools.combinations(range(12), 6)))
     best = (0, 1, 2, 3, 4, 5)
-    pool = [tuple(c.label for c in s) for s in fallback_pool(best, ranked[1:], 3)]
-    assert pool[:3] == [tuple(c.label for c in s) for s in ranked[1:4]]
+    pool = [tuple(row) for row in fallback_pool(best, ranked[1:], 3)]
+    assert pool[:3] == [tuple(row) for row in ranked[1:4]]
     assert len(pool) == len(set(pool)) and pool == sorted(pool)  # ranking order: lexicographic here
     for size in (1, 2):
         for blamed in itertools.combinations(best, size):
             assert any(not set(blamed) <= set(labels) for labels in pool), blamed
-    assert fallback_pool(best, ranked[1:3], 5) == ranked[1:3]  # a short ranking is the pool
+    np.testing.assert_array_equal(fallback_pool(best, ranked[1:3], 5), ranked[1:3])  # a short ranking: all
 
 
 @pytest.mark.parametrize("num_robots", [1, 2, 3, 6])
@@ -242,9 +239,9 @@ def test_the_vectorised_scores_are_the_set_by_set_ones(num_robots):
     combos = np.array(list(itertools.combinations(range(9), num_robots)))
     com = np.array([0.1, -0.05, 0.3])
     expected = [geometric_score([candidates[k] for k in row], com) for row in combos]
-    np.testing.assert_allclose(geometric_scores(candidates, combos, com), expected, rtol=0, atol=1e-12)
     centers = np.array([c.grasp.T_o_g[:2, 3] for c in candidates])
     distances = hull_distances(com[:2], centers[combos])
+    np.testing.assert_allclose(geometric_scores(candidates, combos, distances), expected, rtol=0, atol=1e-12)
     np.testing.assert_allclose(distances, [hull_distance(com[:2], centers[row]) for row in combos], atol=1e-12)
     if num_robots >= 3:
         assert (distances == 0).any() and (distances > 0).any()

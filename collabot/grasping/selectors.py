@@ -127,10 +127,10 @@ def geometric_score(chosen: Sequence[Candidate], com_o: np.ndarray) -> float:
     return float(spread + gravity + stability - COM_WEIGHT * outside)
 
 
-def geometric_scores(candidates: Sequence[Candidate], combos: np.ndarray, com_o: np.ndarray) -> np.ndarray:
+def geometric_scores(candidates: Sequence[Candidate], combos: np.ndarray, outside: np.ndarray) -> np.ndarray:
     """``geometric_score`` of every row of (M, N) ``combos`` (indices into ``candidates``) at once,
-    and ``hull_distance`` likewise: with six robots and 30 candidates that is 593,775 sets, 180 s
-    one by one (``geometric_score``, which stays the reference a test compares this with)."""
+    given each row's ``hull_distances`` (``outside``): with six robots and 30 candidates that is
+    593,775 sets, 250 s one by one (``geometric_score``, the reference a test compares this with)."""
     centers = np.array([c.grasp.T_o_g[:3, 3] for c in candidates])
     gravity = np.array([abs(c.grasp.closing[2]) for c in candidates])[combos].mean(axis=1)
     stability = (np.minimum([c.edge_margin for c in candidates], STABLE_MARGIN) / STABLE_MARGIN)[combos].mean(axis=1)
@@ -140,7 +140,7 @@ def geometric_scores(candidates: Sequence[Candidate], combos: np.ndarray, com_o:
         spread = np.min([gaps[combos[:, a], combos[:, b]] for a, b in pairs], axis=0)
     else:
         spread = np.zeros(len(combos))
-    return spread + gravity + stability - COM_WEIGHT * hull_distances(com_o[:2], centers[:, :2][combos])
+    return spread + gravity + stability - COM_WEIGHT * outside
 
 
 def hull_distances(point: np.ndarray, vertices: np.ndarray) -> np.ndarray:
@@ -173,38 +173,39 @@ def select_geometric(
     """Exhaustive search over label sets for the best ``geometric_score`` (ties: lowest labels),
     ranked by placement tier first; the next-best sets only among those that keep the centre of
     mass within ``COM_REACH_M`` of their grasps' hull."""
-    combos = np.array(list(itertools.combinations(range(len(candidates)), num_robots)), dtype=np.intp)
-    scores = geometric_scores(candidates, combos, com_o)
-    tier = tiers(np.array([c.label for c in candidates])[combos])
-    order = np.lexsort((-scores, tier))  # stable: ties keep enumeration order
+    combos = np.fromiter(itertools.chain.from_iterable(itertools.combinations(range(len(candidates)), num_robots)),
+                         dtype=np.intp).reshape(-1, num_robots)
     centers = np.array([c.grasp.T_o_g[:2, 3] for c in candidates])
-    reach = hull_distances(com_o[:2], centers[combos[order[1:]]])
-    ranked = [[candidates[k] for k in combos[i]] for i in order[1:][reach <= COM_REACH_M]]
-    best = [candidates[k] for k in combos[order[0]]]
-    labels = tuple(c.label for c in best)
-    return Selection(labels, "geometric", f"labels {list(labels)}", "ok", float(scores[order[0]]),
-                     _labels(fallback_pool(labels, ranked, alternatives)))
+    outside = hull_distances(com_o[:2], centers[combos])
+    scores = geometric_scores(candidates, combos, outside)
+    labels = np.array([c.label for c in candidates])[combos]
+    order = np.lexsort((-scores, tiers(labels)))  # stable: ties keep enumeration order
+    rest = order[1:][outside[order[1:]] <= COM_REACH_M]
+    best = tuple(int(k) for k in labels[order[0]])
+    pool = fallback_pool(best, labels[rest], alternatives)
+    return Selection(best, "geometric", f"labels {list(best)}", "ok", float(scores[order[0]]),
+                     tuple(tuple(int(k) for k in row) for row in pool))
 
 
-def fallback_pool(best: tuple[int, ...], ranked: Sequence[Sequence[Candidate]],
-                  alternatives: int) -> list[Sequence[Candidate]]:
-    """The first ``alternatives`` of the ``ranked`` next-best sets, and (when the ranking holds
-    more) for each grasp and each pair of grasps of the ``best`` set, the best set without it.
+def fallback_pool(best: tuple[int, ...], ranked: np.ndarray, alternatives: int) -> np.ndarray:
+    """The first ``alternatives`` rows of the (M, N) ``ranked`` next-best label sets and (when the
+    ranking holds more) for each grasp and each pair of grasps of the ``best`` set, the best set
+    without it; in ranking order.
 
     The planner skips every set that holds all the grasps a failure blamed: one robot's grasp, or
     two whose bases met in IK. The top of a ranking varies one grasp at a time, so with six robots
     every one of its first 30 sets held the pair two bases met on; these sets are where the planner
-    goes next. In ranking order.
+    goes next.
     """
     chosen = set(range(min(alternatives, len(ranked))))
-    label_sets = [frozenset(c.label for c in s) for s in ranked]
+    holds = {label: (ranked == label).any(axis=1) for label in best}
     for size in (1, 2):
         for blamed in itertools.combinations(best, size):
-            if any(not set(blamed) <= label_sets[i] for i in chosen):
-                continue  # a set without it is in the pool already
-            chosen.update(itertools.islice((i for i, labels in enumerate(label_sets)
-                                            if not set(blamed) <= labels), 1))
-    return [ranked[i] for i in sorted(chosen)]
+            holding = np.logical_and.reduce([holds[label] for label in blamed])
+            if any(not holding[i] for i in chosen) or holding.all():
+                continue  # a set without it is in the pool already, or there is none
+            chosen.add(int(np.argmin(holding)))
+    return ranked[sorted(chosen)]
 
 
 @register("random")

@@ -77,7 +77,7 @@ def placement_tiers(scene: Scene, candidates: Sequence[Candidate], standoff_m: f
                        for c in candidates])  # (K, S, 2)
     clear = np.array([[floor.nearest(xy)[0] >= BASE_GOAL_CLEARANCE - PLACEMENT_TOLERANCE_M for xy in row]
                       for row in places])  # (K, S)
-    apart = BASE_GOAL_CLEARANCE + OTHER_ROBOT_RADIUS - PLACEMENT_TOLERANCE_M
+    apart2 = (BASE_GOAL_CLEARANCE + OTHER_ROBOT_RADIUS - PLACEMENT_TOLERANCE_M) ** 2
 
     def fits(rows: np.ndarray, choices: int) -> np.ndarray:
         """Whether every base of each row fits at the first of its first ``choices`` places that does."""
@@ -85,16 +85,20 @@ def placement_tiers(scene: Scene, candidates: Sequence[Candidate], standoff_m: f
         chosen = np.zeros((len(rows), rows.shape[1], 2))
         for j in range(rows.shape[1]):
             free = clear[rows[:, j], :choices].copy()  # (M, choices)
+            candidates = places[rows[:, j], :choices]  # (M, choices, 2)
             for k in range(j):
-                free &= np.linalg.norm(places[rows[:, j], :choices] - chosen[:, k, None], axis=-1) >= apart
+                offset = candidates - chosen[:, k, None]
+                free &= offset[..., 0] ** 2 + offset[..., 1] ** 2 >= apart2
             first = np.argmax(free, axis=1)
             ok &= free[np.arange(len(rows)), first]
-            chosen[:, j] = places[rows[:, j], first]
+            chosen[:, j] = candidates[np.arange(len(rows)), first]
         return ok
 
     def tiers(sets: np.ndarray) -> np.ndarray:
         rows = row_of[np.asarray(sets)]
-        straight = fits(rows, 1)
-        return np.where(straight, 0, np.where(fits(rows, len(shifts)), 1, 2))
+        tier = np.where(fits(rows, 1), 0, 2)
+        shifted = tier == 2
+        tier[np.flatnonzero(shifted)[fits(rows[shifted], len(shifts))]] = 1
+        return tier
 
     return tiers
