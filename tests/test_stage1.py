@@ -97,3 +97,29 @@ def test_arm_path_round_the_table_is_collision_free():
     np.testing.assert_array_equal(path[:, 0, :3], np.repeat(q[0, :3][None], len(path), axis=0))
     assert not any(ctx.collisions(q_k, scene.T_w_init, grasping=False) for q_k in path)
     assert np.max(np.abs(np.diff(path[:, 0, 3:], axis=0))) <= 0.1 + 1e-9
+
+
+def test_stage1_leaves_out_only_the_orders_a_robot_at_home_blocks():
+    """Three robots: robot 0's goal is where robot 1 waits at home, robot 2 blocks no one. The
+    paper's order comes first as ever; of the others only those that move robot 1 before robot 0
+    are tried (the rest would find robot 0's goal blocked at once)."""
+    from types import SimpleNamespace
+
+    from collabot.planning.floor_obstacles import OTHER_ROBOT_RADIUS
+    from collabot.planning.plan import stage1_orders
+
+    class Team(FlatBase):
+        robots = [None] * 3
+        q_home = np.array([[-3.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 3.0, 0.0]])
+
+    goals = np.array([[1.2, 0.1, 0.0], [-1.0, -2.0, 0.0], [2.0, 2.5, 0.0]])
+    configs = [SimpleNamespace(robot=i, q_pregrasp=goals[i]) for i in range(3)]
+    orders = list(stage1_orders(Team(), configs))
+    assert orders[0] == (0, 1, 2)
+    assert orders[1:] == [(1, 0, 2), (1, 2, 0), (2, 1, 0)]
+    # robot 2's goal beside robot 1's home too: 1 goes before both
+    goals[2] = [1.0, 0.9, 0.0]
+    assert list(stage1_orders(Team(), configs))[1:] == [(1, 0, 2), (1, 2, 0)]
+    # a clearance of exactly what a route needs does not block
+    goals[0] = [1.0 + FOOTPRINT_RADIUS + CLEARANCE + OTHER_ROBOT_RADIUS, 0.0, 0.0]
+    assert list(stage1_orders(Team(), configs)) == [(0, 1, 2), (1, 0, 2), (1, 2, 0)]  # robot 2 still waits

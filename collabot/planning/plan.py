@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import itertools
 import time
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -12,6 +12,7 @@ import numpy as np
 from collabot.errors import StageFailure
 from collabot.geometry import angle_between_rotations, invert_transform
 from collabot.planning.approach import cartesian_approach, plan_base_route
+from collabot.planning.base_route import CLEARANCE, FOOTPRINT_RADIUS
 from collabot.planning.carry import (
     ObjectPath,
     closed_chain_error,
@@ -21,7 +22,7 @@ from collabot.planning.carry import (
 )
 from collabot.planning.context import PlanningContext
 from collabot.planning.culprits import robots_named
-from collabot.planning.floor_obstacles import scene_floor_obstacles
+from collabot.planning.floor_obstacles import OTHER_ROBOT_RADIUS, scene_floor_obstacles
 from collabot.planning.footprint import convex_hull, outline
 from collabot.planning.grasp_ik import GraspConfiguration
 from collabot.planning.ik import solve_ik
@@ -96,7 +97,7 @@ def _plan_motion(ctx: PlanningContext, scene: Scene, configs: list[GraspConfigur
         ends = carry_ends(_carry_problem(ctx, scene, configs, ()), _path_options(options, scene))
     failures: list[StageFailure] = []
     # the paper's sequential order first; if a parked robot blocks a route, the next order
-    for order in itertools.permutations(range(len(configs))):
+    for order in stage1_orders(ctx, configs):
         try:
             builder, aligned = _plan_stage1(ctx, scene, configs, order, options)
             break
@@ -288,6 +289,32 @@ def _carried_outline(ctx: PlanningContext, scene: Scene,
         side = ARM_HALF_WIDTH_M * np.array([-along[1], along[0]]) / max(np.linalg.norm(along), 1e-9)
         pieces.append(convex_hull(np.array([pivot_o + side, pivot_o - side, grasp_o - side, grasp_o + side])))
     return pieces, owners
+
+
+def stage1_orders(ctx: PlanningContext, configs: list[GraspConfiguration]) -> Iterator[tuple[int, ...]]:
+    """The orders stage 1 tries its robots in: the paper's sequential one, then every other in
+    which no robot drives to a goal that a robot still at home blocks.
+
+    Such an order fails at once whatever else happens (the goal lacks the clearance every base
+    route needs), so leaving it out changes no outcome; with six robots round a table, trying
+    the 719 other orders one by one took minutes to refuse a formation.
+    """
+    homes = np.array([ctx.pivot_world(j, ctx.q_home[j][:3]) for j in range(len(ctx.robots))])
+    needed = FOOTPRINT_RADIUS + CLEARANCE - 1e-6
+    before = {index: {j for j in range(len(homes)) if j != c.robot and np.linalg.norm(
+        ctx.pivot_world(c.robot, c.q_pregrasp[:3]) - homes[j]) - OTHER_ROBOT_RADIUS < needed}
+              for index, c in enumerate(configs)}
+    first = tuple(range(len(configs)))
+    yield first
+    for order in itertools.permutations(first):
+        moved: set[int] = set()
+        for index in order:
+            if not before[index] <= moved:
+                break
+            moved.add(configs[index].robot)
+        else:
+            if order != first:
+                yield order
 
 
 def _plan_stage1(
