@@ -123,3 +123,36 @@ def test_stage1_leaves_out_only_the_orders_a_robot_at_home_blocks():
     # a clearance of exactly what a route needs does not block
     goals[0] = [1.0 + FOOTPRINT_RADIUS + CLEARANCE + OTHER_ROBOT_RADIUS, 0.0, 0.0]
     assert list(stage1_orders(Team(), configs)) == [(0, 1, 2), (1, 0, 2), (1, 2, 0)]  # robot 2 still waits
+
+
+def test_robots_waiting_on_each_others_goals_first_make_way():
+    """Two robots swapping sides of the table: each waits at home on the other's goal, so no order
+    can work. ``make_way`` drives each out to a holding spot clear of every goal, after which
+    every order is open; with no robot in another's way it has nothing to do."""
+    from types import SimpleNamespace
+
+    from collabot.planning.plan import blocking_starts, make_way, stage1_orders
+
+    class Pair(FlatBase):
+        robots = [None] * 2
+        base_mounts = np.zeros((2, 3))
+        q_home = np.array([[-1.5, 0.0, 0.0], [1.5, 0.0, np.pi]])
+
+    scene = sample_scene(load_task(Path(__file__).resolve().parents[1] / "configs/tasks/table2.yaml"), 0)
+    ctx = Pair()
+    configs = [SimpleNamespace(robot=0, q_pregrasp=np.array([1.5, 0.2, np.pi])),
+               SimpleNamespace(robot=1, q_pregrasp=np.array([-1.5, -0.2, 0.0]))]
+    assert blocking_starts(ctx, configs, ctx.q_home) == {0: {1}, 1: {0}}
+    assert list(stage1_orders(ctx, configs)) == [(0, 1)]
+    builder = make_way(ctx, scene, configs)
+    assert builder is not None
+    assert blocking_starts(ctx, configs, builder.q_last) == {0: set(), 1: set()}
+    assert list(stage1_orders(ctx, configs, builder.q_last)) == [(0, 1), (1, 0)]
+    trajectory = builder.build()
+    assert trajectory.phase_names[:2] == ("make_way_0", "make_way_1")
+    apart = [FloorObstacles(np.zeros((0, 5)), np.array([[*q[1, :2], 0.45]])).nearest(q[0, :2])[0]
+             for q in trajectory.q]
+    assert min(apart) >= FOOTPRINT_RADIUS + CLEARANCE - 1e-6  # never through the other robot
+    configs[1].q_pregrasp = np.array([-1.5, -1.5, 0.0])
+    configs[0].q_pregrasp = np.array([1.5, 1.5, np.pi])
+    assert make_way(ctx, scene, configs) is None

@@ -95,18 +95,16 @@ def _plan_motion(ctx: PlanningContext, scene: Scene, configs: list[GraspConfigur
     if is_level_carry(scene) and options.object_path == "ompl":
         # the formation must be able to stand at the carry's ends: checked before stage 1 is planned
         ends = carry_ends(_carry_problem(ctx, scene, configs, ()), _path_options(options, scene))
-    failures: list[StageFailure] = []
-    # the paper's sequential order first; if a parked robot blocks a route, the next order
-    for order in stage1_orders(ctx, configs):
-        try:
-            builder, aligned = _plan_stage1(ctx, scene, configs, order, options)
-            break
-        except StageFailure as failure:
-            if failure.category != "planning_stage1":
-                raise
-            failures.append(failure)
-    else:
-        raise failures[0]
+    start = TrajectoryBuilder(q_start=ctx.q_home.copy(), grip_start=np.zeros(len(configs)))
+    try:
+        builder, aligned = _plan_stage1_orders(ctx, scene, configs, options, start)
+    except StageFailure:
+        # no order works: robots waiting at home on one another's goals (six round a table
+        # swapping sides) first drive out of the way, then the orders are tried again
+        cleared = make_way(ctx, scene, configs)
+        if cleared is None:
+            raise
+        builder, aligned = _plan_stage1_orders(ctx, scene, configs, options, cleared)
     stage1 = time.perf_counter() - started
 
     started = time.perf_counter()
@@ -291,19 +289,34 @@ def _carried_outline(ctx: PlanningContext, scene: Scene,
     return pieces, owners
 
 
-def stage1_orders(ctx: PlanningContext, configs: list[GraspConfiguration]) -> Iterator[tuple[int, ...]]:
-    """The orders stage 1 tries its robots in: the paper's sequential one, then every other in
-    which no robot drives to a goal that a robot still at home blocks.
+def _plan_stage1_orders(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration],
+                        options: PlanningOptions, start: TrajectoryBuilder,
+                        ) -> tuple[TrajectoryBuilder, list[GraspConfiguration]]:
+    """Stage 1 from ``start`` in the first of ``stage1_orders`` that can be planned; else the
+    first order's failure."""
+    failures: list[StageFailure] = []
+    for order in stage1_orders(ctx, configs, start.q_last):
+        try:
+            return _plan_stage1(ctx, scene, configs, order, options, start.copy())
+        except StageFailure as failure:
+            if failure.category != "planning_stage1":
+                raise
+            failures.append(failure)
+    raise failures[0]
+
+
+def stage1_orders(ctx: PlanningContext, configs: list[GraspConfiguration],
+                  q_start: np.ndarray | None = None) -> Iterator[tuple[int, ...]]:
+    """The orders stage 1 tries its robots in from (N, n) ``q_start`` (default: home): the paper's
+    sequential one, then every other in which no robot drives to a goal that a robot still
+    waiting where it started blocks.
 
     Such an order fails at once whatever else happens (the goal lacks the clearance every base
     route needs), so leaving it out changes no outcome; with six robots round a table, trying
     the 719 other orders one by one took minutes to refuse a formation.
     """
-    homes = np.array([ctx.pivot_world(j, ctx.q_home[j][:3]) for j in range(len(ctx.robots))])
-    needed = FOOTPRINT_RADIUS + CLEARANCE - 1e-6
-    before = {index: {j for j in range(len(homes)) if j != c.robot and np.linalg.norm(
-        ctx.pivot_world(c.robot, c.q_pregrasp[:3]) - homes[j]) - OTHER_ROBOT_RADIUS < needed}
-              for index, c in enumerate(configs)}
+    waiting = blocking_starts(ctx, configs, ctx.q_home if q_start is None else q_start)
+    before = {index: {j for j, blocked in waiting.items() if index in blocked} for index in range(len(configs))}
     first = tuple(range(len(configs)))
     yield first
     for order in itertools.permutations(first):
@@ -317,15 +330,76 @@ def stage1_orders(ctx: PlanningContext, configs: list[GraspConfiguration]) -> It
                 yield order
 
 
+def blocking_starts(ctx: PlanningContext, configs: list[GraspConfiguration],
+                    q_start: np.ndarray) -> dict[int, set[int]]:
+    """{robot j: the indices of ``configs`` whose goal j blocks while it waits at ``q_start``}:
+    the goal pivot lacks a base route's clearance from j's disc."""
+    needed = FOOTPRINT_RADIUS + CLEARANCE - 1e-6
+    starts = {j: ctx.pivot_world(j, q_start[j][:3]) for j in range(len(ctx.robots))}
+    return {j: {index for index, c in enumerate(configs) if c.robot != j and np.linalg.norm(
+        ctx.pivot_world(c.robot, c.q_pregrasp[:3]) - xy) - OTHER_ROBOT_RADIUS < needed}
+            for j, xy in starts.items()}
+
+
+# where a robot waiting on another's goal may drive to: this far from home [m], turned off the
+# line away from the object by these angles [deg], the nearest first
+HOLDING_DISTANCES_M = np.arange(0.3, 2.01, 0.1)
+HOLDING_TURNS_DEG = (0.0, 30.0, -30.0, 60.0, -60.0, 90.0, -90.0)
+
+
+def make_way(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration]) -> TrajectoryBuilder | None:
+    """A trajectory in which every robot waiting at home on another robot's goal drives, one by
+    one, to a holding spot clear of every goal, of the room's walls, the object and the boxes, and
+    of the other robots; None when no robot blocks a goal, or one finds no holding spot.
+
+    A holding spot lies out from the robot's home, away from the object (``HOLDING_*``); the move
+    is an A* floor route.
+    """
+    builder = TrajectoryBuilder(q_start=ctx.q_home.copy(), grip_start=np.zeros(len(configs)))
+    waiting = [j for j, blocked in blocking_starts(ctx, configs, ctx.q_home).items() if blocked]
+    if not waiting:
+        return None
+    needed = FOOTPRINT_RADIUS + CLEARANCE
+    goals = np.array([ctx.pivot_world(c.robot, c.q_pregrasp[:3]) for c in configs])
+    centre = scene.T_w_init[:2, 3]
+    for j in waiting:
+        q = builder.q_last
+        others = {k: ctx.pivot_world(k, q[k][:3]) for k in range(len(ctx.robots)) if k != j}
+        floor = scene_floor_obstacles(scene, others)
+        home = ctx.pivot_world(j, q[j][:3])
+        away = (home - centre) / max(float(np.linalg.norm(home - centre)), 1e-9)
+        spot = next((xy for distance in HOLDING_DISTANCES_M for turn in np.deg2rad(HOLDING_TURNS_DEG)
+                     for xy in [home + distance * (_rotation2(turn) @ away)]
+                     if floor.nearest(xy)[0] >= needed and all(
+                         np.linalg.norm(xy - goal) - OTHER_ROBOT_RADIUS >= needed
+                         for index, goal in enumerate(goals) if configs[index].robot != j)), None)
+        if spot is None:
+            return None
+        yaw = ctx.base_mounts[j][2] + q[j][2]
+        try:
+            route = plan_base_route(ctx, j, q[j][:3], ctx.base_joints_at_pivot(j, spot, yaw), floor)
+        except StageFailure:
+            return None
+        waypoints = np.repeat(q[None], len(route), axis=0)
+        waypoints[:, j, :3] = route
+        builder.add_path(f"make_way_{j}", waypoints)
+    return builder
+
+
+def _rotation2(angle: float) -> np.ndarray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.array([[c, -s], [s, c]])
+
+
 def _plan_stage1(
     ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguration], order: tuple[int, ...],
-    options: PlanningOptions,
+    options: PlanningOptions, builder: TrajectoryBuilder,
 ) -> tuple[TrajectoryBuilder, list[GraspConfiguration]]:
-    """Approach of every robot in ``order``: base route (A* or OMPL RRT*), the arm to the pre-grasp
-    (straight in joint space when free, else OMPL RRTConnect), straight reach."""
+    """Approach of every robot in ``order``, appended to ``builder``: base route (A* or OMPL
+    RRT*), the arm to the pre-grasp (straight in joint space when free, else OMPL RRTConnect),
+    straight reach."""
     stage1 = Stage1Options(time_budget_s=options.stage1_budget_s, seed=scene.seed % (2**31))
     limits = [JointLimits.for_robot(kin) for kin in ctx.robots]
-    builder = TrajectoryBuilder(q_start=ctx.q_home.copy(), grip_start=np.zeros(len(configs)))
     aligned = list(configs)
     for index in order:
         c = configs[index]

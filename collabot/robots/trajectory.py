@@ -63,6 +63,11 @@ class TrajectoryBuilder:
     def q_last(self) -> np.ndarray:
         return self._q[-1] if self._q else self.q_start
 
+    def copy(self) -> TrajectoryBuilder:
+        """A builder with the same phases so far that appends on its own (alternatives from one start)."""
+        return TrajectoryBuilder(self.q_start.copy(), self.grip_start.copy(), list(self._times), list(self._q),
+                                 list(self._grip), list(self._phase), list(self._names))
+
     @property
     def grip_last(self) -> np.ndarray:
         return self._grip[-1] if self._grip else self.grip_start
