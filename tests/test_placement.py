@@ -85,3 +85,14 @@ def test_a_base_for_a_pinch_from_above_stands_outside_the_object(scene):
     candidate = Candidate(1, GraspPose(T, 0.015, np.zeros((2, 3)), np.zeros((2, 3))), 0.3)
     expected = (scene.T_w_init @ np.array([0.0, 0.3 + 0.6, 0.4, 1.0]))[:2]
     np.testing.assert_allclose(base_position(candidate, scene.T_w_init, 0.6), expected, atol=1e-9)
+
+
+def test_no_candidates_is_the_selectors_local_grasp_failure(scene):
+    """A shelf whose cloud gave no collision-free candidate: the placement tiers are built (for
+    nothing) and the selector refuses, naming the missing candidates; nothing crashes."""
+    from collabot.errors import StageFailure
+
+    tiers = placement_tiers(scene, [], 0.6)
+    with pytest.raises(StageFailure, match="0 collision-free candidates for 2 robots"):
+        select_grasps("geometric", [], 2, np.zeros(3), np.random.default_rng(0), tiers=tiers)
+

@@ -70,13 +70,13 @@ def placement_tiers(scene: Scene, candidates: Sequence[Candidate], standoff_m: f
     """
     floor = scene_floor_obstacles(scene, {})
     shifts = (0.0, *LATERAL_SHIFTS_M)
-    labels = np.array([c.label for c in candidates])
-    row_of = np.full(int(labels.max()) + 1, -1)
+    labels = np.array([c.label for c in candidates], dtype=int)
+    row_of = np.full(int(labels.max(initial=-1)) + 1, -1)  # (no candidates: the selector refuses them)
     row_of[labels] = np.arange(len(labels))
     places = np.array([[base_position(c, scene.T_w_init, standoff_m, shift) for shift in shifts]
-                       for c in candidates])  # (K, S, 2)
+                       for c in candidates]).reshape(len(candidates), len(shifts), 2)
     clear = np.array([[floor.nearest(xy)[0] >= BASE_GOAL_CLEARANCE - PLACEMENT_TOLERANCE_M for xy in row]
-                      for row in places])  # (K, S)
+                      for row in places], dtype=bool).reshape(len(candidates), len(shifts))
     apart2 = (BASE_GOAL_CLEARANCE + OTHER_ROBOT_RADIUS - PLACEMENT_TOLERANCE_M) ** 2
 
     def fits(rows: np.ndarray, choices: int) -> np.ndarray:
