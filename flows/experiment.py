@@ -64,10 +64,6 @@ def _episode_run(config: ExperimentConfig, task_index: int, episode_index: int) 
     return parameters
 
 
-def _wants_visuals(config: ExperimentConfig, episode_index: int, result_path: str) -> bool:
-    return _visuals_wanted(config, episode_index, load_result(result_path).success)
-
-
 def _visuals_wanted(config: ExperimentConfig, episode_index: int, success: bool) -> bool:
     return episode_index < config.videos or (config.failure_visuals and not success)
 
@@ -92,7 +88,7 @@ def memoised_episode(config: ExperimentConfig, task_index: int, episode_index: i
     paths = read_memo(store, episode_key(_episode_run(config, task_index, episode_index)))
     if paths is None or "result" not in paths:
         return None
-    if "visuals" not in paths and _wants_visuals(config, episode_index, paths["result"]):
+    if "visuals" not in paths and _visuals_wanted(config, episode_index, load_result(paths["result"]).success):
         return None
     return paths["result"], Counter({CACHED: len(paths)})
 
@@ -105,7 +101,7 @@ def run_episode_stages(config: ExperimentConfig, task_index: int, episode_index:
     parameters = _episode_run(config, task_index, episode_index)
     execute = cached_stages(store, call)
     paths = walk(EPISODE, parameters, execute)
-    if _wants_visuals(config, episode_index, paths["result"]):
+    if _visuals_wanted(config, episode_index, load_result(paths["result"]).success):
         walk(["visuals"], parameters, execute, paths)
     write_memo(store, episode_key(parameters), paths, call.states)
     return paths["result"], call.states

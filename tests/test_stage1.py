@@ -114,15 +114,15 @@ def test_stage1_leaves_out_only_the_orders_a_robot_at_home_blocks():
 
     goals = np.array([[1.2, 0.1, 0.0], [-1.0, -2.0, 0.0], [2.0, 2.5, 0.0]])
     configs = [SimpleNamespace(robot=i, q_pregrasp=goals[i]) for i in range(3)]
-    orders = list(stage1_orders(Team(), configs))
+    orders = list(stage1_orders(Team(), configs, Team.q_home))
     assert orders[0] == (0, 1, 2)
     assert orders[1:] == [(1, 0, 2), (1, 2, 0), (2, 1, 0)]
     # robot 2's goal beside robot 1's home too: 1 goes before both
     goals[2] = [1.0, 0.9, 0.0]
-    assert list(stage1_orders(Team(), configs))[1:] == [(1, 0, 2), (1, 2, 0)]
+    assert list(stage1_orders(Team(), configs, Team.q_home))[1:] == [(1, 0, 2), (1, 2, 0)]
     # a clearance of exactly what a route needs does not block
     goals[0] = [1.0 + FOOTPRINT_RADIUS + CLEARANCE + OTHER_ROBOT_RADIUS, 0.0, 0.0]
-    assert list(stage1_orders(Team(), configs)) == [(0, 1, 2), (1, 0, 2), (1, 2, 0)]  # robot 2 still waits
+    assert list(stage1_orders(Team(), configs, Team.q_home)) == [(0, 1, 2), (1, 0, 2), (1, 2, 0)]  # robot 2 still waits
 
 
 def test_robots_waiting_on_each_others_goals_first_make_way():
@@ -143,7 +143,7 @@ def test_robots_waiting_on_each_others_goals_first_make_way():
     configs = [SimpleNamespace(robot=0, q_pregrasp=np.array([1.5, 0.2, np.pi])),
                SimpleNamespace(robot=1, q_pregrasp=np.array([-1.5, -0.2, 0.0]))]
     assert blocking_starts(ctx, configs, ctx.q_home) == {0: {1}, 1: {0}}
-    assert list(stage1_orders(ctx, configs)) == [(0, 1)]
+    assert list(stage1_orders(ctx, configs, ctx.q_home)) == [(0, 1)]
     builder = make_way(ctx, scene, configs)
     assert builder is not None
     assert blocking_starts(ctx, configs, builder.q_last) == {0: set(), 1: set()}

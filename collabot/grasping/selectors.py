@@ -130,7 +130,8 @@ def geometric_score(chosen: Sequence[Candidate], com_o: np.ndarray) -> float:
 def geometric_scores(candidates: Sequence[Candidate], combos: np.ndarray, outside: np.ndarray) -> np.ndarray:
     """``geometric_score`` of every row of (M, N) ``combos`` (indices into ``candidates``) at once,
     given each row's ``hull_distances`` (``outside``): with six robots and 30 candidates that is
-    593,775 sets, 250 s one by one (``geometric_score``, the reference a test compares this with)."""
+    593,775 sets, minutes one by one with ``geometric_score``, the reference a test compares this
+    with (``benchmarks/selection_scaling.py`` prints both)."""
     centers = np.array([c.grasp.T_o_g[:3, 3] for c in candidates])
     gravity = np.array([abs(c.grasp.closing[2]) for c in candidates])[combos].mean(axis=1)
     stability = (np.minimum([c.edge_margin for c in candidates], STABLE_MARGIN) / STABLE_MARGIN)[combos].mean(axis=1)

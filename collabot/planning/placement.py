@@ -22,8 +22,8 @@ from collabot.scene import Scene
 
 PLACEMENT_TOLERANCE_M = 0.05
 # [m] sideways shifts of a base from straight behind its grip point, in the order grasp IK tries
-# them when no base straight behind works: two robots pinching one shelf board from the front
-# stand 0.4-0.7 m apart straight behind their grips, closer than stage 1 lets two bases stand
+# them when no base straight behind works: on the generalisation benchmark's shelf every candidate
+# lies on one board's front edge, at most 0.74 m apart, closer than stage 1 lets two bases stand
 LATERAL_SHIFTS_M = (0.15, -0.15, 0.3, -0.3, 0.45, -0.45)
 PlacementTiers = Callable[[np.ndarray], np.ndarray]  # (M, N) candidate labels -> (M,) tiers 0, 1, 2
 
@@ -85,13 +85,13 @@ def placement_tiers(scene: Scene, candidates: Sequence[Candidate], standoff_m: f
         chosen = np.zeros((len(rows), rows.shape[1], 2))
         for j in range(rows.shape[1]):
             free = clear[rows[:, j], :choices].copy()  # (M, choices)
-            candidates = places[rows[:, j], :choices]  # (M, choices, 2)
+            spots = places[rows[:, j], :choices]  # (M, choices, 2)
             for k in range(j):
-                offset = candidates - chosen[:, k, None]
+                offset = spots - chosen[:, k, None]
                 free &= offset[..., 0] ** 2 + offset[..., 1] ** 2 >= apart2
             first = np.argmax(free, axis=1)
             ok &= free[np.arange(len(rows)), first]
-            chosen[:, j] = candidates[np.arange(len(rows)), first]
+            chosen[:, j] = spots[np.arange(len(rows)), first]
         return ok
 
     def tiers(sets: np.ndarray) -> np.ndarray:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from collabot.errors import StageFailure
-from collabot.geometry import angle_between_rotations, invert_transform
+from collabot.geometry import angle_between_rotations, invert_transform, rotation_about_z
 from collabot.planning.approach import cartesian_approach, plan_base_route
 from collabot.planning.base_route import CLEARANCE, FOOTPRINT_RADIUS
 from collabot.planning.carry import (
@@ -306,8 +306,8 @@ def _plan_stage1_orders(ctx: PlanningContext, scene: Scene, configs: list[GraspC
 
 
 def stage1_orders(ctx: PlanningContext, configs: list[GraspConfiguration],
-                  q_start: np.ndarray | None = None) -> Iterator[tuple[int, ...]]:
-    """The orders stage 1 tries its robots in from (N, n) ``q_start`` (default: home): the paper's
+                  q_start: np.ndarray) -> Iterator[tuple[int, ...]]:
+    """The orders stage 1 tries its robots in from (N, n) ``q_start``: the paper's
     sequential one, then every other in which no robot drives to a goal that a robot still
     waiting where it started blocks.
 
@@ -315,7 +315,7 @@ def stage1_orders(ctx: PlanningContext, configs: list[GraspConfiguration],
     route needs), so leaving it out changes no outcome; with six robots round a table, trying
     the 719 other orders one by one took minutes to refuse a formation.
     """
-    waiting = blocking_starts(ctx, configs, ctx.q_home if q_start is None else q_start)
+    waiting = blocking_starts(ctx, configs, q_start)
     before = {index: {j for j, blocked in waiting.items() if index in blocked} for index in range(len(configs))}
     first = tuple(range(len(configs)))
     yield first
@@ -334,11 +334,16 @@ def blocking_starts(ctx: PlanningContext, configs: list[GraspConfiguration],
                     q_start: np.ndarray) -> dict[int, set[int]]:
     """{robot j: the indices of ``configs`` whose goal j blocks while it waits at ``q_start``}:
     the goal pivot lacks a base route's clearance from j's disc."""
-    needed = FOOTPRINT_RADIUS + CLEARANCE - 1e-6
     starts = {j: ctx.pivot_world(j, q_start[j][:3]) for j in range(len(ctx.robots))}
-    return {j: {index for index, c in enumerate(configs) if c.robot != j and np.linalg.norm(
-        ctx.pivot_world(c.robot, c.q_pregrasp[:3]) - xy) - OTHER_ROBOT_RADIUS < needed}
+    return {j: {index for index, c in enumerate(configs)
+                if c.robot != j and _blocks(xy, ctx.pivot_world(c.robot, c.q_pregrasp[:3]))}
             for j, xy in starts.items()}
+
+
+def _blocks(pivot: np.ndarray, goal: np.ndarray) -> bool:
+    """Whether a base waiting with its pivot at ``pivot`` leaves the goal pivot ``goal`` less
+    clearance than every base route needs (``FOOTPRINT_RADIUS + CLEARANCE``; exactly that is clear)."""
+    return float(np.linalg.norm(goal - pivot)) - OTHER_ROBOT_RADIUS < FOOTPRINT_RADIUS + CLEARANCE - 1e-6
 
 
 # where a robot waiting on another's goal may drive to: this far from home [m], turned off the
@@ -355,24 +360,22 @@ def make_way(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguratio
     A holding spot lies out from the robot's home, away from the object (``HOLDING_*``); the move
     is an A* floor route.
     """
-    builder = TrajectoryBuilder(q_start=ctx.q_home.copy(), grip_start=np.zeros(len(configs)))
     waiting = [j for j, blocked in blocking_starts(ctx, configs, ctx.q_home).items() if blocked]
     if not waiting:
         return None
-    needed = FOOTPRINT_RADIUS + CLEARANCE
-    goals = np.array([ctx.pivot_world(c.robot, c.q_pregrasp[:3]) for c in configs])
+    builder = TrajectoryBuilder(q_start=ctx.q_home.copy(), grip_start=np.zeros(len(configs)))
     centre = scene.T_w_init[:2, 3]
     for j in waiting:
         q = builder.q_last
         others = {k: ctx.pivot_world(k, q[k][:3]) for k in range(len(ctx.robots)) if k != j}
         floor = scene_floor_obstacles(scene, others)
+        goals = [ctx.pivot_world(c.robot, c.q_pregrasp[:3]) for c in configs if c.robot != j]
         home = ctx.pivot_world(j, q[j][:3])
         away = (home - centre) / max(float(np.linalg.norm(home - centre)), 1e-9)
         spot = next((xy for distance in HOLDING_DISTANCES_M for turn in np.deg2rad(HOLDING_TURNS_DEG)
-                     for xy in [home + distance * (_rotation2(turn) @ away)]
-                     if floor.nearest(xy)[0] >= needed and all(
-                         np.linalg.norm(xy - goal) - OTHER_ROBOT_RADIUS >= needed
-                         for index, goal in enumerate(goals) if configs[index].robot != j)), None)
+                     for xy in [home + distance * (rotation_about_z(turn)[:2, :2] @ away)]
+                     if floor.nearest(xy)[0] >= FOOTPRINT_RADIUS + CLEARANCE
+                     and not any(_blocks(xy, goal) for goal in goals)), None)
         if spot is None:
             return None
         yaw = ctx.base_mounts[j][2] + q[j][2]
@@ -384,11 +387,6 @@ def make_way(ctx: PlanningContext, scene: Scene, configs: list[GraspConfiguratio
         waypoints[:, j, :3] = route
         builder.add_path(f"make_way_{j}", waypoints)
     return builder
-
-
-def _rotation2(angle: float) -> np.ndarray:
-    c, s = np.cos(angle), np.sin(angle)
-    return np.array([[c, -s], [s, c]])
 
 
 def _plan_stage1(
