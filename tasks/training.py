@@ -15,6 +15,7 @@ from collabot.data.shards import read_manifest, read_split
 from collabot.grasping.options import AnnotationOptions
 from collabot.lognet.evaluation import (
     check_validity,
+    close_predictions,
     object_frame_poses,
     predict_analytic,
     predict_lognet,
@@ -28,7 +29,8 @@ from collabot.report.html import write_html_report
 from collabot.report.lognet import write_lognet_report
 from tasks.cache import cached_task_options
 
-STAGE_VERSIONS = {"training": "1", "lognet-eval": "3"}
+LOCAL, CLOSED = "LoGNet (local crop)", "LoGNet + closing step"
+STAGE_VERSIONS = {"training": "2", "lognet-eval": "4"}
 
 
 def _artifact_key(text: str) -> str:
@@ -78,7 +80,7 @@ def evaluate_models(config: TrainingConfig, local: dict[str, str], whole: dict[s
     generator = read_manifest(Path(local["dataset"]))["generator"]["config"]
     options = AnnotationOptions(**generator["annotation"])
     rows, curves, splits = {}, {}, {}
-    runs = [("LoGNet (local crop)", local)] + ([("(a) whole view", whole)] if whole else [])
+    runs = [(LOCAL, local)] + ([("(a) whole view", whole)] if whole else [])
     for method, run in runs:
         splits[method] = split = read_split(Path(run["dataset"]), "test")
         model, _ = load_checkpoint(Path(run["model"]) / "best.pt")
@@ -87,7 +89,12 @@ def evaluate_models(config: TrainingConfig, local: dict[str, str], whole: dict[s
                                  config.seed)
         rows[method] = score(split, predictions, outcome)
         curves[method] = read_metrics(Path(run["model"]) / "metrics.csv")
-    split = splits["LoGNet (local crop)"]  # the analytic sampler sees the same local crops
+        if method == LOCAL:
+            closed = close_predictions(split["points"], split["reference"], predictions, options, config.seed)
+            outcome = check_validity(Path(run["dataset"]), split, object_frame_poses(split, closed), options,
+                                     config.seed)
+            rows[CLOSED] = score(split, closed, outcome)
+    split = splits[LOCAL]  # the analytic sampler sees the same local crops
     analytic = predict_analytic(split["points"], split["reference"], options, config.seed)
     outcome = check_validity(Path(local["dataset"]), split, object_frame_poses(split, analytic), options, config.seed)
     rows["(b) analytic antipodal"] = score(split, analytic, outcome)

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from collabot.data.annotate import annotate_grasps
-from collabot.data.local_samples import random_rotations, sample_view
+from collabot.data.grasp_set import GraspSet
+from collabot.data.local_samples import nearest_targets, random_rotations, sample_view
 from collabot.data.options import SampleOptions
 from collabot.data.shards import ObjectEntry, split_objects, write_dataset
 from collabot.data.torch_dataset import LocalGraspDataset
@@ -149,3 +150,44 @@ def test_dataset_reads_shards_lazily_in_dataloader_workers(tmp_path, views):
     points = torch.cat([batch["points"] for batch in loader])
     assert points.shape == (len(dataset), SAMPLES.num_points, 3)
     torch.testing.assert_close(points[-1], dataset[len(dataset) - 1]["points"])
+
+
+def _grasp(center, approach, closing) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 0], T[:3, 1] = approach, closing
+    T[:3, 2], T[:3, 3] = np.cross(approach, closing), center
+    return T
+
+
+def test_nearest_target_is_the_seen_contact_nearest_p_then_the_approach_along_the_view_ray():
+    x, y, z = np.eye(3)
+    transforms = np.stack([_grasp([0.0, 0.0, 0.0], z, y), _grasp([0.0, 0.0, 0.0], x, y), _grasp([0.3, 0.0, 0.0], z, y)])
+    contacts = transforms[:, None, :3, 3] + np.array([[0.0, 0.02, 0.0], [0.0, -0.02, 0.0]])
+    grasps = GraspSet(transforms, contacts, np.zeros_like(contacts), np.full(3, 0.04), np.zeros((0, 2), np.int64), {})
+    seen = np.array([[True, True], [True, True], [True, False]])
+    T_cam_obj = np.eye(4)
+    T_cam_obj[2, 3] = 2.0  # the camera 2 m below the object, looking up (+z): view rays ≈ +z
+    references = np.array([[0.0, 0.03, 0.0], [0.29, 0.02, 0.0], [0.31, -0.02, 0.0]])
+    options = SampleOptions(target="nearest")
+    chosen = nearest_targets(grasps, seen, np.arange(3), references, T_cam_obj, options)
+    # grasps 0 and 1 share their contacts: the one approaching along the ray (+z) wins; grasp 2's
+    # −y contact is unseen, so the third point, beside it, is taught grasp 2 by its seen contact
+    np.testing.assert_array_equal(chosen, [0, 2, 2])
+    only_x = nearest_targets(grasps, seen, np.array([1, 2]), references, T_cam_obj, options)
+    np.testing.assert_array_equal(only_x, [1, 2, 2])
+
+
+def test_nearest_targets_are_annotated_grasps_near_the_reference(annotated):
+    mesh, grasps = annotated
+    options = SAMPLES.model_copy(update={"target": "nearest"})
+    scene, rng = raycasting_scene(mesh), np.random.default_rng(3)
+    views = [sample_view(scene, mesh.vertices, grasps, R, options, rng) for R in random_rotations(4, rng)]
+    assert sum(len(view) for view in views) >= 10
+    bound = np.sqrt(3) * options.reference_offset_m + options.target_approach_weight_m * 2
+    for view in views:
+        R, p = view.T_cam_obj[:3, :3], view.T_cam_obj[:3, 3]
+        np.testing.assert_allclose((view.reference + view.translation - p) @ R, grasps.centers[view.grasp_index],
+                                   atol=1e-9)
+        reference_obj = (view.reference - p) @ R
+        nearest = np.linalg.norm(grasps.contacts[view.grasp_index] - reference_obj[:, None], axis=2).min(axis=1)
+        assert np.all(nearest <= bound)  # never farther than the grasp p was drawn from could be

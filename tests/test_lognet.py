@@ -13,6 +13,7 @@ from scipy.spatial.transform import Rotation
 
 from collabot.errors import ArtifactError, ConfigError
 from collabot.geometry.grasp_frame import approach_angle_from_rotation, rotation_from_approach_angle
+from collabot.lognet.model import Hypotheses
 from collabot.lognet.options import TrainingConfig
 from collabot.lognet.runtime import (
     LoGNet,
@@ -329,3 +330,42 @@ def test_crop_is_the_open_cube_and_too_small_crops_give_nan():
     poses = predict_world_grasps(model, cloud, np.zeros((1, 3)), 0.1, 64, rng, min_crop_points=63)
     assert np.isfinite(poses).all()
     assert np.isnan(predict_world_grasps(model, np.zeros((0, 3)), np.zeros((2, 3)), 0.1, 64, rng)).all()
+
+
+# --------------------------------------------------------------------------------------------- hypotheses
+
+def test_a_multi_hypothesis_network_predicts_its_best_scored_grasp():
+    torch.manual_seed(0)
+    model = LoGNet(TINY.model_copy(update={"hypotheses": 4})).eval()
+    points = plane_crops(np.random.default_rng(5), 3, TINY.num_points)["points"]
+    output = model(points)
+    many = output.hypotheses
+    assert many.translation.shape == (3, 4, 3) and many.logits.shape == (3, 4)
+    best = many.logits.argmax(dim=1)
+    torch.testing.assert_close(output.translation, many.translation[torch.arange(3), best])
+    torch.testing.assert_close(output.approach.norm(dim=-1), torch.ones(3))
+    assert LoGNet(TINY)(points).hypotheses is None  # the paper's network: one grasp, no scores
+
+
+def test_winner_takes_all_loss_counts_the_nearest_hypothesis_and_scores_it():
+    t, v, alpha = torch.zeros(1, 3), torch.tensor([[0.0, 0.0, 1.0]]), torch.tensor([0.2])
+    right = (t[0], v[0], angle_to_vector(alpha)[0])
+    wrong = (torch.tensor([0.05, 0.0, 0.0]), torch.tensor([1.0, 0.0, 0.0]), angle_to_vector(torch.tensor(1.0)))
+    stack = [torch.stack([a, b])[None] for a, b in zip(wrong, right, strict=True)]  # hypothesis 1 is right
+    for logits, expect_low in ((torch.tensor([[0.0, 8.0]]), True), (torch.tensor([[8.0, 0.0]]), False)):
+        output = LoGNetOutput(stack[0][:, 1], stack[1][:, 1], stack[2][:, 1], Hypotheses(*stack, logits))
+        total, parts = lognet_loss(output, t, v, alpha, relax=0.0, score_weight=1.0)
+        assert float(parts["approach"]) < 1e-5 and float(parts["translation"]) < 1e-5  # the winner's terms
+        assert (float(total) < 0.01) == expect_low  # only the cross-entropy is left, small when it scores the winner
+    relaxed, _ = lognet_loss(output, t, v, alpha, relax=0.5, score_weight=0.0)
+    assert float(relaxed) > 0.1  # with relax > 0 the losing hypothesis is pulled too
+
+
+def test_a_multi_hypothesis_checkpoint_round_trips(tmp_path):
+    torch.manual_seed(1)
+    config = TINY.model_copy(update={"hypotheses": 3})
+    model = LoGNet(config).eval()
+    points = plane_crops(np.random.default_rng(6), 2, TINY.num_points)["points"]
+    loaded, _ = load_checkpoint(save_checkpoint(tmp_path / "m.pt", model, config))
+    assert loaded.config.hypotheses == 3
+    torch.testing.assert_close(loaded(points).hypotheses.logits, model(points).hypotheses.logits)

@@ -28,7 +28,7 @@ def test_training_flow_writes_the_eval_table_and_caches(tmp_path: Path, run_cli:
     assert "LoGNet on the test split" in first
     with open(tmp_path / "report" / "eval.csv") as handle:
         methods = [row["method"] for row in csv.DictReader(handle)]
-    assert methods == ["LoGNet (local crop)", "(a) whole view", "(b) analytic antipodal"]
+    assert methods == ["LoGNet (local crop)", "LoGNet + closing step", "(a) whole view", "(b) analytic antipodal"]
     assert (tmp_path / "data_whole" / "manifest.json").is_file()
     checkpoint = tmp_path / "models" / "local" / "best.pt"
     stamp = checkpoint.stat().st_mtime_ns

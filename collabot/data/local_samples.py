@@ -10,6 +10,14 @@ as in the paper), translated so p is the origin, rotated into the camera frame a
 fixed number of points. Targets, all in the camera frame: t = grasp centre − p, v = approach, α
 the in-plane angle of ``collabot.geometry.grasp_frame``, plus the width.
 
+Which grasp a sample teaches (``target``). The paper's rule, ``source``, teaches the grasp p was
+drawn from; but an edge carries many grasps a few centimetres apart, so near-identical crops teach
+different closing axes and approaches, and a regression to their mean is no grasp at all (the
+approach error median was 37° on the test split). ``nearest`` teaches instead the visible grasp
+whose seen contact lies nearest p, ties between grasps on one contact broken toward the approach
+along the view ray (``target_approach_weight_m`` metres per unit of 1 − v · ray): a function of p
+and the view, so that the crops around one point agree on one target.
+
 ``crop_mode: whole`` keeps the entire view instead of the cube (still centred on p): the input a
 tabletop grasp network gets when it is handed a large object, the baseline the paper argues against.
 """
@@ -103,6 +111,26 @@ def random_rotations(count: int, rng: np.random.Generator) -> np.ndarray:
     return Rotation.random(count, random_state=rng).as_matrix()
 
 
+def nearest_targets(grasps: GraspSet, seen: np.ndarray, visible: np.ndarray, references: np.ndarray,
+                    T_cam_obj: np.ndarray, options: SampleOptions) -> np.ndarray:
+    """(S,) grasp per reference point (S, 3): the visible grasp whose seen contact lies nearest it.
+
+    The cost is the distance from p to the grasp's nearest seen contact plus
+    ``target_approach_weight_m`` · (1 − v · u), u the unit view ray through p, v the grasp's approach
+    (both in the object frame): among grasps on one contact, the one approaching along the line of
+    sight, which is also the side the camera saw.
+    """
+    contacts = grasps.contacts[visible]  # (G, 2, 3)
+    distance = np.linalg.norm(references[:, None, None] - contacts[None], axis=-1)  # (S, G, 2)
+    distance = np.where(seen[visible][None], distance, np.inf).min(axis=2)
+    camera = -T_cam_obj[:3, :3].T @ T_cam_obj[:3, 3]  # camera centre in the object frame
+    ray = references - camera
+    ray /= np.linalg.norm(ray, axis=1, keepdims=True)
+    approach = grasps.transforms[visible, :3, 0]  # (G, 3)
+    cost = distance + options.target_approach_weight_m * (1.0 - ray @ approach.T)
+    return visible[np.argmin(cost, axis=1)]
+
+
 def sample_view(scene: o3d.t.geometry.RaycastingScene, vertices: np.ndarray, grasps: GraspSet,
                 rotation: np.ndarray, options: SampleOptions, rng: np.random.Generator) -> ViewSamples:
     """The local samples of one view (Eq. 3) of an object with annotated ``grasps``."""
@@ -126,6 +154,8 @@ def sample_view(scene: o3d.t.geometry.RaycastingScene, vertices: np.ndarray, gra
     for index in chosen:
         contact = rng.choice(np.flatnonzero(seen[index]))
         references.append(grasps.contacts[index, contact] + rng.uniform(-1.0, 1.0, 3) * options.reference_offset_m)
+    if options.target == "nearest":
+        chosen = nearest_targets(grasps, seen, visible, np.array(references), T_cam_obj, options)
     rows = []
     for index, reference in zip(chosen, references, strict=True):
         if options.crop_mode == "whole":

@@ -60,3 +60,7 @@ class SampleOptions(StrictModel):
     min_visible_contacts: Annotated[int, Field(ge=1, le=2)] = 1
     num_points: Annotated[int, Field(ge=16)] = 2048
     min_crop_points: Annotated[int, Field(ge=1)] = 64
+    # the grasp a sample teaches: "source", the one p was drawn from (paper), or "nearest", the
+    # visible grasp whose seen contact lies nearest p, so that nearby crops share one target
+    target: Literal["source", "nearest"] = "source"
+    target_approach_weight_m: NonNegativeFloat = 0.01  # "nearest": metres per unit of (1 − v · view ray)

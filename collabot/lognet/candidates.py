@@ -1,11 +1,10 @@
 """Collaborative grasp candidates from LoGNet (paper, "Local Grasp Pose Generation" used in the pipeline).
 
-P_obj is thinned to reference points; LoGNet predicts one grasp per reference point in a single
-batch; each prediction is closed on the cloud (each finger stops at the first cloud point in its
-pad's path), kept if the closing line lies within the friction cone of both contacts' normals and
-the open gripper, re-centred on its contacts, stays above the floor and holds no other cloud point
-(P_CF); the survivors seen
-by the view that sees most of them are spread into K candidates by k-medoids and numbered
+P_obj is thinned to reference points; LoGNet predicts grasps around every reference point in a
+single batch; each prediction is closed on the cloud (``collabot.lognet.closing``: kept if the
+closing line lies within the friction cone of both contacts' normals, re-centred on its contacts,
+and the open gripper holds no other cloud point, P_CF) and kept if it stays above the floor; the
+survivors seen by the view that sees most of them are spread into K candidates by k-medoids and numbered
 counter-clockwise, as the analytic candidates are.
 """
 
@@ -18,13 +17,12 @@ from collabot.geometry import invert_transform
 from collabot.grasping.clearance import GripperClearance
 from collabot.grasping.grasp import Candidate, GraspPose
 from collabot.grasping.kmedoids import k_medoids
+from collabot.lognet.closing import PAD_LENGTH, close_on_cloud
 from collabot.lognet.model import LoGNet
 from collabot.lognet.runtime import predict_world_grasps
 from collabot.perception import PointCloud
 from collabot.robots.gripper import GripperModel
 
-PAD_HALF_DEPTH = 0.012  # [m] half the finger pad along the gripper z axis
-PAD_LENGTH = 0.02  # [m] pad extent along the approach on either side of the grasp centre
 VIEW_RADIUS = 0.03  # [m] a view sees a grasp when it saw a point this close to a contact
 FLOOR_CLEARANCE = 0.01  # [m] the gripper keeps this far above the floor
 
@@ -40,25 +38,6 @@ def thin_reference_points(points: np.ndarray, spacing: float) -> np.ndarray:
     order = np.lexsort((distance, inverse))  # by voxel, nearest first within a voxel
     first = order[np.r_[True, inverse[order][1:] != inverse[order][:-1]]]
     return points[first]
-
-
-def close_on_cloud(T_w_g: np.ndarray, points: np.ndarray, tree: cKDTree,
-                   gripper: GripperModel) -> tuple[np.ndarray, np.ndarray] | None:
-    """Contacts (2, 3) and their indices where the two fingers of pose ``T_w_g`` meet the cloud, or None."""
-    near = np.asarray(tree.query_ball_point(T_w_g[:3, 3], gripper.stroke / 2 + 0.01), dtype=np.int64)
-    if len(near) == 0:
-        return None
-    local = (points[near] - T_w_g[:3, 3]) @ T_w_g[:3, :3]
-    pad = (np.abs(local[:, 0]) < PAD_LENGTH) & (np.abs(local[:, 2]) < PAD_HALF_DEPTH) \
-        & (np.abs(local[:, 1]) < gripper.stroke / 2)
-    if not pad.any():
-        return None
-    ys = local[pad, 1]
-    upper, lower = int(np.argmax(ys)), int(np.argmin(ys))
-    if ys[upper] - ys[lower] < 0.004:
-        return None
-    index = near[pad][[upper, lower]]
-    return points[index], index
 
 
 def below_floor(T_w_g: np.ndarray, gripper: GripperModel, clearance: float = FLOOR_CLEARANCE) -> bool:
@@ -95,34 +74,18 @@ def generate_lognet_candidates(cloud: PointCloud, T_w_o: np.ndarray, model: LoGN
     poses = predict_world_grasps(model, cloud.points, references, crop_half_size, model.config.num_points, rng)
     tree = cKDTree(cloud.points)
     clearance = GripperClearance.from_points(cloud.points, 0.005, gripper, rng, face_slope=friction)
-    cos_limit = np.cos(np.arctan(friction))
     T_o_w = invert_transform(T_w_o)
-    valid: list[tuple[GraspPose, np.ndarray]] = []
+    valid: list[tuple[GraspPose, np.ndarray, float]] = []
     for T_w_g in poses:
         if not np.isfinite(T_w_g).all():
             continue
-        closed = close_on_cloud(T_w_g, cloud.points, tree, gripper)
-        if closed is None:
+        closed = close_on_cloud(T_w_g, cloud.points, cloud.normals, tree, gripper, friction, clearance)
+        if closed is None or below_floor(closed.pose, gripper):
             continue
-        contacts, index = closed
-        y = contacts[0] - contacts[1]
-        width = float(np.linalg.norm(y))
-        y /= width
-        inward = -cloud.normals[index]
-        # the +y finger pushes along −y, the other along +y: each within the cone of its contact's inward normal
-        if inward[0] @ -y < cos_limit or inward[1] @ y < cos_limit:
-            continue
-        recentred = T_w_g.copy()
-        recentred[:3, 1] = y
-        recentred[:3, 0] -= (recentred[:3, 0] @ y) * y  # keep the approach, made orthogonal to the closing line
-        recentred[:3, 0] /= np.linalg.norm(recentred[:3, 0])
-        recentred[:3, 2] = np.cross(recentred[:3, 0], y)
-        recentred[:3, 3] = contacts.mean(axis=0)
-        if below_floor(recentred, gripper) or clearance.collides(recentred[None], np.array([width / 2]))[0]:
-            continue
-        pose = GraspPose(T_o_g=T_o_w @ recentred, width=width, contacts=contacts @ T_o_w[:3, :3].T + T_o_w[:3, 3],
-                         normals=inward @ T_o_w[:3, :3].T)
-        valid.append((pose, recentred[:3, 3], edge_support(recentred, width, cloud.points, tree)))
+        pose = GraspPose(T_o_g=T_o_w @ closed.pose, width=closed.width,
+                         contacts=closed.contacts @ T_o_w[:3, :3].T + T_o_w[:3, 3],
+                         normals=closed.inward @ T_o_w[:3, :3].T)
+        valid.append((pose, closed.pose[:3, 3], edge_support(closed.pose, closed.width, cloud.points, tree)))
     if not valid:
         return []
     centers = np.array([center for _, center, _ in valid])

@@ -21,7 +21,7 @@ from collabot.options import StrictModel
 
 Norm = Literal["batch", "layer", "none"]
 
-SETTINGS = ("point_dims", "head_dims", "point_norm", "head_norm")
+SETTINGS = ("point_dims", "head_dims", "point_norm", "head_norm", "hypotheses")
 """The fields a training config's ``model:`` section may set."""
 
 # strict: a bool or a float is not a width
@@ -37,6 +37,9 @@ class LoGNetConfig(StrictModel):
         num_points: points per crop the network is trained on (the backbone itself accepts any N).
         point_norm: normalisation after each shared layer: ``"batch"``, ``"layer"`` or ``"none"``.
         head_norm: normalisation after each hidden head layer.
+        hypotheses: grasps predicted per crop (M). 1 is the paper's network; with M > 1 each head
+            predicts M grasps and a fourth head scores them, trained winner-takes-all
+            (``collabot.lognet.runtime.lognet_loss``), and the best-scored grasp is the prediction.
         point_scale_m: length mapped to 1 inside the network [m]: points are divided by it and the
             translation head's output multiplied by it, so activations are O(1) for a crop of
             half-size ``point_scale_m`` (the dataset's r = 0.1 m by default).
@@ -47,6 +50,7 @@ class LoGNetConfig(StrictModel):
     num_points: PositiveInt = 2048
     point_norm: Norm = "batch"
     head_norm: Norm = "layer"
+    hypotheses: PositiveInt = 1
     point_scale_m: Annotated[float, Field(gt=0, allow_inf_nan=False)] = 0.1
 
     @property

@@ -14,37 +14,85 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from scipy.spatial import cKDTree
 
 from collabot.data.dataset_object import derived_rng, load_mesh_file
 from collabot.data.shards import read_manifest
 from collabot.geometry.grasp_frame import approach_angle_from_rotation, rotation_from_approach_angle
-from collabot.grasping.analytic_local import analytic_local_grasp
+from collabot.grasping.analytic_local import analytic_local_grasp, crop_normals
+from collabot.grasping.clearance import GripperClearance
 from collabot.grasping.options import AnnotationOptions
 from collabot.grasping.validity import OUTCOMES, GraspValidator
-from collabot.lognet.model import LoGNet
+from collabot.lognet.closing import close_on_cloud
+from collabot.lognet.model import LoGNet, angle_from_vector
+from collabot.robots.gripper import ROBOTIQ_2F85, GripperModel
 
 
 @dataclass(frozen=True)
 class Predictions:
-    """Per-sample predictions in the camera frame (NaN rows: no grasp)."""
+    """Per-sample predictions in the camera frame (NaN rows: no grasp).
+
+    ``hypotheses``: for LoGNet, every hypothesis per sample, best score first, as (S, M, 3)
+    translations, (S, M, 3) approaches and (S, M) angles (M = 1 for the paper's network).
+    """
 
     translation: np.ndarray
     approach: np.ndarray
     angle: np.ndarray
+    hypotheses: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
 
 def predict_lognet(model: LoGNet, points: np.ndarray, batch_size: int = 64) -> Predictions:
-    """Batched LoGNet predictions for crops (S, n, 3)."""
+    """Batched LoGNet predictions for crops (S, n, 3): the best-scored grasp, and every hypothesis."""
     device = next(model.parameters()).device
     model.eval()
-    parts = {"translation": [], "approach": [], "angle": []}
+    parts: dict[str, list[np.ndarray]] = {"translation": [], "approach": [], "angle": []}
     with torch.no_grad():
         for start in range(0, len(points), batch_size):
             output = model(torch.as_tensor(points[start:start + batch_size], dtype=torch.float32, device=device))
-            parts["translation"].append(output.translation.double().cpu().numpy())
-            parts["approach"].append(output.approach.double().cpu().numpy())
-            parts["angle"].append(output.angle.double().cpu().numpy())
-    return Predictions(*(np.concatenate(parts[name]) for name in ("translation", "approach", "angle")))
+            many = output.hypotheses
+            if many is None:
+                values = (output.translation[:, None], output.approach[:, None], output.angle[:, None])
+            else:
+                order = torch.argsort(many.logits, dim=1, descending=True)
+                values = (torch.take_along_dim(many.translation, order[..., None], dim=1),
+                          torch.take_along_dim(many.approach, order[..., None], dim=1),
+                          torch.take_along_dim(angle_from_vector(many.angle_vector), order, dim=1))
+            for name, value in zip(parts, values, strict=True):
+                parts[name].append(value.double().cpu().numpy())
+    translation, approach, angle = (np.concatenate(parts[name]) for name in parts)
+    return Predictions(translation[:, 0], approach[:, 0], angle[:, 0], (translation, approach, angle))
+
+
+def close_predictions(points: np.ndarray, references: np.ndarray, predictions: Predictions,
+                      options: AnnotationOptions, seed: int, gripper: GripperModel = ROBOTIQ_2F85) -> Predictions:
+    """LoGNet with its inference-time closing step (``collabot.lognet.closing``) on each crop alone.
+
+    The hypotheses are tried best score first; the first that closes on the crop's points (normals
+    estimated on the crop, facing its camera at −p) with the closing line in both friction cones and
+    the open gripper free of crop points is the grasp, re-centred on its contacts; none: no grasp.
+    """
+    translation, approach, angle = predictions.hypotheses
+    rotations = rotation_from_approach_angle(approach, angle)  # (S, M, 3, 3)
+    count = len(points)
+    out_t, out_v, out_a = np.full((count, 3), np.nan), np.full((count, 3), np.nan), np.full(count, np.nan)
+    for k in range(count):
+        crop = np.unique(points[k].astype(float), axis=0)
+        if len(crop) < 10:
+            continue
+        normals = crop_normals(crop, -np.asarray(references[k], dtype=float))
+        tree = cKDTree(crop)
+        clearance = GripperClearance.from_points(crop, options.collision_spacing_m, gripper,
+                                                 derived_rng(seed, "closing", k), face_slope=options.friction)
+        for m in range(rotations.shape[1]):
+            pose = np.eye(4)
+            pose[:3, :3], pose[:3, 3] = rotations[k, m], translation[k, m]
+            closed = close_on_cloud(pose, crop, normals, tree, gripper, options.friction, clearance)
+            if closed is not None:
+                out_t[k] = closed.pose[:3, 3]
+                out_v[k], out_a[k] = approach_angle_from_rotation(closed.pose[:3, :3])
+                break
+    return Predictions(out_t, out_v, out_a)
 
 
 def predict_analytic(points: np.ndarray, references: np.ndarray, options: AnnotationOptions, seed: int) -> Predictions:
@@ -102,6 +150,7 @@ def score(split: dict[str, np.ndarray], predictions: Predictions, outcome: np.nd
         "approach_err_deg_mean": _mean(v_err), "approach_err_deg_median": _median(v_err),
         "inplane_err_deg_mean": _mean(a_err), "inplane_err_deg_median": _median(a_err),
         "valid_pct": 100.0 * float(np.mean(outcome == "valid")),
+        "valid_of_predicted_pct": 100.0 * float(np.mean(outcome[have] == "valid")) if have.any() else float("nan"),
     }
     for name in OUTCOMES[1:]:
         row[f"{name}_pct"] = 100.0 * float(np.mean(outcome == name))

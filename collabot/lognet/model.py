@@ -43,6 +43,24 @@ from collabot.lognet.config import LoGNetConfig, Norm
 
 
 @dataclass(frozen=True)
+class Hypotheses:
+    """All M grasps a multi-hypothesis LoGNet predicts per crop, and their scores.
+
+    Attributes:
+        translation: (B, M, 3) grasp centres minus reference point [m].
+        approach: (B, M, 3) unit approach vectors.
+        angle_vector: (B, M, 2) unit vectors (cos 2α, sin 2α).
+        logits: (B, M) scores; their softmax is the network's belief that a hypothesis is the one
+            nearest the target (what the winner-takes-all loss trains it to say).
+    """
+
+    translation: torch.Tensor
+    approach: torch.Tensor
+    angle_vector: torch.Tensor
+    logits: torch.Tensor
+
+
+@dataclass(frozen=True)
 class LoGNetOutput:
     """Predictions for a batch of B crops, all in the crops' frame (the camera frame in training).
 
@@ -50,11 +68,14 @@ class LoGNetOutput:
         translation: (B, 3) grasp centre minus reference point [m].
         approach: (B, 3) unit approach vectors.
         angle_vector: (B, 2) unit vectors (cos 2α, sin 2α).
+        hypotheses: every hypothesis of a network with M > 1 (the fields above hold the
+            best-scored one); None for the paper's single-grasp network.
     """
 
     translation: torch.Tensor
     approach: torch.Tensor
     angle_vector: torch.Tensor
+    hypotheses: Hypotheses | None = None
 
     @property
     def angle(self) -> torch.Tensor:
@@ -112,12 +133,14 @@ class LoGNet(nn.Module):
         self.point_linears = nn.ModuleList(nn.Linear(i, o, bias=use_bias) for i, o in itertools.pairwise(dims))
         self.point_norms = nn.ModuleList(_norm_layer(self.config.point_norm, o) for o in dims[1:])
         feature, hidden, norm = self.config.feature_dim, self.config.head_dims, self.config.head_norm
-        self.translation_head = _head(feature, hidden, 3, norm)
-        self.approach_head = _head(feature, hidden, 3, norm)
-        self.angle_head = _head(feature, hidden, 2, norm)
+        m = self.config.hypotheses
+        self.translation_head = _head(feature, hidden, 3 * m, norm)
+        self.approach_head = _head(feature, hidden, 3 * m, norm)
+        self.angle_head = _head(feature, hidden, 2 * m, norm)
+        self.score_head = _head(feature, hidden, m, norm) if m > 1 else None
 
     def forward(self, points: torch.Tensor) -> LoGNetOutput:
-        """Predict one grasp per crop.
+        """Predict one grasp per crop (and, with M > 1 hypotheses, all M with their scores).
 
         Args:
             points: (B, N, 3) crops centred on their reference points [m], any N ≥ 1.
@@ -134,10 +157,17 @@ class LoGNet(nn.Module):
             feature = self._feature_reference(x)
         else:
             feature = self._feature_train(x)
-        translation = self.translation_head(feature).float() * self.config.point_scale_m
-        approach = F.normalize(self.approach_head(feature).float(), dim=-1, eps=1e-8)
-        angle_vector = F.normalize(self.angle_head(feature).float(), dim=-1, eps=1e-8)
-        return LoGNetOutput(translation, approach, angle_vector)
+        batch, m = len(feature), self.config.hypotheses
+        translation = self.translation_head(feature).float().view(batch, m, 3) * self.config.point_scale_m
+        approach = F.normalize(self.approach_head(feature).float().view(batch, m, 3), dim=-1, eps=1e-8)
+        angle_vector = F.normalize(self.angle_head(feature).float().view(batch, m, 2), dim=-1, eps=1e-8)
+        if self.score_head is None:
+            return LoGNetOutput(translation[:, 0], approach[:, 0], angle_vector[:, 0])
+        logits = self.score_head(feature).float()
+        best = logits.argmax(dim=1)
+        rows = torch.arange(batch, device=best.device)
+        return LoGNetOutput(translation[rows, best], approach[rows, best], angle_vector[rows, best],
+                            Hypotheses(translation, approach, angle_vector, logits))
 
     def _feature_reference(self, x: torch.Tensor) -> torch.Tensor:
         """(B, F) global features the textbook way (all layers on all B·N rows, then the max)."""

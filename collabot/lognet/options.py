@@ -29,6 +29,9 @@ class TrainingConfig(StrictModel):
     weight_decay: NonNegativeFloat = 0.0
     schedule: Literal["cosine", "constant"] = "cosine"
     loss_weights: tuple[PositiveFloat, PositiveFloat, PositiveFloat] = (1.0, 1.0, 1.0)  # λ1 (v), λ2 (t), λ3 (α)
+    # model.hypotheses > 1: the winner-takes-all loss's weight on every hypothesis, and the scores' weight
+    wta_relax: Annotated[float, Field(ge=0, le=1)] = 0.05
+    score_weight: NonNegativeFloat = 0.1
     device: Literal["auto", "cpu", "cuda"] = "auto"
     threads: Annotated[int, Field(ge=1)] | None = None  # torch CPU threads (default: torch's choice)
     model: ModelSection = LoGNetConfig()

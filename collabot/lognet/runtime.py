@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+import torch.nn.functional as F  # noqa: N812 (the torch convention)
 from pydantic import ValidationError
 from scipy.spatial import cKDTree
 
@@ -46,8 +47,18 @@ def _distance(a: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
     return torch.sqrt(squared + NORM_EPS) - NORM_EPS**0.5
 
 
+def _pose_terms(translation: torch.Tensor, approach: torch.Tensor, angle_vector: torch.Tensor, t: torch.Tensor,
+                v: torch.Tensor, alpha: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Eq. (4)'s three terms of predictions (..., ·) against targets broadcast to them."""
+    approach_term = _distance(approach, v)
+    translation_term = _distance(translation, t)
+    cosine = torch.sum(angle_vector * angle_to_vector(alpha), dim=-1)  # cos 2(α̂ − α)
+    return approach_term, translation_term, (1.0 - cosine) / 2.0
+
+
 def lognet_loss(output: LoGNetOutput, target_translation: torch.Tensor, target_approach: torch.Tensor,
                 target_angle: torch.Tensor, weights: tuple[float, float, float] = (1.0, 1.0, 1.0),
+                relax: float = 0.05, score_weight: float = 0.1,
                 ) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
     """Eq. (4): λ1‖v̂ − v‖₂ + λ2‖t̂ − t‖₂ + λ3 sin²(α̂ − α), averaged over the batch.
 
@@ -57,27 +68,44 @@ def lognet_loss(output: LoGNetOutput, target_translation: torch.Tensor, target_a
     (1 − (c cos 2α + s sin 2α)) / 2, which is zero for a perfect prediction and identical for α and
     α + π (the gripper's symmetry).
 
+    With M > 1 hypotheses (``output.hypotheses``) the loss is winner-takes-all: Eq. (4) of the
+    hypothesis nearest the target, weighted 1 − ``relax``, plus the mean over all M weighted
+    ``relax`` (so that no hypothesis stops learning), plus ``score_weight`` times the cross-entropy
+    of the scores against the winner. One crop may show several grasps (an edge holds many): the
+    hypotheses spread over them rather than regressing to their mean, and the scores learn which
+    one the crop's target usually is.
+
     Args:
         output: predictions for B crops (``approach`` and ``angle_vector`` unit, as ``LoGNet`` returns).
         target_translation: (B, 3) grasp centre minus reference point [m].
         target_approach: (B, 3) unit approach vectors.
         target_angle: (B,) in-plane angles [rad].
         weights: (λ1, λ2, λ3) for the approach, translation and angle terms (the paper uses 1, 1, 1).
+        relax: the winner-takes-all loss's weight on every hypothesis (M > 1 only).
+        score_weight: the weight of the scores' cross-entropy (M > 1 only).
 
     Returns:
-        The scalar loss (with gradient) and its unweighted batch-mean terms ``approach``,
-        ``translation`` and ``angle`` (detached, for logging).
+        The scalar loss (with gradient) and the unweighted batch-mean terms ``approach``,
+        ``translation`` and ``angle`` of the prediction (M > 1: the winner; detached, for logging).
     """
     dtype = output.translation.dtype
     t = target_translation.to(output.translation.device, dtype)
     v = target_approach.to(output.approach.device, dtype)
     alpha = target_angle.to(output.angle_vector.device, dtype).reshape(-1)
-    approach = _distance(output.approach, v)
-    translation = _distance(output.translation, t)
-    cosine = torch.sum(output.angle_vector * angle_to_vector(alpha), dim=-1)  # cos 2(α̂ − α)
-    angle = (1.0 - cosine) / 2.0
     l1, l2, l3 = weights
-    total = (l1 * approach + l2 * translation + l3 * angle).mean()
+    many = output.hypotheses
+    if many is None:
+        approach, translation, angle = _pose_terms(output.translation, output.approach, output.angle_vector,
+                                                   t, v, alpha)
+        total = (l1 * approach + l2 * translation + l3 * angle).mean()
+    else:
+        terms = _pose_terms(many.translation, many.approach, many.angle_vector, t[:, None], v[:, None], alpha[:, None])
+        each = l1 * terms[0] + l2 * terms[1] + l3 * terms[2]  # (B, M)
+        winner = each.detach().argmin(dim=1)
+        rows = torch.arange(len(winner), device=winner.device)
+        approach, translation, angle = (term[rows, winner] for term in terms)
+        total = ((1.0 - relax) * each[rows, winner] + relax * each.mean(dim=1)).mean() \
+            + score_weight * F.cross_entropy(many.logits, winner)
     parts = {"approach": approach.mean().detach(), "translation": translation.mean().detach(),
              "angle": angle.mean().detach()}
     return total, parts

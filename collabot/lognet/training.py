@@ -82,7 +82,12 @@ def _tensors(split: dict[str, np.ndarray], device: torch.device) -> tuple[torch.
                  for name in ("points", "translation", "approach", "angle"))
 
 
-def _evaluate_loss(model: LoGNet, data: tuple[torch.Tensor, ...], weights: tuple[float, float, float],
+def _loss(config: TrainingConfig, model: LoGNet, points: torch.Tensor, t: torch.Tensor, v: torch.Tensor,
+          alpha: torch.Tensor) -> tuple[torch.Tensor, dict[str, torch.Tensor]]:
+    return lognet_loss(model(points), t, v, alpha, tuple(config.loss_weights), config.wta_relax, config.score_weight)
+
+
+def _evaluate_loss(config: TrainingConfig, model: LoGNet, data: tuple[torch.Tensor, ...],
                    batch_size: int) -> dict[str, float]:
     model.eval()
     sums = {"loss": 0.0, "approach": 0.0, "translation": 0.0, "angle": 0.0}
@@ -90,7 +95,7 @@ def _evaluate_loss(model: LoGNet, data: tuple[torch.Tensor, ...], weights: tuple
     with torch.no_grad():
         for start in range(0, count, batch_size):
             points, t, v, alpha = (tensor[start:start + batch_size] for tensor in data)
-            total, parts = lognet_loss(model(points), t, v, alpha, weights)
+            total, parts = _loss(config, model, points, t, v, alpha)
             sums["loss"] += float(total) * len(points)
             for name, value in parts.items():
                 sums[name] += float(value) * len(points)
@@ -145,7 +150,6 @@ def train_lognet(config: TrainingConfig, dataset_folder: Path, out_dir: Path,
         records = [EpochRecord(**record) for record in extra["records"]]
         best_loss, start_epoch = float(extra["best_loss"]), int(extra["epoch"]) + 1
     resumed_at = start_epoch
-    weights = tuple(config.loss_weights)
     count = len(train_data[0])
     for epoch in range(start_epoch, config.epochs):
         started = time.perf_counter()
@@ -158,7 +162,7 @@ def train_lognet(config: TrainingConfig, dataset_folder: Path, out_dir: Path,
         for start in range(0, count, config.batch_size):
             index = order[start:start + config.batch_size].to(device)
             points, t, v, alpha = (tensor[index] for tensor in train_data)
-            total, parts = lognet_loss(model(points), t, v, alpha, weights)
+            total, parts = _loss(config, model, points, t, v, alpha)
             optimizer.zero_grad(set_to_none=True)
             total.backward()
             optimizer.step()
@@ -167,7 +171,7 @@ def train_lognet(config: TrainingConfig, dataset_folder: Path, out_dir: Path,
                                       parts["angle"].item()])
             seen += batch
         train_seconds = time.perf_counter() - started
-        test_losses = _evaluate_loss(model, test_data, weights, max(64, config.batch_size))
+        test_losses = _evaluate_loss(config, model, test_data, max(64, config.batch_size))
         mean = sums / seen
         record = EpochRecord(epoch, rate, *map(float, mean), test_losses["loss"], test_losses["approach"],
                              test_losses["translation"], test_losses["angle"], time.perf_counter() - started,

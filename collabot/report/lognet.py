@@ -13,6 +13,7 @@ from collabot.report.markdown import write_csv, write_markdown_table
 
 COLUMNS = {
     "samples": "test samples", "valid_pct": "valid %", "no_prediction": "no grasp",
+    "valid_of_predicted_pct": "valid of grasps %",
     "translation_err_cm_median": "t err median [cm]", "approach_err_deg_median": "v err median [°]",
     "inplane_err_deg_median": "α err median [°]", "translation_err_cm_mean": "t err mean [cm]",
     "approach_err_deg_mean": "v err mean [°]", "inplane_err_deg_mean": "α err mean [°]",
@@ -28,7 +29,12 @@ with the fingers, their closing sweeps or the palm (`collabot/grasping/validity.
 % columns give the first failed check. Errors are against the annotated grasp the sample was made
 from, over samples with a prediction; α is compared modulo π (the gripper's symmetry).
 *LoGNet (local crop)*: 2048 points of the crop ‖x − p‖∞ < r around the reference point (paper,
-Eq. 3). *(a) whole view*: the same network trained and tested on the whole view downsampled to
+Eq. 3); with M > 1 hypotheses, the best-scored one. *LoGNet + closing step*: the same predictions
+closed on the crop's own points at inference (`collabot/lognet/closing.py`: each finger stops at
+the outermost crop point in its pad's path; the hypotheses are tried best score first and the
+first whose closing line lies in both contacts' friction cones, with the open gripper free of
+crop points, is kept; none: no grasp). *valid of grasps %*: valid among the samples that got a
+grasp. *(a) whole view*: the same network trained and tested on the whole view downsampled to
 2048 points and centred on p (a tabletop network handed a large object). *(b) analytic*: antipodal
 pairs found on the crop's points with estimated normals, no learning (no grasp when the opposite
 face is unseen)."""
