@@ -144,3 +144,31 @@ def test_lognet_candidates_keep_only_grasps_that_close_on_the_cloud(scene, cloud
     wrong = _constant_lognet(np.array([0.0, 0.0, 1.0]), 0.0)  # approach from below, closing along y: never valid
     assert generate_lognet_candidates(cloud, scene.T_w_init, wrong, ROBOTIQ_2F85, 6, 0.05, 0.1, 0.5,
                                       np.random.default_rng(0)) == []
+
+
+def test_each_view_is_cropped_alone_and_predicted_in_its_cameras_frame(cloud):
+    """A network that always says 'grasp centre 2 cm along the camera's z from p': per view, the
+    centres sit 2 cm from that view's own points along that view's camera axis."""
+    from scipy.spatial.transform import Rotation
+
+    from collabot.lognet.candidates import predict_per_view
+    from collabot.perception import PointCloud
+
+    model = _constant_lognet(np.array([0.0, 0.0, 1.0]), 0.0)
+    with torch.no_grad():
+        model.translation_head[-1].bias.copy_(torch.tensor([0.0, 0.0, 0.2]))  # × point_scale_m 0.1
+    halves = (cloud.points[:, 0] > np.median(cloud.points[:, 0])).astype(np.int64)
+    two_views = PointCloud(cloud.points, cloud.normals, halves, cloud.source)
+    cameras = {0: np.eye(4), 1: np.eye(4)}
+    cameras[1][:3, :3] = Rotation.from_euler("x", 90, degrees=True).as_matrix()  # camera z = world −y
+    poses = predict_per_view(two_views, model, 0.05, 0.1, cameras, np.random.default_rng(0))
+    poses = poses[np.isfinite(poses).all(axis=(1, 2))]  # crops with too few points give none
+    assert len(poses) > 10
+    for view, axis in ((0, np.array([0.0, 0.0, 1.0])), (1, cameras[1][:3, 2])):
+        own = cloud.points[halves == view]
+        references = poses[:, :3, 3] - 0.02 * axis
+        distance = np.linalg.norm(own[None] - references[:, None], axis=2).min(axis=1)
+        mine = distance < 1e-6  # the poses whose reference point is one of this view's points
+        assert mine.sum() >= 5
+        np.testing.assert_allclose(poses[mine, :3, 0], np.tile(axis, (mine.sum(), 1)), atol=1e-6)  # approach = cam z
+    assert len(predict_per_view(two_views, model, 0.05, 0.1, {}, np.random.default_rng(0))) > 0  # no cameras: one view

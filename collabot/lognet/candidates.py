@@ -1,14 +1,17 @@
 """Collaborative grasp candidates from LoGNet (paper, "Local Grasp Pose Generation" used in the pipeline).
 
-P_obj is thinned to reference points; LoGNet predicts grasps around every reference point in a
-single batch; each prediction is closed on the cloud (``collabot.lognet.closing``: kept if the
-closing line lies within the friction cone of both contacts' normals, re-centred on its contacts,
-and the open gripper holds no other cloud point, P_CF) and kept if it stays above the floor; the
-survivors seen by the view that sees most of them are spread into K candidates by k-medoids and numbered
-counter-clockwise, as the analytic candidates are.
+Each camera's share of P_obj is thinned to reference points and LoGNet predicts grasps around
+them in that camera's frame, one batch per view; each prediction is closed on the fused cloud
+(``collabot.lognet.closing``: kept if the closing line lies within the friction cone of both
+contacts' normals, re-centred on its contacts, and the open gripper holds no other cloud point,
+P_CF) and kept if it stays above the floor; the survivors seen by the view that sees most of them
+are spread into K candidates by k-medoids and numbered counter-clockwise, as the analytic
+candidates are.
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -66,12 +69,38 @@ def edge_support(T_w_g: np.ndarray, width: float, points: np.ndarray, tree: cKDT
     return float(min(max(z.max(), 0.0), max(-z.min(), 0.0), reach))
 
 
+def predict_per_view(cloud: PointCloud, model: LoGNet, reference_spacing: float, crop_half_size: float,
+                     cameras: Mapping[int, np.ndarray], rng: np.random.Generator) -> np.ndarray:
+    """(P, 4, 4) world poses: every hypothesis at every reference point, crop by crop as LoGNet was trained.
+
+    A training crop is one camera's view of the object in that camera's frame, so each view's
+    points are cropped on their own and handed to the network in their camera's frame (``cameras``:
+    view id → T_w_c); the fused cloud serves the closing step. Without cameras (a mesh-sampled
+    cloud) the whole cloud is one view in the world frame.
+    """
+    groups = [(cloud.points[cloud.view_ids == view], T_w_c) for view, T_w_c in sorted(cameras.items())]
+    if not cameras:
+        groups = [(cloud.points, None)]
+    poses = [np.zeros((0, 4, 4))]
+    for points, T_w_c in groups:
+        if len(points) == 0:
+            continue
+        references = thin_reference_points(points, reference_spacing)
+        found = predict_world_grasps(model, points, references, crop_half_size, model.config.num_points, rng,
+                                     T_world_cam=T_w_c, every_hypothesis=True)
+        poses.append(found.reshape(-1, 4, 4))
+    return np.concatenate(poses)
+
+
 def generate_lognet_candidates(cloud: PointCloud, T_w_o: np.ndarray, model: LoGNet, gripper: GripperModel,
                                num_candidates: int, reference_spacing: float, crop_half_size: float,
-                               friction: float, rng: np.random.Generator) -> list[Candidate]:
-    """Up to ``num_candidates`` LoGNet grasps that close validly on the cloud, spread by k-medoids, in one view."""
-    references = thin_reference_points(cloud.points, reference_spacing)
-    poses = predict_world_grasps(model, cloud.points, references, crop_half_size, model.config.num_points, rng)
+                               friction: float, rng: np.random.Generator,
+                               cameras: Mapping[int, np.ndarray] | None = None) -> list[Candidate]:
+    """Up to ``num_candidates`` LoGNet grasps that close validly on the cloud, spread by k-medoids, in one view.
+
+    ``cameras``: view id → T_w_c of the views the cloud was fused from (``predict_per_view``).
+    """
+    poses = predict_per_view(cloud, model, reference_spacing, crop_half_size, cameras or {}, rng)
     tree = cKDTree(cloud.points)
     clearance = GripperClearance.from_points(cloud.points, 0.005, gripper, rng, face_slope=friction)
     T_o_w = invert_transform(T_w_o)

@@ -196,8 +196,8 @@ def _rotation_world_cam(T_world_cam: np.ndarray | None) -> np.ndarray:
 def predict_world_grasps(model: LoGNet, cloud_world: np.ndarray, reference_points_world: np.ndarray,
                          crop_half_size: float, num_points: int, rng: np.random.Generator, *,
                          T_world_cam: np.ndarray | None = None, min_crop_points: int = 64,
-                         bf16: bool = False) -> np.ndarray:
-    """One world-frame gripper pose per reference point, from one batched forward pass.
+                         bf16: bool = False, every_hypothesis: bool = False) -> np.ndarray:
+    """World-frame gripper poses around each reference point, from one batched forward pass.
 
     Each crop is {x ∈ cloud : ‖x − p‖∞ < crop_half_size} (the cube axis-aligned in the world frame,
     as the training crops are axis-aligned in the object frame), centred on p, rotated into the
@@ -219,9 +219,11 @@ def predict_world_grasps(model: LoGNet, cloud_world: np.ndarray, reference_point
             the network sees world-frame crops.
         min_crop_points: crops with fewer points yield a NaN pose (too little surface to grasp).
         bf16: run under ``torch.autocast(dtype=torch.bfloat16)``.
+        every_hypothesis: return all M hypotheses of a multi-hypothesis network, best score first.
 
     Returns:
-        (K, 4, 4) float64 poses T_world_gripper; every entry NaN where the crop had too few points.
+        (K, 4, 4) float64 poses T_world_gripper (the best-scored hypothesis), or (K, M, 4, 4) with
+        ``every_hypothesis``; every entry NaN where the crop had too few points.
     """
     cloud = np.asarray(cloud_world, dtype=float).reshape(-1, 3)
     references = np.asarray(reference_points_world, dtype=float)
@@ -230,7 +232,8 @@ def predict_world_grasps(model: LoGNet, cloud_world: np.ndarray, reference_point
     if not crop_half_size > 0 or num_points < 1 or min_crop_points < 1:
         raise ValueError("crop_half_size, num_points and min_crop_points must be positive")
     R_world_cam = _rotation_world_cam(T_world_cam)
-    poses = np.full((len(references), 4, 4), np.nan)
+    count = model.config.hypotheses if every_hypothesis else 1
+    poses = np.full((len(references), count, 4, 4), np.nan)
     crops, valid = [], []
     if len(cloud) and len(references):
         # A k-d tree's Chebyshev ball (the closed cube) is 1.5–2.5× faster than a linear scan per
@@ -244,7 +247,7 @@ def predict_world_grasps(model: LoGNet, cloud_world: np.ndarray, reference_point
             crops.append(local[resample_indices(len(local), num_points, rng)])
             valid.append(k)
     if not valid:
-        return poses
+        return poses if every_hypothesis else poses[:, 0]
     device = next(model.parameters()).device
     crops_cam = np.stack(crops) @ R_world_cam  # rows: R_cam_world (x − p)
     batch = torch.from_numpy(crops_cam.astype(np.float32)).to(device)
@@ -255,10 +258,17 @@ def predict_world_grasps(model: LoGNet, cloud_world: np.ndarray, reference_point
             output = model(batch)
     finally:
         model.train(was_training)
-    translation = output.translation.double().cpu().numpy()
-    R_cam_grasp = rotation_from_approach_angle(output.approach.double().cpu().numpy(),
-                                               output.angle.double().cpu().numpy())
-    poses[valid, :3, :3] = R_world_cam @ R_cam_grasp
-    poses[valid, :3, 3] = references[valid] + translation @ R_world_cam.T
-    poses[valid, 3] = (0.0, 0.0, 0.0, 1.0)
-    return poses
+    if every_hypothesis and output.hypotheses is not None:
+        many = output.hypotheses
+        order = torch.argsort(many.logits, dim=1, descending=True)[..., None]
+        translation, approach, angle_vector = (torch.take_along_dim(value, order, dim=1)
+                                               for value in (many.translation, many.approach, many.angle_vector))
+    else:
+        translation, approach, angle_vector = (value[:, None] for value in
+                                               (output.translation, output.approach, output.angle_vector))
+    R_cam_grasp = rotation_from_approach_angle(approach.double().cpu().numpy(),
+                                               angle_from_vector(angle_vector).double().cpu().numpy())
+    poses[valid, :, :3, :3] = R_world_cam @ R_cam_grasp
+    poses[valid, :, :3, 3] = references[valid][:, None] + translation.double().cpu().numpy() @ R_world_cam.T
+    poses[valid, :, 3] = (0.0, 0.0, 0.0, 1.0)
+    return poses if every_hypothesis else poses[:, 0]

@@ -158,7 +158,8 @@ def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, c
         model, _ = load_checkpoint(Path(options.checkpoint))
         return generate_lognet_candidates(cloud, scene.T_w_init, model, ROBOTIQ_2F85, count,
                                           options.reference_spacing_m, options.crop_half_size_m, options.friction,
-                                          np.random.default_rng([scene.seed, 3]))
+                                          np.random.default_rng([scene.seed, 3]),
+                                          {camera.view_id: camera.T_w_c for camera in cameras})
     # the edge sampler works with the object upright: run it in the object frame (a tilted table's too)
     T_o_w = invert_transform(scene.T_w_init)
     return generate_edge_candidates(cloud.transformed(T_o_w), np.eye(4), ROBOTIQ_2F85,

@@ -208,7 +208,7 @@ STAGES: tuple[Stage, ...] = (
            "options": "stages.perception", "sim": "stages.sim"}, Perception, "12", images="views"),
     Stage("candidates", "generate-grasp-candidates", _candidates,
           {"scene": "scene", "perception": "perception", "options": "stages.grasping", "count": "task.num_candidates",
-           "checkpoint": "checkpoint"}, list[Candidate], "6"),
+           "checkpoint": "checkpoint"}, list[Candidate], "7"),
     Stage("numbered", "number-candidates", _numbered,
           {"scene": "scene", "perception": "perception", "candidates": "candidates"},
           NumberedCandidates | None, "1", images="numbered"),
