@@ -18,6 +18,7 @@ from collabot.config import DatasetConfig, load_run_config
 from collabot.data.shards import read_manifest
 from collabot.errors import ConfigError
 from collabot.lognet.options import TrainingConfig
+from collabot.lognet.shipped import ship_checkpoint
 from flows.dataset import run_dataset
 from flows.progress import CACHED, Tracker
 from flows.states import StateCounter
@@ -84,4 +85,8 @@ def train_lognet_flow(config: TrainingConfig) -> TrainingOutcome:
     report = call(evaluate, config, runs["local"], runs.get("whole"))
     tracker.tick(call.last == CACHED, "evaluation")
     logger.info("report: %s", report)
+    if config.ship_dir:
+        shipped = ship_checkpoint(config, Path(runs["local"]["model"]) / "best.pt", Path(runs["local"]["dataset"]),
+                                  config.report_path / "eval.csv", Path(config.ship_dir))
+        logger.info("shipped: %s", shipped)
     return TrainingOutcome(report, {variant: run["model"] for variant, run in runs.items()}, dict(call.states))

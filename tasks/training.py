@@ -84,7 +84,7 @@ def evaluate_models(config: TrainingConfig, local: dict[str, str], whole: dict[s
     for method, run in runs:
         splits[method] = split = read_split(Path(run["dataset"]), "test")
         model, _ = load_checkpoint(Path(run["model"]) / "best.pt")
-        predictions = predict_lognet(model, split["points"])
+        predictions = predict_lognet(model, split["points"][:, :model.config.num_points])
         outcome = check_validity(Path(run["dataset"]), split, object_frame_poses(split, predictions), options,
                                  config.seed)
         rows[method] = score(split, predictions, outcome)

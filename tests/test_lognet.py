@@ -369,3 +369,20 @@ def test_a_multi_hypothesis_checkpoint_round_trips(tmp_path):
     loaded, _ = load_checkpoint(save_checkpoint(tmp_path / "m.pt", model, config))
     assert loaded.config.hypotheses == 3
     torch.testing.assert_close(loaded(points).hypotheses.logits, model(points).hypotheses.logits)
+
+
+def test_rotating_a_crop_about_the_optical_axis_turns_its_grasp_and_keeps_alpha():
+    from collabot.lognet.training import rotate_about_optical_axis
+
+    batch = plane_crops(np.random.default_rng(8), 5, 32)
+    points, t, v = rotate_about_optical_axis(batch["points"], batch["translation"], batch["approach"],
+                                             torch.Generator().manual_seed(0))
+    before = rotation_from_approach_angle(batch["approach"].double().numpy(), batch["angle"].double().numpy())
+    after = rotation_from_approach_angle(v.double().numpy(), batch["angle"].double().numpy())
+    turn = after @ np.swapaxes(before, 1, 2)  # the rotation taking each grasp to its turned one
+    np.testing.assert_allclose(turn[:, 2], np.tile([0.0, 0.0, 1.0], (5, 1)), atol=1e-5)  # about z only
+    moved = np.einsum("bij,bnj->bni", turn, batch["points"].double().numpy())
+    np.testing.assert_allclose(moved, points.double().numpy(), atol=1e-5)  # the crop turned with its grasp
+    np.testing.assert_allclose(np.einsum("bij,bj->bi", turn, batch["translation"].double().numpy()),
+                               t.double().numpy(), atol=1e-5)
+    assert np.abs(turn[:, 0, 1]).max() > 0.1  # not the identity

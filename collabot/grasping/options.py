@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import Field, model_validator
+from pydantic import Field
 
 from collabot.options import NonNegativeFloat, PositiveFloat, StrictModel
 
@@ -13,11 +14,12 @@ class GraspOptions(StrictModel):
     """Where grasp candidates come from, and their balance refinement.
 
     ``source: analytic`` is the edge sampler (no learning, the baseline; ``edges`` says which edges);
-    ``lognet`` predicts local grasps with the LoGNet checkpoint at ``checkpoint``.
+    ``lognet`` predicts local grasps with the LoGNet checkpoint at ``checkpoint``, by default the
+    one that ships with the package (``collabot.lognet.shipped``).
     """
 
     source: Literal["analytic", "lognet"] = "analytic"
-    checkpoint: str = ""  # a LoGNet best.pt, e.g. .state/models/small/local/best.pt
+    checkpoint: str = ""  # a LoGNet best.pt, e.g. .state/models/small/local/best.pt; "": the packaged one
     reference_spacing_m: PositiveFloat = 0.1  # P_obj thinned to one LoGNet reference point per voxel
     crop_half_size_m: PositiveFloat = 0.1  # r of the crops (the training dataset's)
     edge_spacing_m: PositiveFloat = 0.05
@@ -27,11 +29,14 @@ class GraspOptions(StrictModel):
     # edge where the rim gives fewer than K sites (crates, bookcases, desks), or both always
     edges: Literal["rim", "rim_first", "all"] = "rim_first"
 
-    @model_validator(mode="after")
-    def _checkpoint_given(self) -> GraspOptions:
-        if self.source == "lognet" and not self.checkpoint:
-            raise ValueError("source lognet needs checkpoint: the path of a LoGNet best.pt")
-        return self
+    @property
+    def checkpoint_path(self) -> Path:
+        """The LoGNet checkpoint episodes load: ``checkpoint``, or the packaged one."""
+        if self.checkpoint:
+            return Path(self.checkpoint)
+        from collabot.lognet.shipped import shipped_checkpoint  # no torch import for analytic episodes
+
+        return shipped_checkpoint()
 
 
 class RefinementOptions(StrictModel):

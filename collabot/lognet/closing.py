@@ -2,11 +2,12 @@
 
 A network's pose is a few millimetres to a few degrees off; a gripper closing there does not stop
 where the pose says but where its pads first meet the surface. The step simulates that on the
-cloud the robot saw: each finger stops at the outermost cloud point in its pad's path, the closing
-line becomes the line through those two contacts, and the grasp is kept only if that line lies
-inside the friction cone of both contacts' (estimated, inward) normals and the open gripper holds
-no cloud point. The kept pose is re-centred on its contacts with the predicted approach made
-orthogonal to the new closing line. Nothing here looks at the true mesh: it is part of inference,
+cloud the robot saw: each pad stops at the first cloud points in its path, the gripper turns
+square to the two patches its pads met and centres on them, and the grasp is kept only if the
+closing line lies inside the friction cone of both patches' (estimated, inward) normals and the
+open gripper holds no cloud point. The approach stays the predicted one, made orthogonal to the
+new closing line (a face the view cannot show is inferred from the rim beside
+it, see ``close_on_cloud``). Nothing here looks at the true mesh: it is part of inference,
 used by the episode's candidates and reported as its own row of LoGNet's evaluation.
 """
 
@@ -23,6 +24,10 @@ from collabot.robots.gripper import GripperModel
 PAD_HALF_DEPTH = 0.012  # [m] half the finger pad along the gripper z axis
 PAD_LENGTH = 0.02  # [m] pad extent along the approach on either side of the grasp centre
 MIN_WIDTH = 0.004  # [m] contacts closer than this are one surface, not two
+RIM_SLOPE = 0.3  # |n · closing line| below this: the contact's normal is a rim's, across the closing line
+PATCH_DEPTH = 0.003  # [m] pad points this close to a pad's first contact level form the patch it meets
+ALIGN_STEPS = 2  # times the pose turns square to the patches its pads met
+ALIGN_COS = 0.5  # a pad settles on a face tilted up to 60° from square (the friction cone is checked after)
 
 
 @dataclass(frozen=True)
@@ -32,66 +37,113 @@ class ClosedGrasp:
     Attributes:
         pose: (4, 4) gripper pose, origin at the contacts' midpoint, y along the closing line.
         width: distance between the contacts [m].
-        contacts: (2, 3) where the +y and −y fingers stop.
-        index: (2,) their rows in the cloud.
-        inward: (2, 3) unit inward normals at the contacts.
+        contacts: (2, 3) where the +y and −y fingers stop, on the closing line.
+        inward: (2, 3) unit inward normals at the contacts (the patch each pad meets).
     """
 
     pose: np.ndarray
     width: float
     contacts: np.ndarray
-    index: np.ndarray
     inward: np.ndarray
 
 
-def pad_contacts(T_w_g: np.ndarray, points: np.ndarray, tree: cKDTree, gripper: GripperModel,
-                 ) -> tuple[np.ndarray, np.ndarray] | None:
-    """Contacts (2, 3) and their indices where the two fingers of pose ``T_w_g`` meet the cloud, or None."""
-    near = np.asarray(tree.query_ball_point(T_w_g[:3, 3], gripper.stroke / 2 + 0.01), dtype=np.int64)
+def _turn(pose: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``pose`` rotated by the smallest rotation that takes its y axis to the unit vector ``y``."""
+    approach = pose[:3, 0] - (pose[:3, 0] @ y) * y
+    norm = np.linalg.norm(approach)
+    if norm < 1e-6:
+        return pose
+    turned = pose.copy()
+    turned[:3, 0] = approach / norm
+    turned[:3, 1] = y
+    turned[:3, 2] = np.cross(turned[:3, 0], y)
+    return turned
+
+
+def pad_patches(pose: np.ndarray, points: np.ndarray, normals: np.ndarray, tree: cKDTree, gripper: GripperModel,
+                square_limit: float, infer_unseen_face: bool) -> tuple[np.ndarray, np.ndarray] | None:
+    """Where each pad of ``pose`` stops: (2,) levels along y (the +y pad's, then the −y pad's, in
+    the pose's frame) and (2, 3) the outward normals of the faces there; None when they do not hold.
+
+    A pad stops at the first points in its path (the extreme y among the points in the pads'
+    sweep); the face there has the mean normal of the points within ``PATCH_DEPTH`` of that level
+    that face the pad (a rim's points along the face's edge left out).
+    A face roughly square to the pad (its normal's cosine with ±y at least ``square_limit``) is a
+    seen face. With ``infer_unseen_face``, the other pad's face may be inferred (normal opposite
+    the seen face's): a rim edge (a normal across y, see ``close_on_cloud``) is where the unseen
+    face begins; and when the pad met only the seen face's own points (a normal facing away,
+    within ``RIM_SLOPE`` of −y) (one face in view, the rest hidden behind it), the
+    unseen face is the seen one mirrored about the predicted centre: the network's width is the
+    only evidence left. None when no face is seen, the pads' sweep is empty, or the width is below
+    ``MIN_WIDTH``.
+    """
+    near = np.asarray(tree.query_ball_point(pose[:3, 3], gripper.stroke / 2 + PAD_LENGTH), dtype=np.int64)
     if len(near) == 0:
         return None
-    local = (points[near] - T_w_g[:3, 3]) @ T_w_g[:3, :3]
+    local = (points[near] - pose[:3, 3]) @ pose[:3, :3]
     pad = (np.abs(local[:, 0]) < PAD_LENGTH) & (np.abs(local[:, 2]) < PAD_HALF_DEPTH) \
         & (np.abs(local[:, 1]) < gripper.stroke / 2)
     if not pad.any():
         return None
-    ys = local[pad, 1]
-    upper, lower = int(np.argmax(ys)), int(np.argmin(ys))
-    if ys[upper] - ys[lower] < MIN_WIDTH:
+    ys, pad_normals = local[pad, 1], normals[near[pad]] @ pose[:3, :3]  # normals in the pose's frame
+    levels, faces, kinds = np.zeros(2), np.zeros((2, 3)), ["", ""]
+    for side, sign in enumerate((1.0, -1.0)):
+        levels[side] = sign * np.max(sign * ys)
+        patch = np.abs(ys - levels[side]) < PATCH_DEPTH
+        facing = patch & (sign * pad_normals[:, 1] >= RIM_SLOPE)  # a rim's points beside a face are not the face
+        mean = pad_normals[facing if facing.any() else patch].sum(axis=0)
+        faces[side] = mean / max(np.linalg.norm(mean), 1e-12)
+        square = sign * faces[side][1]
+        kinds[side] = "seen" if square >= square_limit else "behind" if square <= -RIM_SLOPE else "rim"
+    seen = [side for side in (0, 1) if kinds[side] == "seen"]
+    if len(seen) == 0 or (len(seen) == 1 and not infer_unseen_face):
         return None
-    index = near[pad][[upper, lower]]
-    return points[index], index
+    if len(seen) == 1:
+        other = 1 - seen[0]
+        if kinds[other] == "behind":  # the pad met the seen face's own points: mirror it about the centre
+            levels[other] = -levels[seen[0]]
+        faces[other] = -faces[seen[0]]
+    if levels[0] - levels[1] < MIN_WIDTH:
+        return None
+    return levels, faces @ pose[:3, :3].T  # back to the cloud's frame
 
 
 def close_on_cloud(T_w_g: np.ndarray, points: np.ndarray, normals: np.ndarray, tree: cKDTree,
                    gripper: GripperModel, friction: float, clearance: GripperClearance | None = None,
-                   ) -> ClosedGrasp | None:
+                   infer_unseen_face: bool = True) -> ClosedGrasp | None:
     """``T_w_g`` closed on ``points`` (normals outward, unit), or None when it does not hold.
 
-    None when a pad meets nothing, the closing line leaves either contact's friction cone (μ =
-    ``friction``), or, given ``clearance``, the open gripper at the new pose holds a cloud point.
+    The fingers close along the pose's y; each pad stops at the first points in its path
+    (``pad_patches``), and the pose turns so that its closing line is square to the two faces it
+    met and slides to centre on them: ``ALIGN_STEPS`` times, as pads settling on a surface would.
+    None when a pad meets nothing it can hold, a face's inward normal leaves the friction cone
+    about the final closing line (μ = ``friction``), or, given ``clearance``, the open gripper at
+    the final pose holds a cloud point.
+
+    ``infer_unseen_face``: a view of a board, a table top or a seat shows one face and the rim,
+    never the face opposite; a pad then stops on the rim's far edge, whose normal (the rim's) is
+    across the closing line (within ``RIM_SLOPE`` of perpendicular), or meets nothing but the seen
+    face's own points. The face it would meet is then inferred, as the analytic sampler infers a
+    slab's underside from its rim.
     """
-    met = pad_contacts(T_w_g, points, tree, gripper)
-    if met is None:
-        return None
-    contacts, index = met
-    y = contacts[0] - contacts[1]
-    width = float(np.linalg.norm(y))
-    y /= width
-    inward = -normals[index]
-    cos_limit = np.cos(np.arctan(friction))
-    # the +y finger pushes along −y, the other along +y: each within the cone of its contact's inward normal
-    if inward[0] @ -y < cos_limit or inward[1] @ y < cos_limit:
-        return None
     pose = np.array(T_w_g, dtype=float)
-    approach = pose[:3, 0] - (pose[:3, 0] @ y) * y  # the predicted approach, orthogonal to the closing line
-    norm = np.linalg.norm(approach)
-    if norm < 1e-6:
+    cos_limit = np.cos(np.arctan(friction))
+    for step in range(ALIGN_STEPS + 1):
+        met = pad_patches(pose, points, normals, tree, gripper, ALIGN_COS, infer_unseen_face)
+        if met is None:
+            return None
+        levels, outward = met
+        pose[:3, 3] += pose[:3, 1] * levels.mean()
+        if step < ALIGN_STEPS:
+            turned = outward[0] - outward[1]
+            if np.linalg.norm(turned) < 1e-6:
+                return None
+            pose = _turn(pose, turned / np.linalg.norm(turned))
+    y = pose[:3, 1]
+    if outward[0] @ y < cos_limit or -(outward[1] @ y) < cos_limit:
         return None
-    pose[:3, 0] = approach / norm
-    pose[:3, 1] = y
-    pose[:3, 2] = np.cross(pose[:3, 0], y)
-    pose[:3, 3] = contacts.mean(axis=0)
+    width = float(levels[0] - levels[1])
     if clearance is not None and clearance.collides(pose[None], np.array([width / 2]))[0]:
         return None
-    return ClosedGrasp(pose, width, contacts, index, inward)
+    contacts = pose[:3, 3] + np.outer([0.5, -0.5], y) * width
+    return ClosedGrasp(pose, width, contacts, -outward)

@@ -29,6 +29,12 @@ class TrainingConfig(StrictModel):
     weight_decay: NonNegativeFloat = 0.0
     schedule: Literal["cosine", "constant"] = "cosine"
     loss_weights: tuple[PositiveFloat, PositiveFloat, PositiveFloat] = (1.0, 1.0, 1.0)  # λ1 (v), λ2 (t), λ3 (α)
+    # points of each stored crop the network takes (its first n: a random subset, as the crops are
+    # stored shuffled); None: all (the dataset's num_points). Fewer points train and run faster.
+    points_per_crop: Annotated[int, Field(ge=16)] | None = None
+    # turn each training crop and its grasp by a random angle about the camera's optical axis (the
+    # view's geometry and α are unchanged by it): more views of few objects
+    augment_rotation: bool = False
     # model.hypotheses > 1: the winner-takes-all loss's weight on every hypothesis, and the scores' weight
     wta_relax: Annotated[float, Field(ge=0, le=1)] = 0.05
     score_weight: NonNegativeFloat = 0.1
@@ -38,6 +44,8 @@ class TrainingConfig(StrictModel):
     whole_view_baseline: bool = True
     output_dir: str = Field(default="", description="defaults to .state/models/<name>")
     report_dir: str = Field(default="", description="defaults to reports/lognet")
+    # where the trained model is shipped (collabot/lognet/weights: the packaged checkpoint); "" ships nothing
+    ship_dir: str = ""
 
     @property
     def output_path(self) -> Path:

@@ -77,9 +77,27 @@ def _learning_rate(config: TrainingConfig, epoch: int) -> float:
     return config.learning_rate * 0.5 * (1.0 + math.cos(math.pi * epoch / config.epochs))
 
 
-def _tensors(split: dict[str, np.ndarray], device: torch.device) -> tuple[torch.Tensor, ...]:
-    return tuple(torch.as_tensor(split[name], dtype=torch.float32, device=device)
-                 for name in ("points", "translation", "approach", "angle"))
+def _tensors(split: dict[str, np.ndarray], device: torch.device, points: int) -> tuple[torch.Tensor, ...]:
+    """(points, t, v, α) of a split, each crop cut to its first ``points`` points."""
+    crops = torch.as_tensor(split["points"][:, :points], dtype=torch.float32, device=device)
+    return (crops, *(torch.as_tensor(split[name], dtype=torch.float32, device=device)
+                     for name in ("translation", "approach", "angle")))
+
+
+def rotate_about_optical_axis(points: torch.Tensor, t: torch.Tensor, v: torch.Tensor,
+                              generator: torch.Generator) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """Crops (B, N, 3) and their t, v (B, 3) turned by random angles about the camera's z axis.
+
+    The camera still looks along +z at the same surface, so the crop is one a camera rolled about
+    its axis would see; α is unchanged, since its reference axes (``grasp_frame``) are built from
+    v's x and y components and turn with it.
+    """
+    angle = torch.rand(len(points), generator=generator).to(points.device) * (2 * math.pi)
+    c, s = torch.cos(angle), torch.sin(angle)
+    zero, one = torch.zeros_like(c), torch.ones_like(c)
+    R = torch.stack([torch.stack([c, -s, zero], -1), torch.stack([s, c, zero], -1),
+                     torch.stack([zero, zero, one], -1)], -2)  # (B, 3, 3)
+    return points @ R.transpose(1, 2), (R @ t[..., None])[..., 0], (R @ v[..., None])[..., 0]
 
 
 def _loss(config: TrainingConfig, model: LoGNet, points: torch.Tensor, t: torch.Tensor, v: torch.Tensor,
@@ -132,8 +150,8 @@ def train_lognet(config: TrainingConfig, dataset_folder: Path, out_dir: Path,
     out_dir.mkdir(parents=True, exist_ok=True)
     digest = training_digest(config, dataset_folder)
     train, test = read_split(dataset_folder, "train"), read_split(dataset_folder, "test")
-    train_data, test_data = _tensors(train, device), _tensors(test, device)
-    num_points = int(train["points"].shape[1])
+    num_points = min(int(train["points"].shape[1]), config.points_per_crop or int(train["points"].shape[1]))
+    train_data, test_data = _tensors(train, device, num_points), _tensors(test, device, num_points)
     net_config = LoGNetConfig.model_validate({**config.model.model_dump(), "num_points": num_points})
     torch.manual_seed(config.seed)
     model = LoGNet(net_config).to(device)
@@ -157,11 +175,14 @@ def train_lognet(config: TrainingConfig, dataset_folder: Path, out_dir: Path,
         for group in optimizer.param_groups:
             group["lr"] = rate
         order = torch.randperm(count, generator=torch.Generator().manual_seed(config.seed * 100_003 + epoch))
+        augmentation = torch.Generator().manual_seed(config.seed * 100_003 + epoch + 50_000)
         model.train()
         sums, seen = np.zeros(4), 0
         for start in range(0, count, config.batch_size):
             index = order[start:start + config.batch_size].to(device)
             points, t, v, alpha = (tensor[index] for tensor in train_data)
+            if config.augment_rotation:
+                points, t, v = rotate_about_optical_axis(points, t, v, augmentation)
             total, parts = _loss(config, model, points, t, v, alpha)
             optimizer.zero_grad(set_to_none=True)
             total.backward()

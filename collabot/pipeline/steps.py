@@ -155,7 +155,7 @@ def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, c
         from collabot.lognet.candidates import generate_lognet_candidates
         from collabot.lognet.runtime import load_checkpoint
 
-        model, _ = load_checkpoint(Path(options.checkpoint))
+        model, _ = load_checkpoint(options.checkpoint_path)
         return generate_lognet_candidates(cloud, scene.T_w_init, model, ROBOTIQ_2F85, count,
                                           options.reference_spacing_m, options.crop_half_size_m, options.friction,
                                           np.random.default_rng([scene.seed, 3]),

@@ -32,7 +32,7 @@ def episode_parameters(task: TaskConfig, stages: StageOptions, seed: int, object
         "task": task, "stages": stages, "seed": seed, "object_seed": object_seed, "episode": episode,
         "video": video,
         "provider": load_provider_config(Path(stages.selection.provider)) if stages.selection.provider else None,
-        "checkpoint": file_digest(Path(grasping.checkpoint)) if grasping.source == "lognet" else "",
+        "checkpoint": file_digest(grasping.checkpoint_path) if grasping.source == "lognet" else "",
     }
 
 
