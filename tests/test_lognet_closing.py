@@ -39,9 +39,12 @@ def pinch(tilt_deg: float, centre_z: float = 0.0) -> np.ndarray:
     return pose
 
 
-def close(faces: tuple[str, ...], pose: np.ndarray, **kwargs):
+ABOVE = np.array([[0.3, 0.0, 1.0]])  # a camera above the board and outside its rim: it sees the top and the rim
+
+
+def close(faces: tuple[str, ...], pose: np.ndarray, viewpoints: np.ndarray | None = ABOVE):
     points, normals = board(faces, np.random.default_rng(0))
-    return close_on_cloud(pose, points, normals, cKDTree(points), ROBOTIQ_2F85, 0.5, **kwargs)
+    return close_on_cloud(pose, points, normals, cKDTree(points), ROBOTIQ_2F85, 0.5, viewpoints=viewpoints)
 
 
 @pytest.mark.parametrize("faces", [("top", "bottom", "rim"), ("top", "rim"), ("top",)])
@@ -63,9 +66,11 @@ def test_one_face_in_view_takes_the_width_the_network_predicted():
     np.testing.assert_allclose(closed.width, 0.02, atol=0.002)  # 2 × (0.015 − 0.005)
 
 
-def test_no_inference_needs_both_faces():
-    assert close(("top", "rim"), pinch(0.0), infer_unseen_face=False) is None
-    assert close(("top", "bottom", "rim"), pinch(0.0), infer_unseen_face=False) is not None
+def test_a_face_is_inferred_only_where_no_camera_could_see_it():
+    assert close(("top", "rim"), pinch(0.0), viewpoints=None) is None  # a complete cloud: both faces or nothing
+    assert close(("top", "bottom", "rim"), pinch(0.0), viewpoints=None) is not None
+    below = np.array([[0.3, 0.0, -1.0]])  # a camera that would have seen the underside: it is not there
+    assert close(("top", "rim"), pinch(0.0), viewpoints=np.concatenate([ABOVE, below])) is None
 
 
 def test_a_pinch_with_nothing_square_to_it_or_nothing_in_reach_does_not_hold():

@@ -161,7 +161,7 @@ def test_each_view_is_cropped_alone_and_predicted_in_its_cameras_frame(cloud):
     two_views = PointCloud(cloud.points, cloud.normals, halves, cloud.source)
     cameras = {0: np.eye(4), 1: np.eye(4)}
     cameras[1][:3, :3] = Rotation.from_euler("x", 90, degrees=True).as_matrix()  # camera z = world −y
-    poses = predict_per_view(two_views, model, 0.05, 0.1, cameras, np.random.default_rng(0))
+    poses = predict_per_view(two_views, model, 0.05, 0.1, cameras, np.random.default_rng(0))[:, 0]  # M = 1
     poses = poses[np.isfinite(poses).all(axis=(1, 2))]  # crops with too few points give none
     assert len(poses) > 10
     for view, axis in ((0, np.array([0.0, 0.0, 1.0])), (1, cameras[1][:3, 2])):

@@ -20,7 +20,7 @@ from collabot.geometry import invert_transform
 from collabot.grasping.clearance import GripperClearance
 from collabot.grasping.grasp import Candidate, GraspPose
 from collabot.grasping.kmedoids import k_medoids
-from collabot.lognet.closing import PAD_LENGTH, close_on_cloud
+from collabot.lognet.closing import PAD_LENGTH, ClosedGrasp, close_on_cloud
 from collabot.lognet.model import LoGNet
 from collabot.lognet.runtime import predict_world_grasps
 from collabot.perception import PointCloud
@@ -71,7 +71,8 @@ def edge_support(T_w_g: np.ndarray, width: float, points: np.ndarray, tree: cKDT
 
 def predict_per_view(cloud: PointCloud, model: LoGNet, reference_spacing: float, crop_half_size: float,
                      cameras: Mapping[int, np.ndarray], rng: np.random.Generator) -> np.ndarray:
-    """(P, 4, 4) world poses: every hypothesis at every reference point, crop by crop as LoGNet was trained.
+    """(P, M, 4, 4) world poses: every hypothesis (best score first) at each of P reference points,
+    crop by crop as LoGNet was trained.
 
     A training crop is one camera's view of the object in that camera's frame, so each view's
     points are cropped on their own and handed to the network in their camera's frame (``cameras``:
@@ -81,15 +82,27 @@ def predict_per_view(cloud: PointCloud, model: LoGNet, reference_spacing: float,
     groups = [(cloud.points[cloud.view_ids == view], T_w_c) for view, T_w_c in sorted(cameras.items())]
     if not cameras:
         groups = [(cloud.points, None)]
-    poses = [np.zeros((0, 4, 4))]
+    poses = [np.zeros((0, model.config.hypotheses, 4, 4))]
     for points, T_w_c in groups:
         if len(points) == 0:
             continue
         references = thin_reference_points(points, reference_spacing)
         found = predict_world_grasps(model, points, references, crop_half_size, model.config.num_points, rng,
                                      T_world_cam=T_w_c, every_hypothesis=True)
-        poses.append(found.reshape(-1, 4, 4))
+        poses.append(found)
     return np.concatenate(poses)
+
+
+def _first_hold(hypotheses: np.ndarray, cloud: PointCloud, tree: cKDTree, gripper: GripperModel, friction: float,
+                clearance: GripperClearance, viewpoints: np.ndarray | None) -> ClosedGrasp | None:
+    """The first of (M, 4, 4) poses, best score first, that closes on the cloud above the floor."""
+    for T_w_g in hypotheses:
+        if np.isfinite(T_w_g).all():
+            closed = close_on_cloud(T_w_g, cloud.points, cloud.normals, tree, gripper, friction, clearance,
+                                    viewpoints)
+            if closed is not None and not below_floor(closed.pose, gripper):
+                return closed
+    return None
 
 
 def generate_lognet_candidates(cloud: PointCloud, T_w_o: np.ndarray, model: LoGNet, gripper: GripperModel,
@@ -98,18 +111,21 @@ def generate_lognet_candidates(cloud: PointCloud, T_w_o: np.ndarray, model: LoGN
                                cameras: Mapping[int, np.ndarray] | None = None) -> list[Candidate]:
     """Up to ``num_candidates`` LoGNet grasps that close validly on the cloud, spread by k-medoids, in one view.
 
+    Each reference point gives at most one grasp, its best-scored hypothesis that holds (the
+    evaluation's closing step).
+
     ``cameras``: view id → T_w_c of the views the cloud was fused from (``predict_per_view``).
     """
     poses = predict_per_view(cloud, model, reference_spacing, crop_half_size, cameras or {}, rng)
+    # faces no camera saw may be inferred (the closing step); a cloud without cameras is complete
+    viewpoints = np.array([T_w_c[:3, 3] for T_w_c in cameras.values()]) if cameras else None
     tree = cKDTree(cloud.points)
     clearance = GripperClearance.from_points(cloud.points, 0.005, gripper, rng, face_slope=friction)
     T_o_w = invert_transform(T_w_o)
     valid: list[tuple[GraspPose, np.ndarray, float]] = []
-    for T_w_g in poses:
-        if not np.isfinite(T_w_g).all():
-            continue
-        closed = close_on_cloud(T_w_g, cloud.points, cloud.normals, tree, gripper, friction, clearance)
-        if closed is None or below_floor(closed.pose, gripper):
+    for hypotheses in poses:
+        closed = _first_hold(hypotheses, cloud, tree, gripper, friction, clearance, viewpoints)
+        if closed is None:
             continue
         pose = GraspPose(T_o_g=T_o_w @ closed.pose, width=closed.width,
                          contacts=closed.contacts @ T_o_w[:3, :3].T + T_o_w[:3, 3],

@@ -61,21 +61,22 @@ def _turn(pose: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 
 def pad_patches(pose: np.ndarray, points: np.ndarray, normals: np.ndarray, tree: cKDTree, gripper: GripperModel,
-                square_limit: float, infer_unseen_face: bool) -> tuple[np.ndarray, np.ndarray] | None:
+                square_limit: float, viewpoints: np.ndarray | None) -> tuple[np.ndarray, np.ndarray] | None:
     """Where each pad of ``pose`` stops: (2,) levels along y (the +y pad's, then the −y pad's, in
     the pose's frame) and (2, 3) the outward normals of the faces there; None when they do not hold.
 
     A pad stops at the first points in its path (the extreme y among the points in the pads'
     sweep); the face there has the mean normal of the points within ``PATCH_DEPTH`` of that level
-    that face the pad (a rim's points along the face's edge left out).
-    A face roughly square to the pad (its normal's cosine with ±y at least ``square_limit``) is a
-    seen face. With ``infer_unseen_face``, the other pad's face may be inferred (normal opposite
-    the seen face's): a rim edge (a normal across y, see ``close_on_cloud``) is where the unseen
-    face begins; and when the pad met only the seen face's own points (a normal facing away,
-    within ``RIM_SLOPE`` of −y) (one face in view, the rest hidden behind it), the
-    unseen face is the seen one mirrored about the predicted centre: the network's width is the
-    only evidence left. None when no face is seen, the pads' sweep is empty, or the width is below
-    ``MIN_WIDTH``.
+    that face the pad (a rim's points along the face's edge left out). A face roughly square to
+    the pad (its normal's cosine with ±y at least ``square_limit``) is a seen face.
+
+    With one face seen, the other may be inferred, its normal opposite the seen face's, where no
+    camera (``viewpoints``, (V, 3) positions) could have seen it: behind a rim edge (the pad's
+    first points have a normal across y) at that edge's level; or, when the pad met nothing but
+    the seen face's own points (their normal faces away from it), at the seen face mirrored about
+    the predicted centre, the network's width being the only evidence left. No ``viewpoints``:
+    nothing is inferred. None when no face is seen, the pads' sweep is empty, or the width is
+    below ``MIN_WIDTH``.
     """
     near = np.asarray(tree.query_ball_point(pose[:3, 3], gripper.stroke / 2 + PAD_LENGTH), dtype=np.int64)
     if len(near) == 0:
@@ -96,13 +97,18 @@ def pad_patches(pose: np.ndarray, points: np.ndarray, normals: np.ndarray, tree:
         square = sign * faces[side][1]
         kinds[side] = "seen" if square >= square_limit else "behind" if square <= -RIM_SLOPE else "rim"
     seen = [side for side in (0, 1) if kinds[side] == "seen"]
-    if len(seen) == 0 or (len(seen) == 1 and not infer_unseen_face):
+    if len(seen) == 0:
         return None
     if len(seen) == 1:
+        if viewpoints is None or len(viewpoints) == 0:
+            return None
         other = 1 - seen[0]
         if kinds[other] == "behind":  # the pad met the seen face's own points: mirror it about the centre
             levels[other] = -levels[seen[0]]
         faces[other] = -faces[seen[0]]
+        contact = pose[:3, 3] + pose[:3, 1] * levels[other]
+        if np.any((viewpoints - contact) @ (pose[:3, :3] @ faces[other]) > 0.0):
+            return None  # a camera faces where the inferred face would be: it would have seen it
     if levels[0] - levels[1] < MIN_WIDTH:
         return None
     return levels, faces @ pose[:3, :3].T  # back to the cloud's frame
@@ -110,7 +116,7 @@ def pad_patches(pose: np.ndarray, points: np.ndarray, normals: np.ndarray, tree:
 
 def close_on_cloud(T_w_g: np.ndarray, points: np.ndarray, normals: np.ndarray, tree: cKDTree,
                    gripper: GripperModel, friction: float, clearance: GripperClearance | None = None,
-                   infer_unseen_face: bool = True) -> ClosedGrasp | None:
+                   viewpoints: np.ndarray | None = None) -> ClosedGrasp | None:
     """``T_w_g`` closed on ``points`` (normals outward, unit), or None when it does not hold.
 
     The fingers close along the pose's y; each pad stops at the first points in its path
@@ -120,16 +126,18 @@ def close_on_cloud(T_w_g: np.ndarray, points: np.ndarray, normals: np.ndarray, t
     about the final closing line (μ = ``friction``), or, given ``clearance``, the open gripper at
     the final pose holds a cloud point.
 
-    ``infer_unseen_face``: a view of a board, a table top or a seat shows one face and the rim,
-    never the face opposite; a pad then stops on the rim's far edge, whose normal (the rim's) is
-    across the closing line (within ``RIM_SLOPE`` of perpendicular), or meets nothing but the seen
-    face's own points. The face it would meet is then inferred, as the analytic sampler infers a
-    slab's underside from its rim.
+    ``viewpoints``: (V, 3) positions of the cameras the cloud was seen from. A view of a board, a
+    table top or a seat shows one face and the rim, never the face opposite; a pad then stops on
+    the rim's far edge, whose normal (the rim's) is across the closing line (within ``RIM_SLOPE``
+    of perpendicular), or meets nothing but the seen face's own points. The face it would meet is
+    then inferred where no camera could have seen it (``pad_patches``), as the analytic sampler
+    infers a slab's underside from its rim. None (a complete cloud, e.g. sampled on a mesh): both
+    faces must be seen.
     """
     pose = np.array(T_w_g, dtype=float)
     cos_limit = np.cos(np.arctan(friction))
     for step in range(ALIGN_STEPS + 1):
-        met = pad_patches(pose, points, normals, tree, gripper, ALIGN_COS, infer_unseen_face)
+        met = pad_patches(pose, points, normals, tree, gripper, ALIGN_COS, viewpoints)
         if met is None:
             return None
         levels, outward = met

@@ -80,14 +80,15 @@ def close_predictions(points: np.ndarray, references: np.ndarray, predictions: P
         crop = np.unique(points[k].astype(float), axis=0)
         if len(crop) < 10:
             continue
-        normals = crop_normals(crop, -np.asarray(references[k], dtype=float))
+        camera = -np.asarray(references[k], dtype=float)[None]  # the crop's camera, in crop coordinates
+        normals = crop_normals(crop, camera[0])
         tree = cKDTree(crop)
         clearance = GripperClearance.from_points(crop, options.collision_spacing_m, gripper,
                                                  derived_rng(seed, "closing", k), face_slope=options.friction)
         for m in range(rotations.shape[1]):
             pose = np.eye(4)
             pose[:3, :3], pose[:3, 3] = rotations[k, m], translation[k, m]
-            closed = close_on_cloud(pose, crop, normals, tree, gripper, options.friction, clearance)
+            closed = close_on_cloud(pose, crop, normals, tree, gripper, options.friction, clearance, camera)
             if closed is not None:
                 out_t[k] = closed.pose[:3, 3]
                 out_v[k], out_a[k] = approach_angle_from_rotation(closed.pose[:3, :3])
