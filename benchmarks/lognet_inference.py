@@ -8,6 +8,11 @@ median is shown too): on a shared machine the best is the least disturbed. With 
 on 2 cores, another busy process slows every figure 10–40× (each OpenMP parallel region waits for
 the descheduled thread), so run it on a quiet machine. About 30 s on 2 cores.
 
+Last, the episode's local-grasp stage as episodes run it (one torch thread, ``lognet_threads``):
+``propose_candidates`` with the packaged checkpoint on TABLE-2's camera cloud (Table I's scene,
+perceived once), in seconds per episode and reference crops per second (prediction, closing step,
+k-medoids), beside the analytic rim sampler on the same cloud.
+
 Usage: ``.venv/bin/python benchmarks/lognet_inference.py [--threads 2] [--repeat 5]``.
 """
 
@@ -89,6 +94,32 @@ def main() -> None:
             return loss
         report(f"training{label} batch {batch} fp32 (fwd+bwd+Adam)", batch,
                timed(train_step, max(2, args.repeat // 2)), "samples/s")
+    candidate_step(args.repeat)
+
+
+def candidate_step(repeat: int) -> None:
+    """The episode's candidate stage on TABLE-2's camera cloud: the packaged LoGNet against the rim sampler."""
+    from collabot.config import TaskConfig
+    from collabot.grasping.options import GraspOptions
+    from collabot.lognet.candidates import thin_reference_points
+    from collabot.pipeline import steps
+    from collabot.pipeline.options import StageOptions
+    from collabot.scene import sample_scene
+
+    task, stages = TaskConfig(name="table2", instruction="carry the table"), StageOptions()
+    scene = sample_scene(task, seed=3)
+    perception = steps.perceive(scene, task.object, task.start, task.robot, stages.perception, stages.sim)
+    cloud, options = perception.cloud, GraspOptions(source="lognet")
+    crops = sum(len(thin_reference_points(cloud.points[cloud.view_ids == c.view_id], options.reference_spacing_m))
+                for c in perception.cameras)
+    for source in ("lognet", "analytic"):
+        chosen = options.model_copy(update={"source": source})
+        def stage(chosen=chosen) -> object:
+            return steps.propose_candidates(scene, cloud, chosen, task.num_candidates, perception.cameras)
+        best, median = timed(stage, repeat)
+        print(f"candidate stage, {source:<8} TABLE-2 ({len(stage())} of K {task.num_candidates}){best:8.3f} s "
+              f"(median {median:.3f})" + (f", {crops / best:.0f} reference crops/s" if source == "lognet" else ""),
+              flush=True)
 
 
 if __name__ == "__main__":

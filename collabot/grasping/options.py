@@ -20,6 +20,7 @@ class GraspOptions(StrictModel):
 
     source: Literal["analytic", "lognet"] = "analytic"
     checkpoint: str = ""  # a LoGNet best.pt, e.g. .state/models/small/local/best.pt; "": the packaged one
+    lognet_threads: Annotated[int, Field(ge=1)] = 1  # torch threads of LoGNet's candidate step
     reference_spacing_m: PositiveFloat = 0.1  # P_obj thinned to one LoGNet reference point per voxel
     crop_half_size_m: PositiveFloat = 0.1  # r of the crops (the training dataset's)
     edge_spacing_m: PositiveFloat = 0.05

@@ -27,6 +27,8 @@ MIN_WIDTH = 0.004  # [m] contacts closer than this are one surface, not two
 RIM_SLOPE = 0.3  # |n · closing line| below this: the contact's normal is a rim's, across the closing line
 PATCH_DEPTH = 0.003  # [m] pad points this close to a pad's first contact level form the patch it meets
 ALIGN_STEPS = 2  # times the pose turns square to the patches its pads met
+CONE_FRACTION = 0.7  # of the friction cone's half-angle the closing line may use: normals seen are noisy
+FLAT_PATCH = 0.97  # a patch's normals' mean resultant length at least this: one face, about 14° spread
 ALIGN_COS = 0.5  # a pad settles on a face tilted up to 60° from square (the friction cone is checked after)
 
 
@@ -67,8 +69,10 @@ def pad_patches(pose: np.ndarray, points: np.ndarray, normals: np.ndarray, tree:
 
     A pad stops at the first points in its path (the extreme y among the points in the pads'
     sweep); the face there has the mean normal of the points within ``PATCH_DEPTH`` of that level
-    that face the pad (a rim's points along the face's edge left out). A face roughly square to
-    the pad (its normal's cosine with ±y at least ``square_limit``) is a seen face.
+    that face the pad (a rim's points along the face's edge left out). A flat face (normals'
+    mean resultant length at least ``FLAT_PATCH``: not an edge or a corner, where a pad would not
+    settle and the normal seen is a blend of two faces) roughly square to the pad (its normal's
+    cosine with ±y at least ``square_limit``) is a seen face.
 
     With one face seen, the other may be inferred, its normal opposite the seen face's, where no
     camera (``viewpoints``, (V, 3) positions) could have seen it: behind a rim edge (the pad's
@@ -92,10 +96,12 @@ def pad_patches(pose: np.ndarray, points: np.ndarray, normals: np.ndarray, tree:
         levels[side] = sign * np.max(sign * ys)
         patch = np.abs(ys - levels[side]) < PATCH_DEPTH
         facing = patch & (sign * pad_normals[:, 1] >= RIM_SLOPE)  # a rim's points beside a face are not the face
-        mean = pad_normals[facing if facing.any() else patch].sum(axis=0)
+        chosen = pad_normals[facing if facing.any() else patch]
+        mean = chosen.sum(axis=0)
+        flat = np.linalg.norm(mean) / len(chosen) >= FLAT_PATCH  # not an edge or a corner: one face
         faces[side] = mean / max(np.linalg.norm(mean), 1e-12)
         square = sign * faces[side][1]
-        kinds[side] = "seen" if square >= square_limit else "behind" if square <= -RIM_SLOPE else "rim"
+        kinds[side] = "seen" if square >= square_limit and flat else "behind" if square <= -RIM_SLOPE else "rim"
     seen = [side for side in (0, 1) if kinds[side] == "seen"]
     if len(seen) == 0:
         return None
@@ -122,8 +128,8 @@ def close_on_cloud(T_w_g: np.ndarray, points: np.ndarray, normals: np.ndarray, t
     The fingers close along the pose's y; each pad stops at the first points in its path
     (``pad_patches``), and the pose turns so that its closing line is square to the two faces it
     met and slides to centre on them: ``ALIGN_STEPS`` times, as pads settling on a surface would.
-    None when a pad meets nothing it can hold, a face's inward normal leaves the friction cone
-    about the final closing line (μ = ``friction``), or, given ``clearance``, the open gripper at
+    None when a pad meets nothing it can hold, a face's inward normal leaves ``CONE_FRACTION`` of
+    the friction cone about the final closing line (μ = ``friction``), or, given ``clearance``, the open gripper at
     the final pose holds a cloud point.
 
     ``viewpoints``: (V, 3) positions of the cameras the cloud was seen from. A view of a board, a
@@ -135,7 +141,7 @@ def close_on_cloud(T_w_g: np.ndarray, points: np.ndarray, normals: np.ndarray, t
     faces must be seen.
     """
     pose = np.array(T_w_g, dtype=float)
-    cos_limit = np.cos(np.arctan(friction))
+    cos_limit = np.cos(CONE_FRACTION * np.arctan(friction))
     for step in range(ALIGN_STEPS + 1):
         met = pad_patches(pose, points, normals, tree, gripper, ALIGN_COS, viewpoints)
         if met is None:

@@ -10,6 +10,13 @@ of circumference π. Doubling the angle maps that circle once onto the unit circ
 continuous in the grasp (no jump at α = 0 ≡ π, unlike regressing α itself) and identical for α and
 α + π, so the network is never asked to tell the two apart. α̂ = atan2(s, c) / 2 mod π.
 
+Why several hypotheses (``hypotheses`` M > 1, not the paper's): one crop of an edge shows many
+grasps a few centimetres apart, with different closing axes and approaches; a network asked for one
+grasp per crop regresses to their mean, which is often no grasp at all. With M heads' worth of
+outputs and a score per hypothesis, trained winner-takes-all (``runtime.lognet_loss``), the
+hypotheses spread over the grasps a crop admits and the scores learn which the crop's target
+usually is; the prediction is the best-scored hypothesis, and the closing step may try the others.
+
 Why BatchNorm in the backbone and LayerNorm in the heads (the defaults): the per-point layers see
 B·N rows per step (2048 points per crop), so their batch statistics are well estimated even at
 tiny batches (on toy plane crops, batch 1 showed no train/eval gap, and BatchNorm beat LayerNorm

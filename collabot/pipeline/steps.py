@@ -152,14 +152,23 @@ def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, c
     """K numbered grasp candidates on the object, from the analytic rim sampler or from LoGNet."""
     if options.source == "lognet":
         # torch is imported only here: episodes with analytic candidates never pay its import time
+        import torch
+
         from collabot.lognet.candidates import generate_lognet_candidates
         from collabot.lognet.runtime import load_checkpoint
 
         model, _ = load_checkpoint(options.checkpoint_path)
-        return generate_lognet_candidates(cloud, scene.T_w_init, model, ROBOTIQ_2F85, count,
-                                          options.reference_spacing_m, options.crop_half_size_m, options.friction,
-                                          np.random.default_rng([scene.seed, 3]),
-                                          {camera.view_id: camera.T_w_c for camera in cameras})
+        threads = torch.get_num_threads()
+        # one thread: episodes run two to a machine, and torch's threads on busy cores wait on each
+        # other (a forward pass 10-20x slower with 2 threads beside another process on 2 cores)
+        torch.set_num_threads(options.lognet_threads)
+        try:
+            return generate_lognet_candidates(cloud, scene.T_w_init, model, ROBOTIQ_2F85, count,
+                                              options.reference_spacing_m, options.crop_half_size_m,
+                                              options.friction, np.random.default_rng([scene.seed, 3]),
+                                              {camera.view_id: camera.T_w_c for camera in cameras})
+        finally:
+            torch.set_num_threads(threads)
     # the edge sampler works with the object upright: run it in the object frame (a tilted table's too)
     T_o_w = invert_transform(scene.T_w_init)
     return generate_edge_candidates(cloud.transformed(T_o_w), np.eye(4), ROBOTIQ_2F85,
