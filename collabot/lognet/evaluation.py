@@ -50,15 +50,8 @@ def predict_lognet(model: LoGNet, points: np.ndarray, batch_size: int = 64) -> P
     with torch.no_grad():
         for start in range(0, len(points), batch_size):
             output = model(torch.as_tensor(points[start:start + batch_size], dtype=torch.float32, device=device))
-            many = output.hypotheses
-            if many is None:
-                values = (output.translation[:, None], output.approach[:, None], output.angle[:, None])
-            else:
-                order = torch.argsort(many.logits, dim=1, descending=True)
-                values = (torch.take_along_dim(many.translation, order[..., None], dim=1),
-                          torch.take_along_dim(many.approach, order[..., None], dim=1),
-                          torch.take_along_dim(angle_from_vector(many.angle_vector), order, dim=1))
-            for name, value in zip(parts, values, strict=True):
+            translation, approach, angle_vector = output.ranked()
+            for name, value in zip(parts, (translation, approach, angle_from_vector(angle_vector)), strict=True):
                 parts[name].append(value.double().cpu().numpy())
     translation, approach, angle = (np.concatenate(parts[name]) for name in parts)
     return Predictions(translation[:, 0], approach[:, 0], angle[:, 0], (translation, approach, angle))

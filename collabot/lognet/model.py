@@ -89,6 +89,16 @@ class LoGNetOutput:
         """(B,) in-plane angles α̂ = atan2(s, c) / 2 in [0, π) [rad]."""
         return angle_from_vector(self.angle_vector)
 
+    def ranked(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(B, M, 3) translations, (B, M, 3) approaches and (B, M, 2) angle vectors, best score
+        first (M = 1 for the paper's network): what the closing step tries, in order."""
+        many = self.hypotheses
+        if many is None:
+            return self.translation[:, None], self.approach[:, None], self.angle_vector[:, None]
+        order = torch.argsort(many.logits, dim=1, descending=True)[..., None]
+        return tuple(torch.take_along_dim(value, order, dim=1)
+                     for value in (many.translation, many.approach, many.angle_vector))
+
 
 def angle_from_vector(angle_vector: torch.Tensor) -> torch.Tensor:
     """(...,) angles in [0, π) [rad] from (..., 2) vectors (cos 2α, sin 2α)."""

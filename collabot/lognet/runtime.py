@@ -258,14 +258,9 @@ def predict_world_grasps(model: LoGNet, cloud_world: np.ndarray, reference_point
             output = model(batch)
     finally:
         model.train(was_training)
-    if every_hypothesis and output.hypotheses is not None:
-        many = output.hypotheses
-        order = torch.argsort(many.logits, dim=1, descending=True)[..., None]
-        translation, approach, angle_vector = (torch.take_along_dim(value, order, dim=1)
-                                               for value in (many.translation, many.approach, many.angle_vector))
-    else:
-        translation, approach, angle_vector = (value[:, None] for value in
-                                               (output.translation, output.approach, output.angle_vector))
+    translation, approach, angle_vector = output.ranked()
+    if not every_hypothesis:
+        translation, approach, angle_vector = translation[:, :1], approach[:, :1], angle_vector[:, :1]
     R_cam_grasp = rotation_from_approach_angle(approach.double().cpu().numpy(),
                                                angle_from_vector(angle_vector).double().cpu().numpy())
     poses[valid, :, :3, :3] = R_world_cam @ R_cam_grasp

@@ -24,5 +24,6 @@ variants:
   - {name: no stage-2 replanning, overrides: [stages.planning.stage2_replans=0]}
   - {name: NEO follower instead of IK, overrides: [stages.planning.follower=neo]}
   - {name: random selector, overrides: [stages.selection.selector=random]}
+  - {name: LoGNet candidates, overrides: [stages.grasping.source=lognet]}
 # more components are one line each, e.g. {name: straight object path, overrides:
 # [stages.planning.object_path=straight]} or {name: min-jerk timing, overrides: [stages.planning.timing=min_jerk]}
