@@ -3,12 +3,12 @@
 A network's pose is a few millimetres to a few degrees off; a gripper closing there does not stop
 where the pose says but where its pads first meet the surface. The step simulates that on the
 cloud the robot saw: each pad stops at the first cloud points in its path, the gripper turns
-square to the two patches its pads met and centres on them, and the grasp is kept only if the
-closing line lies inside the friction cone of both patches' (estimated, inward) normals and the
-open gripper holds no cloud point. The approach stays the predicted one, made orthogonal to the
-new closing line (a face the view cannot show is inferred from the rim beside
-it, see ``close_on_cloud``). Nothing here looks at the true mesh: it is part of inference,
-used by the episode's candidates and reported as its own row of LoGNet's evaluation.
+square to the two flat faces its pads met and centres on them, and the grasp is kept only if the
+closing line lies inside ``CONE_FRACTION`` of the friction cone of both faces' (estimated,
+inward) normals and the open gripper holds no cloud point. The approach stays the predicted one,
+made orthogonal to the new closing line. A face no camera could have seen is inferred (see
+``pad_patches``). Nothing here looks at the true mesh: it is part of inference, used by the
+episode's candidates and reported as its own row of LoGNet's evaluation.
 """
 
 from __future__ import annotations
@@ -28,7 +28,7 @@ RIM_SLOPE = 0.3  # |n · closing line| below this: the contact's normal is a rim
 PATCH_DEPTH = 0.003  # [m] pad points this close to a pad's first contact level form the patch it meets
 ALIGN_STEPS = 2  # times the pose turns square to the patches its pads met
 CONE_FRACTION = 0.7  # of the friction cone's half-angle the closing line may use: normals seen are noisy
-FLAT_PATCH = 0.97  # a patch's normals' mean resultant length at least this: one face, about 14° spread
+FLAT_PATCH = 0.97  # a patch's normals' mean resultant length at least this (two faces 28° apart, half each: 0.97)
 ALIGN_COS = 0.5  # a pad settles on a face tilted up to 60° from square (the friction cone is checked after)
 
 
@@ -50,7 +50,8 @@ class ClosedGrasp:
 
 
 def _turn(pose: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """``pose`` rotated by the smallest rotation that takes its y axis to the unit vector ``y``."""
+    """``pose`` with its y axis set to the unit vector ``y`` and its approach made orthogonal to it
+    (kept as near the old one as ``y`` allows); unchanged when the approach lies along ``y``."""
     approach = pose[:3, 0] - (pose[:3, 0] @ y) * y
     norm = np.linalg.norm(approach)
     if norm < 1e-6:
@@ -129,8 +130,8 @@ def close_on_cloud(T_w_g: np.ndarray, points: np.ndarray, normals: np.ndarray, t
     (``pad_patches``), and the pose turns so that its closing line is square to the two faces it
     met and slides to centre on them: ``ALIGN_STEPS`` times, as pads settling on a surface would.
     None when a pad meets nothing it can hold, a face's inward normal leaves ``CONE_FRACTION`` of
-    the friction cone about the final closing line (μ = ``friction``), or, given ``clearance``, the open gripper at
-    the final pose holds a cloud point.
+    the friction cone about the final closing line (μ = ``friction``), or, given ``clearance``,
+    the open gripper at the final pose holds a cloud point.
 
     ``viewpoints``: (V, 3) positions of the cameras the cloud was seen from. A view of a board, a
     table top or a seat shows one face and the rim, never the face opposite; a pad then stops on
