@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -49,3 +50,13 @@ def test_lognet_candidates_from_the_robots_cameras_with_the_packaged_checkpoint(
     checks = GraspValidator(scene.object.mesh(), AnnotationOptions(), np.random.default_rng(0))
     outcome = checks.check(np.array([c.grasp.T_o_g for c in candidates])).outcome
     assert np.mean(outcome == "valid") >= 0.7, outcome
+
+
+def test_a_named_checkpoint_that_is_not_there_is_a_config_error(tmp_path):
+    from collabot.config import load_experiment
+    from collabot.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"stages\.grasping\.checkpoint: .*nope\.pt: no LoGNet checkpoint there"):
+        load_experiment(Path("configs/experiments/smoke.yaml"),
+                        ["stages.grasping.source=lognet", f"stages.grasping.checkpoint={tmp_path / 'nope.pt'}"])
+    assert GraspOptions(source="analytic", checkpoint=str(tmp_path / "nope.pt")).source == "analytic"  # unused: fine

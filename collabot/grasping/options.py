@@ -5,9 +5,9 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
-from collabot.options import NonNegativeFloat, PositiveFloat, StrictModel
+from collabot.options import FieldError, NonNegativeFloat, PositiveFloat, StrictModel
 
 
 class GraspOptions(StrictModel):
@@ -29,6 +29,13 @@ class GraspOptions(StrictModel):
     # which edges the analytic sampler pinches: the flat top's rim alone, the rim and every thin
     # edge where the rim gives fewer than K sites (crates, bookcases, desks), or both always
     edges: Literal["rim", "rim_first", "all"] = "rim_first"
+
+    @model_validator(mode="after")
+    def _checkpoint_exists(self) -> GraspOptions:
+        """A named checkpoint that is not there is a config error, found before any episode starts."""
+        if self.source == "lognet" and self.checkpoint and not Path(self.checkpoint).is_file():
+            raise FieldError("checkpoint", f"{self.checkpoint}: no LoGNet checkpoint there")
+        return self
 
     @property
     def checkpoint_path(self) -> Path:
