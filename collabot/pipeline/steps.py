@@ -160,7 +160,7 @@ def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, c
         model, _ = load_checkpoint(options.checkpoint_path)
         threads = torch.get_num_threads()
         # one thread: episodes run two to a machine, and torch's threads on busy cores wait on each
-        # other (a forward pass 10-20x slower with 2 threads beside another process on 2 cores)
+        # other (a forward pass about 10x slower with 2 threads beside another process on 2 cores)
         torch.set_num_threads(options.lognet_threads)
         try:
             return generate_lognet_candidates(cloud, scene.T_w_init, model, ROBOTIQ_2F85, count,
