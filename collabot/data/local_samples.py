@@ -34,6 +34,7 @@ from scipy.spatial.transform import Rotation
 from collabot.data.grasp_set import GraspSet
 from collabot.data.options import SampleOptions
 from collabot.data.resampling import resample_indices
+from collabot.geometry import invert_transform
 from collabot.geometry.grasp_frame import approach_angle_from_rotation
 
 
@@ -123,7 +124,7 @@ def nearest_targets(grasps: GraspSet, seen: np.ndarray, visible: np.ndarray, ref
     contacts = grasps.contacts[visible]  # (G, 2, 3)
     distance = np.linalg.norm(references[:, None, None] - contacts[None], axis=-1)  # (S, G, 2)
     distance = np.where(seen[visible][None], distance, np.inf).min(axis=2)
-    camera = -T_cam_obj[:3, :3].T @ T_cam_obj[:3, 3]  # camera centre in the object frame
+    camera = invert_transform(T_cam_obj)[:3, 3]  # camera centre in the object frame
     ray = references - camera
     ray /= np.linalg.norm(ray, axis=1, keepdims=True)
     approach = grasps.transforms[visible, :3, 0]  # (G, 3)

@@ -79,9 +79,8 @@ def predict_per_view(cloud: PointCloud, model: LoGNet, reference_spacing: float,
     view id → T_w_c); the fused cloud serves the closing step. Without cameras (a mesh-sampled
     cloud) the whole cloud is one view in the world frame.
     """
-    groups = [(cloud.points[cloud.view_ids == view], T_w_c) for view, T_w_c in sorted(cameras.items())]
-    if not cameras:
-        groups = [(cloud.points, None)]
+    groups = [(cloud.points[cloud.view_ids == view], T_w_c) for view, T_w_c in sorted(cameras.items())] \
+        if cameras else [(cloud.points, None)]
     poses = [np.zeros((0, model.config.hypotheses, 4, 4))]
     for points, T_w_c in groups:
         if len(points) == 0:

@@ -1,9 +1,10 @@
 """The LoGNet checkpoint that ships with the package, and how a training run replaces it.
 
 Episodes with ``stages.grasping.source: lognet`` and no ``checkpoint`` use this file, so a user
-(and ``make reproduce``) needs no training first. It is written only by a training config with
-``ship_dir`` (``configs/training/ship.yaml``), beside a ``lognet.json`` that says what made it:
-the commit, the dataset's manifest digest, the training config and the evaluation's figures.
+needs no training first (``make reproduce`` runs no episode with LoGNet candidates yet). It is
+written only by a training config with ``ship_dir`` (``configs/training/ship.yaml``), beside a
+``lognet.json`` that says what made it: the commit, the dataset's manifest digest, the training
+config and the evaluation's figures.
 """
 
 from __future__ import annotations
