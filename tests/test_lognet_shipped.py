@@ -32,7 +32,7 @@ def test_the_packaged_checkpoint_is_small_plain_and_described():
 def test_a_missing_packaged_checkpoint_is_named(monkeypatch, tmp_path):
     monkeypatch.setattr(shipped, "WEIGHTS", tmp_path)
     with pytest.raises(ArtifactError, match=r"lognet\.pt"):
-        _ = GraspOptions(source="lognet").checkpoint_path
+        shipped.episode_checkpoint(GraspOptions(source="lognet"))
 
 
 @pytest.mark.slow

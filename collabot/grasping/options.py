@@ -37,15 +37,6 @@ class GraspOptions(StrictModel):
             raise FieldError("checkpoint", f"{self.checkpoint}: no LoGNet checkpoint there")
         return self
 
-    @property
-    def checkpoint_path(self) -> Path:
-        """The LoGNet checkpoint episodes load: ``checkpoint``, or the packaged one."""
-        if self.checkpoint:
-            return Path(self.checkpoint)
-        from collabot.lognet.shipped import shipped_checkpoint  # no torch import for analytic episodes
-
-        return shipped_checkpoint()
-
 
 class RefinementOptions(StrictModel):
     """Whether the chosen grasps are slid along their edges to balance the object (and, for a turn

@@ -17,6 +17,7 @@ from pathlib import Path
 
 from collabot.artifacts import atomic_path, atomic_write_text, file_digest
 from collabot.errors import ArtifactError
+from collabot.grasping.options import GraspOptions
 from collabot.lognet.options import TrainingConfig
 from collabot.provenance import code_version, package_versions
 
@@ -32,6 +33,11 @@ def shipped_checkpoint() -> Path:
         raise ArtifactError(f"{path}: the packaged LoGNet checkpoint is missing; "
                             "give stages.grasping.checkpoint or run configs/training/ship.yaml")
     return path
+
+
+def episode_checkpoint(options: GraspOptions) -> Path:
+    """The LoGNet checkpoint episodes load: ``options.checkpoint``, or the packaged one."""
+    return Path(options.checkpoint) if options.checkpoint else shipped_checkpoint()
 
 
 def ship_checkpoint(config: TrainingConfig, best: Path, dataset_folder: Path, eval_csv: Path,

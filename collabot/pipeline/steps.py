@@ -156,8 +156,9 @@ def propose_candidates(scene: Scene, cloud: PointCloud, options: GraspOptions, c
 
         from collabot.lognet.candidates import generate_lognet_candidates
         from collabot.lognet.runtime import load_checkpoint
+        from collabot.lognet.shipped import episode_checkpoint
 
-        model, _ = load_checkpoint(options.checkpoint_path)
+        model, _ = load_checkpoint(episode_checkpoint(options))
         threads = torch.get_num_threads()
         # one thread: episodes run two to a machine, and torch's threads on busy cores wait on each
         # other (a forward pass about 10x slower with 2 threads beside another process on 2 cores)

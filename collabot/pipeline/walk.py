@@ -13,6 +13,7 @@ from typing import Any
 
 from collabot.artifacts import file_digest
 from collabot.errors import StageFailure, TransientFailure
+from collabot.lognet.shipped import episode_checkpoint
 from collabot.pipeline.options import StageOptions
 from collabot.pipeline.table import EPISODE, STAGE, Stage
 from collabot.result import EpisodeResult
@@ -32,7 +33,7 @@ def episode_parameters(task: TaskConfig, stages: StageOptions, seed: int, object
         "task": task, "stages": stages, "seed": seed, "object_seed": object_seed, "episode": episode,
         "video": video,
         "provider": load_provider_config(Path(stages.selection.provider)) if stages.selection.provider else None,
-        "checkpoint": file_digest(grasping.checkpoint_path) if grasping.source == "lognet" else "",
+        "checkpoint": file_digest(episode_checkpoint(grasping)) if grasping.source == "lognet" else "",
     }
 
 
