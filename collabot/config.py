@@ -58,6 +58,9 @@ class GraspSelectionConfig(StrictModel):
     selectors: list[Literal["geometric", "random", "optimal"]] = ["geometric", "optimal", "random"]
     providers: list[str] = Field(default_factory=list)  # configs/vlm/*.yaml
     prompt_variant: str = "full"
+    # candidate sources whose K candidates per scene are checked on the true mesh (candidates.md);
+    # the selectors choose from ``stages.grasping.source``'s
+    candidate_sources: list[Literal["analytic", "lognet"]] = Field(default_factory=list)
     stages: StageOptions = StageOptions()
     report_dir: str = Field(default="", description="defaults to reports/<name>")
 

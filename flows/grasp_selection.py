@@ -20,6 +20,7 @@ from collabot.config import GraspSelectionConfig, SceneEntry
 from collabot.errors import ConfigError
 from collabot.grasping.numbered_image import NumberedCandidates
 from collabot.grasping.scoring import ScoredSelection
+from collabot.grasping.validity import CandidateCheck
 from collabot.pipeline import episode_parameters, walk
 from collabot.pipeline.options import StageOptions
 from collabot.provenance import write_provenance
@@ -32,7 +33,7 @@ from flows.experiment import cached_stages
 from flows.progress import Tracker, all_cached
 from flows.runners import artifact_store
 from flows.states import StateCounter
-from tasks.grasp_selection import ask_vlm, score_selector
+from tasks.grasp_selection import ask_vlm, check_scene_candidates, score_selector
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,23 @@ def scene_candidates(store: ArtifactStore, call: StateCounter, entry: SceneEntry
     return walk(SCENE_STAGES, parameters, cached_stages(store, call))
 
 
+def checked_candidates(store: ArtifactStore, call: StateCounter, entry: SceneEntry,
+                       config: GraspSelectionConfig) -> tuple[CandidateCheck, ...]:
+    """Each of ``config.candidate_sources``' K candidates of the scene, checked on the true mesh."""
+    checks = []
+    for source in config.candidate_sources:
+        stages = config.stages.model_copy(update={
+            "grasping": config.stages.grasping.model_copy(update={"source": source})})
+        paths = walk(("scene", "perception", "candidates"), episode_parameters(entry.task, stages, entry.seed, None),
+                     cached_stages(store, call))
+        checked = load(call(check_scene_candidates, store, paths["scene"], paths["candidates"], source,
+                            entry.task.num_candidates), CandidateCheck)
+        checks.append(checked.value if checked.failure is None else
+                      CandidateCheck(source, entry.task.num_candidates, 0, {},
+                                     f"{checked.failure.category}: {checked.failure.reason}"))
+    return tuple(checks)
+
+
 def copy_numbered_image(numbered: str, target: Path) -> None:
     """Put the numbered candidate image (if the run had cameras) beside the report."""
     image = load(numbered, NumberedCandidates | None).value
@@ -99,7 +117,8 @@ def _scene_selections(store: ArtifactStore, call: StateCounter, entry: SceneEntr
     copy_numbered_image(paths["numbered"], images / f"{slug(entry.label)}.png")
     return SceneSelections(
         entry.label, scene.num_robots, entry.task.num_candidates, scene.object.id, scene.object.mass,
-        tuple(rows), failure=f"{failure.category}: {failure.reason}" if failure else "")
+        tuple(rows), failure=f"{failure.category}: {failure.reason}" if failure else "",
+        candidate_checks=checked_candidates(store, call, entry, config))
 
 
 def unasked_selection(model: str, reason: str) -> ScoredSelection:

@@ -10,8 +10,9 @@ from prefect import task
 from collabot.errors import TransientFailure
 from collabot.grasping import Candidate
 from collabot.grasping.numbered_image import NumberedCandidates
-from collabot.grasping.options import CarryOptions, GraspOptions
+from collabot.grasping.options import AnnotationOptions, CarryOptions, GraspOptions
 from collabot.grasping.scoring import ScoredSelection, score_labels, select_and_score
+from collabot.grasping.validity import check_candidates
 from collabot.pipeline.ik_check import IKCheck, check_grasp_ik
 from collabot.pipeline.steps import Perception
 from collabot.pipeline.steps import ask_vlm as ask_provider
@@ -24,7 +25,7 @@ from collabot.vlm.providers import ProviderConfig
 from tasks.cache import cached_task_options
 
 # vlm 3: a provider failure is no longer a cached vlm_error result (records of version 2 may hold one)
-VERSIONS = {"score": "1", "vlm": "3", "ik": "2"}
+VERSIONS = {"score": "1", "vlm": "3", "ik": "2", "candidate_check": "1"}
 
 
 @task(name="score-selector", **cached_task_options("score", VERSIONS["score"]),
@@ -81,3 +82,15 @@ def check_ik(store: ArtifactStore, scene_path: str, perception_path: str, candid
         "ik", lambda: check_grasp_ik(scene.value, perception.value, candidates.value, scored.value.labels, robot,
                                      grasping, planning, sim) if scored.value.labels else IKCheck(False, "no selection",
                                                                                                   0.0))
+
+
+@task(name="check-candidates", **cached_task_options("candidate_check", VERSIONS["candidate_check"]),
+      task_run_name="check-candidates-{source}")
+def check_scene_candidates(store: ArtifactStore, scene_path: str, candidates_path: str, source: str,
+                           requested: int) -> str:
+    """How many of the scene's candidates from ``source`` hold its true mesh (``CandidateCheck``)."""
+    scene, candidates = load(scene_path, Scene), load(candidates_path, list[Candidate])
+    return store.pass_failure("candidate_check", scene, candidates) or store.run(
+        "candidate_check", lambda: check_candidates(
+            scene.value.object.mesh(), np.array([c.grasp.T_o_g for c in candidates.value]).reshape(-1, 4, 4),
+            source, requested, AnnotationOptions()))

@@ -30,7 +30,7 @@ def _config(tmp_path: Path, provider: Path, report: Path) -> Path:
         "scenes": [{"label": "TABLE-2", "task": str(ROOT / "configs/tasks/table2.yaml"), "seed": 3},
                    {"label": "CHAIR", "task": str(ROOT / "configs/tasks/chair.yaml"), "seed": 3}],
         "selectors": ["geometric", "optimal", "random"], "providers": [str(provider)],
-        "stages": stages, "report_dir": str(report)})
+        "candidate_sources": ["analytic", "lognet"], "stages": stages, "report_dir": str(report)})
 
 
 def _run(run_cli: CliRunner, config: Path, state: str) -> subprocess.CompletedProcess[str]:
@@ -64,6 +64,16 @@ def test_table1_flow_with_a_vlm_caches_replays_and_keeps_the_key_out(tmp_path: P
         feasible = {r["selector"]: float(r["f_max"]) for r in rows if r["scene"] == scene and r["f_max"]}
         assert feasible["optimal"] == min(feasible.values())
     assert (tmp_path / "report" / "images" / "table_2.png").is_file()
+    with open(tmp_path / "report" / "candidates.csv") as handle:  # both sources, the packaged LoGNet untrained here
+        checks = {(r["scene"], r["source"]): r for r in csv.DictReader(handle)}
+    assert set(checks) == {(scene, source) for scene in ("TABLE-2", "CHAIR") for source in ("analytic", "lognet")}
+    for check in checks.values():  # at 240 x 180 LoGNet sees too few points for K (K at Table I's 320 x 240)
+        assert 0 < int(check["proposed"]) <= int(check["K"]) == 10, check
+        assert int(check["valid"]) + sum(int(check[name]) for name in ("no_contact", "width", "friction_cone",
+                                                                       "collision", "not_finite")) == int(
+            check["proposed"])
+    assert all(checks[scene, "analytic"]["proposed"] == "10" and int(checks[scene, "analytic"]["valid"]) >= 8
+               for scene in ("TABLE-2", "CHAIR"))
 
     # the server is gone: the replay provider answers from the recording, in a fresh artifact store
     replay = _write_yaml(tmp_path / "replay.yaml", {

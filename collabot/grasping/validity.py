@@ -85,3 +85,37 @@ class GraspValidator:
             hit_elsewhere = self.clearance.collides(recentred, closed[pending] / 2)
             outcome[np.flatnonzero(pending)[hit_elsewhere]] = "collision"
         return GraspChecks(outcome, width)
+
+
+@dataclass(frozen=True)
+class CandidateCheck:
+    """How many of a scene's candidates from one ``source`` would hold its true object: the
+    selectors see only the perceived cloud, so a candidate can look good and grip nothing.
+
+    Attributes:
+        source: the candidate source (``analytic`` or ``lognet``).
+        requested: K, the candidates the task asks for.
+        proposed: the candidates the source gave (fewer than K when it found fewer sites).
+        outcomes: per outcome of ``OUTCOMES``, how many candidates ended there (first failing check).
+        failure: the stage failure that left the scene without candidates ("" when there was none).
+    """
+
+    source: str
+    requested: int
+    proposed: int
+    outcomes: dict[str, int]
+    failure: str = ""
+
+    @property
+    def valid(self) -> int:
+        return self.outcomes.get("valid", 0)
+
+
+def check_candidates(mesh: trimesh.Trimesh, transforms: np.ndarray, source: str, requested: int,
+                     options: AnnotationOptions) -> CandidateCheck:
+    """The outcome counts of candidate grasp poses (m, 4, 4) in the frame of the object's true ``mesh``."""
+    outcome = (GraspValidator(mesh, options, np.random.default_rng(0)).check(transforms).outcome
+               if len(transforms) else np.array([], dtype=object))
+    names, counts = np.unique(outcome.astype(str), return_counts=True)
+    return CandidateCheck(source, requested, len(transforms), {str(n): int(c) for n, c in zip(names, counts,
+                                                                                             strict=True)})

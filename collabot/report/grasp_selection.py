@@ -10,6 +10,7 @@ from pathlib import Path
 import pandas as pd
 
 from collabot.grasping.scoring import ScoredSelection
+from collabot.grasping.validity import OUTCOMES, CandidateCheck
 from collabot.report.markdown import write_csv, write_markdown_table
 
 # PROTOCOL.md, Table I: the paper's values (ω / MSV / f_max) for the side-by-side columns
@@ -33,6 +34,7 @@ class SceneSelections:
     object_mass_kg: float
     selections: tuple[ScoredSelection, ...]
     failure: str = ""
+    candidate_checks: tuple[CandidateCheck, ...] = ()
 
 
 def selections_frame(scenes: Sequence[SceneSelections]) -> pd.DataFrame:
@@ -88,6 +90,33 @@ def optimal_violations(scenes: Sequence[SceneSelections], reference: str = "opti
     return problems
 
 
+def candidates_frame(scenes: Sequence[SceneSelections]) -> pd.DataFrame:
+    """A row per scene, a column ``valid / proposed`` per candidate source (K is the row's)."""
+    rows = []
+    for scene in scenes:
+        row = {"scene": scene.label, "N / K": f"{scene.num_robots} / {scene.num_candidates}"}
+        for check in scene.candidate_checks:
+            row[check.source] = check.failure or f"{check.valid} / {check.proposed}"
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+def candidate_outcomes_frame(scenes: Sequence[SceneSelections]) -> pd.DataFrame:
+    """Long format: one row per scene × source, a column per first failing check."""
+    return pd.DataFrame([{"scene": scene.label, "source": check.source, "K": check.requested,
+                          "proposed": check.proposed, **{name: check.outcomes.get(name, 0) for name in OUTCOMES},
+                          "failure": check.failure}
+                         for scene in scenes for check in scene.candidate_checks])
+
+
+CANDIDATES_FOOTER = (
+    "Each cell: the candidates of that source that would hold the object's true mesh / the candidates it "
+    "proposed, from the robots' camera cloud (K asked for). Checked as `collabot/grasping/validity.py` does: "
+    "both fingers meet the surface, the width fits the stroke, the closing line lies in the friction cone at "
+    "both contacts, and the re-centred gripper holds no other point. `lognet` is the packaged checkpoint unless "
+    "`stages.grasping.checkpoint` names one. First failing check per candidate: `candidates.csv`.")
+
+
 def write_table1(scenes: Sequence[SceneSelections], folder: Path, title: str, vlm_used: bool) -> list[Path]:
     """``table1.md`` (paper layout, with the check on ``optimal``) and ``selections.csv`` (long format)."""
     folder = Path(folder)
@@ -104,8 +133,13 @@ def write_table1(scenes: Sequence[SceneSelections], folder: Path, title: str, vl
         f"`optimal` (every N-subset, lowest f_max: the ceiling on that metric). {check}{vlm_note} "
         "`paper …` columns: the paper's Table I (PROTOCOL.md), different objects and robots. "
         "Long format with labels and times: `selections.csv`.")
-    return [
+    files = [
         write_markdown_table(folder / "table1.md", f"{title}: grasp selection (Table I)", table1_frame(scenes),
                              footer, floatfmt=".3f"),
         write_csv(folder / "selections.csv", selections_frame(scenes)),
     ]
+    if any(scene.candidate_checks for scene in scenes):
+        files += [write_markdown_table(folder / "candidates.md", f"{title}: physically valid candidates",
+                                       candidates_frame(scenes), CANDIDATES_FOOTER, floatfmt=".0f"),
+                  write_csv(folder / "candidates.csv", candidate_outcomes_frame(scenes))]
+    return files

@@ -11,6 +11,9 @@ scenes:
 selectors: [geometric, optimal, random]
 providers: []
 prompt_variant: full
+# K candidates per scene from each source checked on the true mesh (candidates.md); lognet is the
+# packaged checkpoint, so `make reproduce` runs it without training
+candidate_sources: [analytic, lognet]
 stages:
   perception: {source: cameras, segmenter: geometric, image_width: 320, image_height: 240}
   grasping: {source: analytic, friction: 0.5}
