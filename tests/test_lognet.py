@@ -125,6 +125,27 @@ def test_fused_eval_path_matches_the_reference(norm, count, chunk):
         torch.testing.assert_close(model._feature_fused(x), model._feature_reference(x), atol=1e-5, rtol=1e-5)
 
 
+@pytest.mark.parametrize("norm", ["batch", "layer"])
+def test_crops_of_distinct_points_give_the_outputs_of_the_padded_crops(norm):
+    """forward_sets on a crop's distinct points = forward on the crop padded with repeats to N."""
+    torch.manual_seed(2)
+    model = LoGNet(LoGNetConfig(point_dims=(16, 32, 64), head_dims=(16,), point_norm=norm, hypotheses=3),
+                   chunk_points=64)
+    randomise_norms(model)
+    model.eval()
+    rng = np.random.default_rng(0)
+    distinct = [torch.randn(n, 3) * 0.05 for n in (7, 100, 256)]
+    padded = torch.stack([c[torch.from_numpy(np.r_[np.arange(len(c)), rng.integers(0, len(c), 256 - len(c))])]
+                          for c in distinct])
+    with torch.no_grad():
+        sets, batch = model.forward_sets(distinct), model(padded)
+    for field in ("translation", "approach", "angle_vector", "logits"):
+        torch.testing.assert_close(getattr(sets.hypotheses, field), getattr(batch.hypotheses, field), atol=1e-5,
+                                   rtol=1e-5)
+    with pytest.raises(RuntimeError, match="eval"):
+        model.train().forward_sets(distinct)
+
+
 @pytest.mark.parametrize("norm", ["batch", "none"])
 def test_training_path_matches_the_reference_in_values_gradients_and_running_stats(norm):
     torch.manual_seed(2)

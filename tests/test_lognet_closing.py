@@ -44,7 +44,7 @@ ABOVE = np.array([[0.3, 0.0, 1.0]])  # a camera above the board and outside its 
 
 def close(faces: tuple[str, ...], pose: np.ndarray, viewpoints: np.ndarray | None = ABOVE):
     points, normals = board(faces, np.random.default_rng(0))
-    return close_on_cloud(pose, points, normals, cKDTree(points), ROBOTIQ_2F85, 0.5, viewpoints=viewpoints)
+    return close_on_cloud(pose, points, normals, cKDTree(points), ROBOTIQ_2F85, 0.5, viewpoints=viewpoints)[0]
 
 
 @pytest.mark.parametrize("faces", [("top", "bottom", "rim"), ("top", "rim"), ("top",)])

@@ -43,15 +43,17 @@ def thin_reference_points(points: np.ndarray, spacing: float) -> np.ndarray:
     return points[first]
 
 
-def below_floor(T_w_g: np.ndarray, gripper: GripperModel, clearance: float = FLOOR_CLEARANCE) -> bool:
-    """Whether any corner of the open gripper's boxes lies below the floor (z = 0) plus ``clearance``.
+def below_floor(T_w_g: np.ndarray, gripper: GripperModel, clearance: float = FLOOR_CLEARANCE) -> np.ndarray:
+    """(B,) whether any corner of the open gripper's boxes at poses (B, 4, 4) lies below the floor
+    (z = 0) plus ``clearance``.
 
     The object cloud has no floor in it, so the clearance check alone would accept a leg grasped
     from underneath.
     """
     corners = np.array([[x, y, z] for lower, upper in gripper.boxes()
                         for x in (lower[0], upper[0]) for y in (lower[1], upper[1]) for z in (lower[2], upper[2])])
-    return bool(np.min(corners @ T_w_g[:3, :3].T[:, 2] + T_w_g[2, 3]) < clearance)
+    heights = np.einsum("ck,bk->bc", corners, T_w_g[:, 2, :3]) + T_w_g[:, 2, 3, None]
+    return heights.min(axis=1) < clearance
 
 
 def edge_support(T_w_g: np.ndarray, width: float, points: np.ndarray, tree: cKDTree, reach: float = 0.1) -> float:
@@ -92,16 +94,24 @@ def predict_per_view(cloud: PointCloud, model: LoGNet, reference_spacing: float,
     return np.concatenate(poses)
 
 
-def _first_hold(hypotheses: np.ndarray, cloud: PointCloud, tree: cKDTree, gripper: GripperModel, friction: float,
-                clearance: GripperClearance, viewpoints: np.ndarray | None) -> ClosedGrasp | None:
-    """The first of (M, 4, 4) poses, best score first, that closes on the cloud above the floor."""
-    for T_w_g in hypotheses:
-        if np.isfinite(T_w_g).all():
-            closed = close_on_cloud(T_w_g, cloud.points, cloud.normals, tree, gripper, friction, clearance,
-                                    viewpoints)
-            if closed is not None and not below_floor(closed.pose, gripper):
-                return closed
-    return None
+def _first_holds(poses: np.ndarray, cloud: PointCloud, tree: cKDTree, gripper: GripperModel, friction: float,
+                 clearance: GripperClearance, viewpoints: np.ndarray | None) -> list[ClosedGrasp | None]:
+    """Per reference point of (P, M, 4, 4) poses, the first hypothesis (best score first) that closes
+    on the cloud above the floor, or None: hypothesis m is closed, all points together, only where
+    hypotheses 0..m−1 did not hold."""
+    held: list[ClosedGrasp | None] = [None] * len(poses)
+    for m in range(poses.shape[1]):
+        rows = [p for p in range(len(poses)) if held[p] is None]
+        if not rows:
+            break
+        closed = close_on_cloud(poses[rows, m], cloud.points, cloud.normals, tree, gripper, friction, clearance,
+                                viewpoints)
+        kept = [(p, c) for p, c in zip(rows, closed, strict=True) if c is not None]
+        if kept:
+            low = below_floor(np.array([c.pose for _, c in kept]), gripper)
+            for (p, c), under in zip(kept, low, strict=True):
+                held[p] = None if under else c
+    return held
 
 
 def generate_lognet_candidates(cloud: PointCloud, T_w_o: np.ndarray, model: LoGNet, gripper: GripperModel,
@@ -122,8 +132,7 @@ def generate_lognet_candidates(cloud: PointCloud, T_w_o: np.ndarray, model: LoGN
     clearance = GripperClearance.from_points(cloud.points, 0.005, gripper, rng, face_slope=friction)
     T_o_w = invert_transform(T_w_o)
     valid: list[tuple[GraspPose, np.ndarray, float]] = []
-    for hypotheses in poses:
-        closed = _first_hold(hypotheses, cloud, tree, gripper, friction, clearance, viewpoints)
+    for closed in _first_holds(poses, cloud, tree, gripper, friction, clearance, viewpoints):
         if closed is None:
             continue
         pose = GraspPose(T_o_g=T_o_w @ closed.pose, width=closed.width,

@@ -49,24 +49,34 @@ class ClosedGrasp:
     inward: np.ndarray
 
 
-def _turn(pose: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """``pose`` with its y axis set to the unit vector ``y`` and its approach made orthogonal to it
-    (kept as near the old one as ``y`` allows); unchanged when the approach lies along ``y``."""
-    approach = pose[:3, 0] - (pose[:3, 0] @ y) * y
-    norm = np.linalg.norm(approach)
-    if norm < 1e-6:
-        return pose
-    turned = pose.copy()
-    turned[:3, 0] = approach / norm
-    turned[:3, 1] = y
-    turned[:3, 2] = np.cross(turned[:3, 0], y)
+def _turn(poses: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """``poses`` (B, 4, 4) with their y axes set to the unit vectors ``y`` (B, 3) and their approaches
+    made orthogonal to them (kept as near the old ones as ``y`` allows); a pose whose approach lies
+    along its ``y`` is unchanged."""
+    approach = poses[:, :3, 0] - np.einsum("bi,bi->b", poses[:, :3, 0], y)[:, None] * y
+    norm = np.linalg.norm(approach, axis=1)
+    keep = norm >= 1e-6
+    turned = poses.copy()
+    x = approach[keep] / norm[keep, None]
+    turned[keep, :3, 0], turned[keep, :3, 1], turned[keep, :3, 2] = x, y[keep], np.cross(x, y[keep])
     return turned
 
 
-def pad_patches(pose: np.ndarray, points: np.ndarray, normals: np.ndarray, tree: cKDTree, gripper: GripperModel,
-                square_limit: float, viewpoints: np.ndarray | None) -> tuple[np.ndarray, np.ndarray] | None:
-    """Where each pad of ``pose`` stops: (2,) levels along y (the +y pad's, then the −y pad's, in
-    the pose's frame) and (2, 3) the outward normals of the faces there; None when they do not hold.
+def _neighbourhoods(centres: np.ndarray, tree: cKDTree, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """(B, L) indices of the cloud points within ``radius`` of each centre, padded, and their (B, L) mask."""
+    near = tree.query_ball_point(centres, radius, return_sorted=False)
+    width = max((len(n) for n in near), default=0)
+    index, mask = np.zeros((len(centres), width), dtype=np.int64), np.zeros((len(centres), width), dtype=bool)
+    for b, n in enumerate(near):
+        index[b, :len(n)], mask[b, :len(n)] = n, True
+    return index, mask
+
+
+def pad_patches(poses: np.ndarray, points: np.ndarray, normals: np.ndarray, tree: cKDTree, gripper: GripperModel,
+                square_limit: float, viewpoints: np.ndarray | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Where each pad of each of ``poses`` (B, 4, 4) stops: (B,) whether they hold, (B, 2) levels
+    along y (the +y pad's, then the −y pad's, in the pose's frame) and (B, 2, 3) the outward normals
+    of the faces there, in the cloud's frame (meaningful where they hold).
 
     A pad stops at the first points in its path (the extreme y among the points in the pads'
     sweep); the face there has the mean normal of the points within ``PATCH_DEPTH`` of that level
@@ -80,51 +90,57 @@ def pad_patches(pose: np.ndarray, points: np.ndarray, normals: np.ndarray, tree:
     first points have a normal across y) at that edge's level; or, when the pad met nothing but
     the seen face's own points (their normal faces away from it), at the seen face mirrored about
     the predicted centre, the network's width being the only evidence left. No ``viewpoints``:
-    nothing is inferred. None when no face is seen, the pads' sweep is empty, or the width is
-    below ``MIN_WIDTH``.
+    nothing is inferred. A pose does not hold when no face is seen, the pads' sweep is empty, or
+    the width is below ``MIN_WIDTH``.
     """
-    near = np.asarray(tree.query_ball_point(pose[:3, 3], gripper.stroke / 2 + PAD_LENGTH), dtype=np.int64)
-    if len(near) == 0:
-        return None
-    local = (points[near] - pose[:3, 3]) @ pose[:3, :3]
-    pad = (np.abs(local[:, 0]) < PAD_LENGTH) & (np.abs(local[:, 2]) < PAD_HALF_DEPTH) \
-        & (np.abs(local[:, 1]) < gripper.stroke / 2)
-    if not pad.any():
-        return None
-    ys, pad_normals = local[pad, 1], normals[near[pad]] @ pose[:3, :3]  # normals in the pose's frame
-    levels, faces, kinds = np.zeros(2), np.zeros((2, 3)), ["", ""]
+    count = len(poses)
+    centres, rotations = poses[:, :3, 3], poses[:, :3, :3]
+    index, mask = _neighbourhoods(centres, tree, gripper.stroke / 2 + PAD_LENGTH)
+    local = np.einsum("bld,bdk->blk", points[index] - centres[:, None], rotations)
+    pad = mask & (np.abs(local[..., 0]) < PAD_LENGTH) & (np.abs(local[..., 2]) < PAD_HALF_DEPTH) \
+        & (np.abs(local[..., 1]) < gripper.stroke / 2)
+    holds = pad.any(axis=1)
+    ys, pad_normals = local[..., 1], np.einsum("bld,bdk->blk", normals[index], rotations)  # in the poses' frames
+    levels, faces = np.zeros((count, 2)), np.zeros((count, 2, 3))
+    seen, behind = np.zeros((count, 2), dtype=bool), np.zeros((count, 2), dtype=bool)
     for side, sign in enumerate((1.0, -1.0)):
-        levels[side] = sign * np.max(sign * ys)
-        patch = np.abs(ys - levels[side]) < PATCH_DEPTH
-        facing = patch & (sign * pad_normals[:, 1] >= RIM_SLOPE)  # a rim's points beside a face are not the face
-        chosen = pad_normals[facing if facing.any() else patch]
-        mean = chosen.sum(axis=0)
-        flat = np.linalg.norm(mean) / len(chosen) >= FLAT_PATCH  # not an edge or a corner: one face
-        faces[side] = mean / max(np.linalg.norm(mean), 1e-12)
-        square = sign * faces[side][1]
-        kinds[side] = "seen" if square >= square_limit and flat else "behind" if square <= -RIM_SLOPE else "rim"
-    seen = [side for side in (0, 1) if kinds[side] == "seen"]
-    if len(seen) == 0:
-        return None
-    if len(seen) == 1:
+        levels[:, side] = sign * np.where(pad, sign * ys, -np.inf).max(axis=1, initial=-np.inf)
+        patch = pad & (np.abs(ys - levels[:, side, None]) < PATCH_DEPTH)
+        facing = patch & (sign * pad_normals[..., 1] >= RIM_SLOPE)  # a rim's points beside a face are not the face
+        chosen = np.where(facing.any(axis=1)[:, None], facing, patch)
+        mean = np.einsum("bl,blk->bk", chosen, pad_normals)
+        length = np.linalg.norm(mean, axis=1)
+        flat = length >= FLAT_PATCH * np.maximum(chosen.sum(axis=1), 1)  # not an edge or a corner: one face
+        faces[:, side] = mean / np.maximum(length, 1e-12)[:, None]
+        square = sign * faces[:, side, 1]
+        seen[:, side] = (square >= square_limit) & flat
+        behind[:, side] = ~seen[:, side] & (square <= -RIM_SLOPE)
+    holds &= seen.any(axis=1)
+    one = holds & (seen.sum(axis=1) == 1)
+    if one.any():
         if viewpoints is None or len(viewpoints) == 0:
-            return None
-        other = 1 - seen[0]
-        if kinds[other] == "behind":  # the pad met the seen face's own points: mirror it about the centre
-            levels[other] = -levels[seen[0]]
-        faces[other] = -faces[seen[0]]
-        contact = pose[:3, 3] + pose[:3, 1] * levels[other]
-        if np.any((viewpoints - contact) @ (pose[:3, :3] @ faces[other]) > 0.0):
-            return None  # a camera faces where the inferred face would be: it would have seen it
-    if levels[0] - levels[1] < MIN_WIDTH:
-        return None
-    return levels, faces @ pose[:3, :3].T  # back to the cloud's frame
+            holds &= ~one
+        else:
+            rows = np.flatnonzero(one)
+            known = np.where(seen[rows, 0], 0, 1)
+            other = 1 - known
+            mirrored = behind[rows, other]  # the pad met the seen face's own points: mirror it about the centre
+            levels[rows[mirrored], other[mirrored]] = -levels[rows[mirrored], known[mirrored]]
+            faces[rows, other] = -faces[rows, known]
+            contact = centres[rows] + poses[rows, :3, 1] * levels[rows, other][:, None]
+            outward = np.einsum("bij,bj->bi", rotations[rows], faces[rows, other])
+            # a camera faces where the inferred face would be: it would have seen it
+            visible = (np.einsum("vbi,bi->vb", viewpoints[:, None] - contact[None], outward) > 0.0).any(axis=0)
+            holds[rows[visible]] = False
+    holds &= levels[:, 0] - levels[:, 1] >= MIN_WIDTH
+    return holds, levels, np.einsum("bij,bsj->bsi", rotations, faces)  # faces back to the cloud's frame
 
 
 def close_on_cloud(T_w_g: np.ndarray, points: np.ndarray, normals: np.ndarray, tree: cKDTree,
                    gripper: GripperModel, friction: float, clearance: GripperClearance | None = None,
-                   viewpoints: np.ndarray | None = None) -> ClosedGrasp | None:
-    """``T_w_g`` closed on ``points`` (normals outward, unit), or None when it does not hold.
+                   viewpoints: np.ndarray | None = None) -> list[ClosedGrasp | None]:
+    """Each of the poses ``T_w_g`` (B, 4, 4) closed on ``points`` (normals outward, unit), or None
+    where it does not hold; all of them at once.
 
     The fingers close along the pose's y; each pad stops at the first points in its path
     (``pad_patches``), and the pose turns so that its closing line is square to the two faces it
@@ -141,24 +157,29 @@ def close_on_cloud(T_w_g: np.ndarray, points: np.ndarray, normals: np.ndarray, t
     infers a slab's underside from its rim. None (a complete cloud, e.g. sampled on a mesh): both
     faces must be seen.
     """
-    pose = np.array(T_w_g, dtype=float)
-    cos_limit = np.cos(CONE_FRACTION * np.arctan(friction))
+    poses = np.array(T_w_g, dtype=float).reshape(-1, 4, 4)
+    alive = np.isfinite(poses).all(axis=(1, 2))
+    levels, outward = np.zeros((len(poses), 2)), np.zeros((len(poses), 2, 3))
     for step in range(ALIGN_STEPS + 1):
-        met = pad_patches(pose, points, normals, tree, gripper, ALIGN_COS, viewpoints)
-        if met is None:
-            return None
-        levels, outward = met
-        pose[:3, 3] += pose[:3, 1] * levels.mean()
+        rows = np.flatnonzero(alive)
+        holds, levels[rows], outward[rows] = pad_patches(poses[rows], points, normals, tree, gripper, ALIGN_COS,
+                                                         viewpoints)
+        alive[rows[~holds]] = False
+        rows = rows[holds]
+        poses[rows, :3, 3] += poses[rows, :3, 1] * levels[rows].mean(axis=1)[:, None]
         if step < ALIGN_STEPS:
-            turned = outward[0] - outward[1]
-            if np.linalg.norm(turned) < 1e-6:
-                return None
-            pose = _turn(pose, turned / np.linalg.norm(turned))
-    y = pose[:3, 1]
-    if outward[0] @ y < cos_limit or -(outward[1] @ y) < cos_limit:
-        return None
-    width = float(levels[0] - levels[1])
-    if clearance is not None and clearance.collides(pose[None], np.array([width / 2]))[0]:
-        return None
-    contacts = pose[:3, 3] + np.outer([0.5, -0.5], y) * width
-    return ClosedGrasp(pose, width, contacts, -outward)
+            turned = outward[rows, 0] - outward[rows, 1]
+            norm = np.linalg.norm(turned, axis=1)
+            alive[rows[norm < 1e-6]] = False
+            rows, turned, norm = rows[norm >= 1e-6], turned[norm >= 1e-6], norm[norm >= 1e-6]
+            poses[rows] = _turn(poses[rows], turned / norm[:, None])
+    y = poses[:, :3, 1]
+    cos_limit = np.cos(CONE_FRACTION * np.arctan(friction))
+    alive &= (np.einsum("bi,bi->b", outward[:, 0], y) >= cos_limit) & (-np.einsum("bi,bi->b", outward[:, 1], y)
+                                                                         >= cos_limit)
+    width = levels[:, 0] - levels[:, 1]
+    rows = np.flatnonzero(alive)
+    if clearance is not None and len(rows):
+        alive[rows[clearance.collides(poses[rows], width[rows] / 2)]] = False
+    return [ClosedGrasp(poses[b], float(width[b]), poses[b, :3, 3] + np.outer([0.5, -0.5], y[b]) * width[b],
+                        -outward[b]) if alive[b] else None for b in range(len(poses))]

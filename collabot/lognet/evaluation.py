@@ -78,14 +78,13 @@ def close_predictions(points: np.ndarray, references: np.ndarray, predictions: P
         tree = cKDTree(crop)
         clearance = GripperClearance.from_points(crop, options.collision_spacing_m, gripper,
                                                  derived_rng(seed, "closing", k), face_slope=options.friction)
-        for m in range(rotations.shape[1]):
-            pose = np.eye(4)
-            pose[:3, :3], pose[:3, 3] = rotations[k, m], translation[k, m]
-            closed = close_on_cloud(pose, crop, normals, tree, gripper, options.friction, clearance, camera)
-            if closed is not None:
-                out_t[k] = closed.pose[:3, 3]
-                out_v[k], out_a[k] = approach_angle_from_rotation(closed.pose[:3, :3])
-                break
+        poses = np.tile(np.eye(4), (rotations.shape[1], 1, 1))
+        poses[:, :3, :3], poses[:, :3, 3] = rotations[k], translation[k]
+        held = [c for c in close_on_cloud(poses, crop, normals, tree, gripper, options.friction, clearance, camera)
+                if c is not None]
+        if held:
+            out_t[k] = held[0].pose[:3, 3]
+            out_v[k], out_a[k] = approach_angle_from_rotation(held[0].pose[:3, :3])
     return Predictions(out_t, out_v, out_a)
 
 

@@ -39,6 +39,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import torch
@@ -174,6 +175,25 @@ class LoGNet(nn.Module):
             feature = self._feature_reference(x)
         else:
             feature = self._feature_train(x)
+        return self._heads(feature)
+
+    def forward_sets(self, crops: Sequence[torch.Tensor]) -> LoGNetOutput:
+        """``forward`` of crops of any sizes (n_k, 3), eval mode only, as one batch of outputs.
+
+        Every layer before the max acts on each point alone, and in eval mode BatchNorm uses its
+        running statistics, so a crop padded with repeats of its own points (as resampling pads a
+        sparse crop to N) has the same feature as its distinct points: a sparse crop then costs
+        its real points, not N (at 320 × 240 most crops hold a few hundred).
+        """
+        if self.training:
+            raise RuntimeError("forward_sets is the eval path; call model.eval() first")
+        if not crops or any(c.ndim != 2 or c.shape[-1] != 3 or c.shape[0] == 0 for c in crops):
+            raise ValueError("crops must be a non-empty sequence of (n, 3) tensors with n ≥ 1")
+        feature = torch.cat([self._feature_fused(crop[None] / self.config.point_scale_m) for crop in crops])
+        return self._heads(feature)
+
+    def _heads(self, feature: torch.Tensor) -> LoGNetOutput:
+        """The heads' outputs of (B, F) global features."""
         batch, m = len(feature), self.config.hypotheses
         translation = self.translation_head(feature).float().view(batch, m, 3) * self.config.point_scale_m
         approach = F.normalize(self.approach_head(feature).float().view(batch, m, 3), dim=-1, eps=1e-8)

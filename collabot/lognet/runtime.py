@@ -244,18 +244,19 @@ def predict_world_grasps(model: LoGNet, cloud_world: np.ndarray, reference_point
             local = local[np.all(np.abs(local) < crop_half_size, axis=1)]
             if len(local) < min_crop_points:
                 continue
-            crops.append(local[resample_indices(len(local), num_points, rng)])
+            # the resampled crop's distinct points: its repeats would not change the max-pooled feature
+            crops.append(local[np.unique(resample_indices(len(local), num_points, rng))])
             valid.append(k)
     if not valid:
         return poses if every_hypothesis else poses[:, 0]
     device = next(model.parameters()).device
-    crops_cam = np.stack(crops) @ R_world_cam  # rows: R_cam_world (x − p)
-    batch = torch.from_numpy(crops_cam.astype(np.float32)).to(device)
+    batch = [torch.from_numpy((crop @ R_world_cam).astype(np.float32)).to(device)  # rows: R_cam_world (x − p)
+             for crop in crops]
     was_training = model.training
     model.eval()
     try:
         with torch.no_grad(), torch.autocast(device.type, dtype=torch.bfloat16, enabled=bf16):
-            output = model(batch)
+            output = model.forward_sets(batch)
     finally:
         model.train(was_training)
     translation, approach, angle_vector = output.ranked()
