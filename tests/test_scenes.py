@@ -75,3 +75,29 @@ def test_rim_bottom_ignores_thin_columns_below_the_edge():
     legs = 0.75 - rng.uniform(0.025, 0.3, 150)  # legs flush with the edge, few points per band
     bottom = rim_bottom(np.concatenate([edge, legs]), 0.75)
     assert 0.72 <= bottom <= 0.73
+
+
+def _far_task(translate: tuple[float, float], direction: tuple[float, float] = (0.0, 360.0)):
+    task = load_task(ROOT / "configs/tasks/table2.yaml")
+    ranges = {"translate_m": translate, "direction_deg": direction}
+    motion = task.motion.model_copy(update={name: getattr(task.motion, name).model_copy(
+        update={"low": low, "high": high}) for name, (low, high) in ranges.items()})
+    return task.model_copy(update={"motion": motion})
+
+
+def test_a_goal_drawn_where_the_robots_cannot_stand_round_it_is_drawn_again():
+    """Goals 2.4–2.6 m from the room's centre in any direction: the object fits the room (the
+    load-time check) but a team at an axis-aligned goal would stand in the wall; every scene keeps
+    the robots' stand-off and footprint between the object and the walls."""
+    task = _far_task((2.4, 2.6))
+    for seed in range(12):
+        scene = sample_scene(task, seed)
+        vertices = scene.object.mesh().vertices @ scene.T_w_end[:3, :3].T + scene.T_w_end[:3, 3]
+        assert np.abs(vertices[:, :2]).max() + task.robot.base_standoff_m + 0.55 <= 4.0 + 1e-9
+
+
+def test_a_task_whose_goals_never_leave_the_robots_room_fails_its_scene_naming_the_fields():
+    from collabot.errors import StageFailure
+
+    with pytest.raises(StageFailure, match=r"motion\.translate_m and motion\.direction_deg"):
+        sample_scene(_far_task((2.9, 3.0), (0.0, 10.0)), 0)  # along +x: always 3 m out

@@ -15,9 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from collabot.errors import StageFailure
+from collabot.robots.assembly import BASE_FOOTPRINT_RADIUS_M
 
 GRID_STEP = 0.05  # [m]
-FOOTPRINT_RADIUS = 0.5  # [m] disc around the base's yaw pivot covering its 0.84 × 0.52 m footprint
+FOOTPRINT_RADIUS = BASE_FOOTPRINT_RADIUS_M  # [m] the base's disc round its yaw pivot
 CLEARANCE = 0.05  # [m] extra margin to every obstacle
 ROOM_HALF = 4.0  # [m] half side of the room (walls on its boundary)
 

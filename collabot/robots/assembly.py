@@ -19,6 +19,7 @@ from collabot.robots.index import RobotIndex
 # 0.25 m/s dead band; a stiffer velocity loop stands in for a wheel controller with integral action.
 BASE_VELOCITY_GAIN = 20000.0
 BASE_FORCE_LIMIT = 3000.0
+BASE_FOOTPRINT_RADIUS_M = 0.5  # disc round the base's yaw pivot covering its 0.84 × 0.52 m footprint
 # robosuite's Robotiq 85 finger servos (kp 20) let a table edge sink about 1.3 cm in the grip;
 # kp 40 roughly doubles the pinch force (NOTES.md: 100 makes the fingers curl, 40 is fine). With
 # 20, two Tbl tables of three slipped out while carried and two chairs of three turned in the pinch

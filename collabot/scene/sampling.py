@@ -17,6 +17,9 @@ from collabot.scene.room_checks import ROOM_HALF_M
 TIPPING_MARGIN_DEG = 2.0
 OBSTACLE_CLEARANCE_M = 0.3  # PROTOCOL.md: no base closer than this to an obstacle
 BASE_RADIUS_M = 0.45  # a mobile base's footprint radius, so the clearance is from its edge
+# [m] beyond a base's pivot at the goal: stage 1's footprint disc (0.5 m) and clearance (0.05 m)
+GOAL_BASE_CLEARANCE_M = 0.55
+GOAL_DRAWS = 64
 
 
 @dataclass(frozen=True)
@@ -95,15 +98,8 @@ def sample_scene(task: TaskConfig, seed: int, object_seed: int | None = None) ->
             obj = with_mass(obj, task.object.family, task.object.mass_kg.draw(object_rng))
     else:
         obj = sample_table(task.object, object_rng)
-    motion = task.motion
-    # ranged values draw here; fixed ones draw nothing, so fixed-motion tasks keep their scenes
-    lift, distance, turn = motion.lift_m.draw(rng), motion.translate_m.draw(rng), motion.yaw_deg.draw(rng)
-    direction = np.deg2rad(rng.uniform(motion.direction_deg.low, motion.direction_deg.high))
     origin = np.array([*task.start.position_m, 0.0])
-    offset = distance * np.array([np.cos(direction), np.sin(direction), 0.0])
-    T_w_end = make_transform(rotation_about_z(np.deg2rad(turn)), origin + offset)
-    if motion.flip_deg:
-        T_w_end = flipped_goal(obj, T_w_end, np.deg2rad(motion.flip_deg))
+    lift, offset, T_w_end = _draw_goal(task, obj, origin, rng)
     path_boxes = tuple(_path_obstacle(k, entry, origin, offset) for k, entry in enumerate(task.obstacles))
     if task.fixture is not None:
         path_boxes += fixture_boxes(task.fixture, obj, T_w_end, rng)
@@ -116,6 +112,34 @@ def sample_scene(task: TaskConfig, seed: int, object_seed: int | None = None) ->
         T_w_init = make_transform(T_tilt[:3, :3], T_tilt[:3, 3] + origin)
         support = tuple(StaticBox(b.name, b.center + origin, b.half_size) for b in blocks)
     return Scene(task.name, seed, obj, T_w_init, T_w_end, bases, task.instruction, lift, support + path_boxes)
+
+
+def _draw_goal(task: TaskConfig, obj: ObjectModel, origin: np.ndarray,
+               rng: np.random.Generator) -> tuple[float, np.ndarray, np.ndarray]:
+    """(lift, goal offset from p_init, T_w_end): the motion's ranges drawn until the team fits the room
+    at the goal, the first draw that fits kept.
+
+    The load-time room check bounds the object alone over every draw; the robots set it down
+    standing round it, a base's pivot ``base_standoff_m`` off its grip point on the outline and its
+    footprint beyond that, so a goal drawn near a wall is a goal no team can reach. Fixed ranges
+    draw nothing, so tasks whose first draw fits keep the scenes they always had.
+    """
+    motion = task.motion
+    reach = task.robot.base_standoff_m + GOAL_BASE_CLEARANCE_M
+    vertices = obj.mesh().vertices
+    for _ in range(GOAL_DRAWS):
+        lift, distance, turn = motion.lift_m.draw(rng), motion.translate_m.draw(rng), motion.yaw_deg.draw(rng)
+        direction = np.deg2rad(rng.uniform(motion.direction_deg.low, motion.direction_deg.high))
+        offset = distance * np.array([np.cos(direction), np.sin(direction), 0.0])
+        T_w_end = make_transform(rotation_about_z(np.deg2rad(turn)), origin + offset)
+        if motion.flip_deg:
+            T_w_end = flipped_goal(obj, T_w_end, np.deg2rad(motion.flip_deg))
+        footprint = vertices[:, :2] @ T_w_end[:2, :2].T + T_w_end[:2, 3]
+        if np.max(np.abs(footprint)) + reach <= ROOM_HALF_M:
+            return lift, offset, T_w_end
+    raise StageFailure("planning_stage2", f"no goal of {GOAL_DRAWS} drawn from motion.translate_m and "
+                                          "motion.direction_deg leaves the robots room between the object "
+                                          f"and the walls ({reach:.2f} m beyond its outline)")
 
 
 def flipped_goal(obj: ObjectModel, T_w_goal: np.ndarray, flip: float) -> np.ndarray:
