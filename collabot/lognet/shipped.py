@@ -1,7 +1,8 @@
 """The LoGNet checkpoint that ships with the package, and how a training run replaces it.
 
 Episodes with ``stages.grasping.source: lognet`` and no ``checkpoint`` use this file, so a user
-needs no training first (``make reproduce`` runs no episode with LoGNet candidates yet). It is
+needs no training first; ``make reproduce`` checks its candidates on Table I's scenes (no episode of
+it uses LoGNet candidates). It is
 written only by a training config with ``ship_dir`` (``configs/training/ship.yaml``), beside a
 ``lognet.json`` that says what made it: the commit, the dataset's manifest digest, the training
 config and the evaluation's figures.
