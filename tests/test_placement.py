@@ -96,3 +96,38 @@ def test_no_candidates_is_the_selectors_local_grasp_failure(scene):
     with pytest.raises(StageFailure, match="0 collision-free candidates for 2 robots"):
         select_grasps("geometric", [], 2, np.zeros(3), np.random.default_rng(0), tiers=tiers)
 
+
+
+def test_a_base_the_carry_would_take_into_a_box_beside_the_goal_is_not_admissible(scene):
+    """Clear at the start, but the formation carried to p_end puts robot 1's base in a box there:
+    the set ranks with those that do not fit; the other end's set still fits straight behind."""
+    from collabot.planning.placement import goal_clearance
+
+    ends = [_rim(1, (0.6, 0.0), (-1.0, 0.0)), _rim(2, (-0.6, 0.0), (1.0, 0.0))]
+    sides = [_rim(3, (0.0, 0.4), (0.0, -1.0)), _rim(4, (0.0, -0.4), (0.0, 1.0))]
+    at_start = base_position(ends[0], scene.T_w_init, 0.6)
+    motion = scene.T_w_end @ np.linalg.inv(scene.T_w_init)
+    at_goal = motion[:2, :2] @ at_start + motion[:2, 3]
+    boxed = replace(scene, obstacles=(StaticBox("crate", np.array([*at_goal, 0.2]), np.array([0.2, 0.2, 0.2])),))
+    assert goal_clearance(boxed, at_start[None])[0] < 0 < goal_clearance(scene, at_start[None])[0]
+    np.testing.assert_array_equal(placement_tiers(boxed, ends + sides, 0.6)(np.array([[1, 2], [3, 4]])), [2, 0])
+    # a turned-over goal is no rigid floor motion: not judged here
+    flipped = replace(boxed, T_w_end=boxed.T_w_end @ np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0],
+                                                               [0, 0, 0, 1]]))
+    assert goal_clearance(flipped, at_start[None])[0] == np.inf
+
+
+def test_a_set_that_cannot_balance_the_object_ranks_after_one_that_can_whatever_their_tiers(scene):
+    """Two pinches on one side fit their bases straight behind (tier 0) but leave the centre of mass
+    0.4 m off their line: lifted, the table would turn about it. The ends' set balances it; with a
+    box where its robot 1 would stand it cannot be parked (tier 2), and it still comes first, so
+    that IK's refusal falls back to balanced sets instead of a plan that tips the table."""
+    ends = [_rim(1, (0.6, 0.0), (-1.0, 0.0)), _rim(2, (-0.6, 0.0), (1.0, 0.0))]
+    one_side = [_rim(3, (0.5, 0.4), (0.0, -1.0)), _rim(4, (-0.5, 0.4), (0.0, -1.0))]
+    candidates = ends + one_side
+    base = base_position(ends[0], scene.T_w_init, 0.6)
+    boxed = replace(scene, obstacles=(StaticBox("crate", np.array([*base, 0.2]), np.array([0.2, 0.2, 0.2])),))
+    tiers = placement_tiers(boxed, candidates, 0.6)
+    np.testing.assert_array_equal(tiers(np.array([[1, 2], [3, 4]])), [2, 0])
+    chosen = select_grasps("geometric", candidates, 2, np.zeros(3), np.random.default_rng(0), tiers=tiers)
+    assert chosen.labels == (1, 2) and (3, 4) not in chosen.alternatives

@@ -27,7 +27,7 @@ SELECTORS: dict[str, Selector] = {}
 STABLE_MARGIN = 0.15  # [m] edge margin beyond which a rim grasp counts as fully stable
 COM_WEIGHT = 10.0  # score lost per metre the centre of mass lies outside the grasp hull
 ALTERNATIVES = 2  # next-best label sets a selection carries for the planner to fall back on, by default
-# the farthest [m] a next-best set's grasps may leave the centre of mass outside their hull: beyond
+# the farthest [m] a set's grasps may leave the centre of mass outside their hull: beyond
 # it the pads, which have no torsional friction, let the object turn about the grasp line. On the
 # generalisation benchmark's tables carried past a box, sets deep in the ranking planned and the
 # tables tipped a leg onto the floor (episode 0: its fifth set, 0.27 m off); on Align episodes 1,
@@ -172,15 +172,17 @@ def select_geometric(
     alternatives: int, tiers: PlacementTiers, carry: CarryOptions | None,
 ) -> Selection:
     """Exhaustive search over label sets for the best ``geometric_score`` (ties: lowest labels),
-    ranked by placement tier first; the next-best sets only among those that keep the centre of
-    mass within ``COM_REACH_M`` of their grasps' hull."""
+    ranked first by whether they keep the centre of mass within ``COM_REACH_M`` of their grasps'
+    hull, then by placement tier; the next-best sets only among those that keep it there."""
     combos = np.fromiter(itertools.chain.from_iterable(itertools.combinations(range(len(candidates)), num_robots)),
                          dtype=np.intp).reshape(-1, num_robots)
     centers = np.array([c.grasp.T_o_g[:2, 3] for c in candidates])
     outside = hull_distances(com_o[:2], centers[combos])
     scores = geometric_scores(candidates, combos, outside)
     labels = np.array([c.label for c in candidates])[combos]
-    order = np.lexsort((-scores, tiers(labels)))  # stable: ties keep enumeration order
+    # a set that leaves the centre of mass beyond COM_REACH_M of its hull ranks last whatever its
+    # tier: a tier only costs IK a shifted base, an unbalanced set tips the object once it is lifted
+    order = np.lexsort((-scores, tiers(labels), outside > COM_REACH_M))  # stable: ties keep enumeration order
     rest = order[1:][outside[order[1:]] <= COM_REACH_M]
     best = tuple(int(k) for k in labels[order[0]])
     pool = fallback_pool(best, labels[rest], alternatives)

@@ -16,7 +16,9 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from collabot.geometry import invert_transform
 from collabot.grasping import Candidate
+from collabot.planning.base_route import FloorObstacles
 from collabot.planning.floor_obstacles import BASE_GOAL_CLEARANCE, OTHER_ROBOT_RADIUS, scene_floor_obstacles
 from collabot.scene import Scene
 
@@ -58,6 +60,24 @@ def base_position(candidate: Candidate, T_w_o: np.ndarray, standoff_m: float, la
     return T_w_g[:2, 3] - standoff_m * flat + lateral_m * np.array([-flat[1], flat[0]])
 
 
+def goal_clearance(scene: Scene, places: np.ndarray) -> np.ndarray:
+    """(M,) clearance [m] from the scene's boxes and the walls of base pivots ``places`` (M, 2) at
+    p_init once the team has carried the object to p_end (infinite where that is not a rigid floor
+    motion: a tipped start or a turned-over goal).
+
+    The team keeps its formation while carrying, so a base stands at the goal where the object's
+    floor motion takes it; a set whose base would stand in a box beside the goal (or in a wall) is
+    refused by stage 2 however it is planned.
+    """
+    upright = abs(scene.T_w_init[2, 2]) > 0.999 and abs(scene.T_w_end[2, 2]) > 0.999
+    if not upright or len(places) == 0:
+        return np.full(len(places), np.inf)
+    motion = scene.T_w_end @ invert_transform(scene.T_w_init)
+    boxes = [[b.center[0], b.center[1], b.half_size[0], b.half_size[1], 0.0] for b in scene.obstacles]
+    floor = FloorObstacles(np.reshape(boxes, (-1, 5)), np.zeros((0, 3)))
+    return floor.clearance(places @ motion[:2, :2].T + motion[:2, 3])
+
+
 def placement_tiers(scene: Scene, candidates: Sequence[Candidate], standoff_m: float) -> PlacementTiers:
     """How well each label set of ``candidates`` can have its bases parked: a vectorised function
     of (M, N) label arrays giving (M,) tiers, 0 when every base fits straight behind its grip
@@ -65,7 +85,8 @@ def placement_tiers(scene: Scene, candidates: Sequence[Candidate], standoff_m: f
     ``LATERAL_SHIFTS_M`` (the places IK tries next), 2 when it does not fit.
 
     A base fits where it keeps stage 1's clearance from the floor's obstacles and from the bases
-    placed before it; shifted, each base in the set's order takes the first of its places that
+    placed before it, and where the carry takes it at the goal from the scene's boxes and the walls
+    (``goal_clearance``); shifted, each base in the set's order takes the first of its places that
     fits.
     """
     floor = scene_floor_obstacles(scene, {})
@@ -75,8 +96,9 @@ def placement_tiers(scene: Scene, candidates: Sequence[Candidate], standoff_m: f
     row_of[labels] = np.arange(len(labels))
     places = np.array([[base_position(c, scene.T_w_init, standoff_m, shift) for shift in shifts]
                        for c in candidates]).reshape(len(candidates), len(shifts), 2)
-    clear = np.array([[floor.nearest(xy)[0] >= BASE_GOAL_CLEARANCE - PLACEMENT_TOLERANCE_M for xy in row]
-                      for row in places], dtype=bool).reshape(len(candidates), len(shifts))
+    needed = BASE_GOAL_CLEARANCE - PLACEMENT_TOLERANCE_M
+    clear = (floor.clearance(places.reshape(-1, 2)) >= needed).reshape(len(candidates), len(shifts))
+    clear &= (goal_clearance(scene, places.reshape(-1, 2)) >= needed).reshape(len(candidates), len(shifts))
     apart2 = (BASE_GOAL_CLEARANCE + OTHER_ROBOT_RADIUS - PLACEMENT_TOLERANCE_M) ** 2
 
     def fits(rows: np.ndarray, choices: int) -> np.ndarray:
