@@ -27,6 +27,11 @@ PLACEMENT_TOLERANCE_M = 0.05
 # them when no base straight behind works: on the generalisation benchmark's shelf every candidate
 # lies on one board's front edge, at most 0.74 m apart, closer than stage 1 lets two bases stand
 LATERAL_SHIFTS_M = (0.15, -0.15, 0.3, -0.3, 0.45, -0.45)
+# [m] a base pivot's clearance from a box at the goal: stage 2 carries each base as a 0.45 m disc
+# (OTHER_ROBOT_RADIUS's) and refuses a goal where one overlaps a box; 0.1 m less for where IK may put
+# the pivot (a shorter stand-off, another heading). On Table III's Align, 0.5 m (stage 1's number)
+# refused a chair-side grasp whose set then planned and was carried (episode 6).
+GOAL_CLEARANCE_M = OTHER_ROBOT_RADIUS - 0.1
 PlacementTiers = Callable[[np.ndarray], np.ndarray]  # (M, N) candidate labels -> (M,) tiers 0, 1, 2
 
 
@@ -98,7 +103,7 @@ def placement_tiers(scene: Scene, candidates: Sequence[Candidate], standoff_m: f
                        for c in candidates]).reshape(len(candidates), len(shifts), 2)
     needed = BASE_GOAL_CLEARANCE - PLACEMENT_TOLERANCE_M
     clear = (floor.clearance(places.reshape(-1, 2)) >= needed).reshape(len(candidates), len(shifts))
-    clear &= (goal_clearance(scene, places.reshape(-1, 2)) >= needed).reshape(len(candidates), len(shifts))
+    clear &= (goal_clearance(scene, places.reshape(-1, 2)) >= GOAL_CLEARANCE_M).reshape(len(candidates), len(shifts))
     apart2 = (BASE_GOAL_CLEARANCE + OTHER_ROBOT_RADIUS - PLACEMENT_TOLERANCE_M) ** 2
 
     def fits(rows: np.ndarray, choices: int) -> np.ndarray:
