@@ -24,8 +24,9 @@ from collabot.store import ArtifactStore, load
 from collabot.vlm.providers import ProviderConfig
 from tasks.cache import cached_task_options
 
-# vlm 3: a provider failure is no longer a cached vlm_error result (records of version 2 may hold one)
-VERSIONS = {"score": "1", "vlm": "3", "ik": "2", "candidate_check": "1"}
+# vlm 3: a provider failure is no longer a cached vlm_error result (records of version 2 may hold one);
+# score 2: the geometric selector ranks sets that keep the centre of mass near their hull first
+VERSIONS = {"score": "2", "vlm": "3", "ik": "2", "candidate_check": "1"}
 
 
 @task(name="score-selector", **cached_task_options("score", VERSIONS["score"]),

@@ -202,7 +202,7 @@ def _numbered(scene: Scene, perception: Perception, candidates: list[Candidate],
 
 
 STAGES: tuple[Stage, ...] = (
-    Stage("scene", "build-scene", _scene, {"task": "task", "seed": "seed", "object_seed": "object_seed"}, Scene, "3"),
+    Stage("scene", "build-scene", _scene, {"task": "task", "seed": "seed", "object_seed": "object_seed"}, Scene, "4"),
     Stage("perception", "perceive-object", perceive,
           {"scene": "scene", "obj": "task.object", "start": "task.start", "robot": "task.robot",
            "options": "stages.perception", "sim": "stages.sim"}, Perception, "12", images="views"),
@@ -214,7 +214,7 @@ STAGES: tuple[Stage, ...] = (
           NumberedCandidates | None, "1", images="numbered"),
     Stage("selection", "select-grasps", _selection,
           {"scene": "scene", "perception": "perception", "candidates": "candidates", "numbered": "numbered",
-           "robot": "task.robot", "options": "stages.selection", "provider": "provider"}, Selection, "9"),
+           "robot": "task.robot", "options": "stages.selection", "provider": "provider"}, Selection, "10"),
     Stage("refine", "refine-grasps", _refine,
           {"scene": "scene", "perception": "perception", "candidates": "candidates", "selection": "selection",
            "options": "stages.grasping", "refinement": "stages.refinement"}, list[GraspSet], "8"),
