@@ -27,7 +27,7 @@ from collabot.config import PaperConfig, load_paper
 from collabot.provenance import code_version, write_provenance
 from collabot.report.dp_baseline import METHOD as DP_METHOD
 from collabot.report.episodes import episodes_frame
-from collabot.report.grasp_selection import CANDIDATES_FOOTER, candidates_frame, selections_frame, table1_frame
+from collabot.report.grasp_selection import candidates_footer, candidates_frame, selections_frame, table1_frame
 from collabot.report.html import write_html_report
 from collabot.report.paper import (
     TIMING_FOOTER,
@@ -98,8 +98,7 @@ def table1_tables(table1: GraspSelectionOutcome) -> list[PaperTable]:
                        "Lowest f_max of a row in bold. Definitions and the check on `optimal`: `table1/table1.md`; "
                        "long format: `table1/selections.csv`.", best_in_rows(t1, ours1, higher=False))] + (
         [PaperTable("candidates", "Table I's scenes: physically valid candidates per source",
-                    candidates_frame(table1.scenes), CANDIDATES_FOOTER.replace("`candidates.csv`",
-                                                                               "`table1/candidates.csv`"))]
+                    candidates_frame(table1.scenes), candidates_footer("table1/candidates.csv"))]
         if any(scene.candidate_checks for scene in table1.scenes) else [])
 
 

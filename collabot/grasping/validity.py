@@ -11,6 +11,7 @@ margin is not required of a prediction). The first failing check names the outco
 
 from __future__ import annotations
 
+from collections import Counter
 from dataclasses import dataclass
 
 import numpy as np
@@ -116,6 +117,4 @@ def check_candidates(mesh: trimesh.Trimesh, transforms: np.ndarray, source: str,
     """The outcome counts of candidate grasp poses (m, 4, 4) in the frame of the object's true ``mesh``."""
     outcome = (GraspValidator(mesh, options, np.random.default_rng(0)).check(transforms).outcome
                if len(transforms) else np.array([], dtype=object))
-    names, counts = np.unique(outcome.astype(str), return_counts=True)
-    return CandidateCheck(source, requested, len(transforms), {str(n): int(c) for n, c in zip(names, counts,
-                                                                                             strict=True)})
+    return CandidateCheck(source, requested, len(transforms), {str(k): n for k, n in Counter(outcome).items()})

@@ -170,9 +170,9 @@ def close_on_cloud(T_w_g: np.ndarray, points: np.ndarray, normals: np.ndarray, t
         if step < ALIGN_STEPS:
             turned = outward[rows, 0] - outward[rows, 1]
             norm = np.linalg.norm(turned, axis=1)
-            alive[rows[norm < 1e-6]] = False
-            rows, turned, norm = rows[norm >= 1e-6], turned[norm >= 1e-6], norm[norm >= 1e-6]
-            poses[rows] = _turn(poses[rows], turned / norm[:, None])
+            square = norm >= 1e-6  # the two faces' normals are not parallel to each other's negative
+            alive[rows[~square]] = False
+            poses[rows[square]] = _turn(poses[rows[square]], turned[square] / norm[square, None])
     y = poses[:, :3, 1]
     cos_limit = np.cos(CONE_FRACTION * np.arctan(friction))
     alive &= (np.einsum("bi,bi->b", outward[:, 0], y) >= cos_limit) & (-np.einsum("bi,bi->b", outward[:, 1], y)

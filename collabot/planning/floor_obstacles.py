@@ -16,6 +16,7 @@ from collabot.planning.base_route import CLEARANCE, FOOTPRINT_RADIUS, FloorObsta
 from collabot.scene import Scene
 
 OTHER_ROBOT_RADIUS = 0.45  # [m] disc of a parked robot's base as seen by the one that moves
+CARRIED_BASE_RADIUS_M = 0.45  # [m] each base's disc, round its yaw pivot, in stage 2's carried outline
 BASE_GOAL_CLEARANCE = FOOTPRINT_RADIUS + CLEARANCE
 """[m] the clearance stage 1's floor route needs at a base's goal pivot (``plan_floor_route``)."""
 
@@ -38,8 +39,13 @@ def object_footprint(parts, T_w_o: np.ndarray) -> np.ndarray:
 def scene_floor_obstacles(scene: Scene, other_pivots: Mapping[int, np.ndarray]) -> FloorObstacles:
     """The object at p_init, the scene's boxes and the bases of ``other_pivots`` ({robot: (2,) pivot})."""
     parts = object_footprint(scene.object.parts, scene.T_w_init)
-    boxes = [[b.center[0], b.center[1], b.half_size[0], b.half_size[1], 0.0] for b in scene.obstacles]
     discs = [[p[0], p[1], OTHER_ROBOT_RADIUS] for p in other_pivots.values()]
     names = ("the object",) * len(parts) + tuple(b.name for b in scene.obstacles) \
         + tuple(f"robot {j}" for j in other_pivots)
-    return FloorObstacles(np.concatenate([parts, np.reshape(boxes, (-1, 5))]), np.reshape(discs, (-1, 3)), names)
+    return FloorObstacles(np.concatenate([parts, box_footprints(scene)]), np.reshape(discs, (-1, 3)), names)
+
+
+def box_footprints(scene: Scene) -> np.ndarray:
+    """(B, 5) floor rectangles of the scene's fixed boxes (obstacles, a support block, a fixture)."""
+    return np.reshape([[b.center[0], b.center[1], b.half_size[0], b.half_size[1], 0.0] for b in scene.obstacles],
+                      (-1, 5))

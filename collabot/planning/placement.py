@@ -19,7 +19,13 @@ import numpy as np
 from collabot.geometry import invert_transform
 from collabot.grasping import Candidate
 from collabot.planning.base_route import FloorObstacles
-from collabot.planning.floor_obstacles import BASE_GOAL_CLEARANCE, OTHER_ROBOT_RADIUS, scene_floor_obstacles
+from collabot.planning.floor_obstacles import (
+    BASE_GOAL_CLEARANCE,
+    CARRIED_BASE_RADIUS_M,
+    OTHER_ROBOT_RADIUS,
+    box_footprints,
+    scene_floor_obstacles,
+)
 from collabot.scene import Scene
 
 PLACEMENT_TOLERANCE_M = 0.05
@@ -27,11 +33,11 @@ PLACEMENT_TOLERANCE_M = 0.05
 # them when no base straight behind works: on the generalisation benchmark's shelf every candidate
 # lies on one board's front edge, at most 0.74 m apart, closer than stage 1 lets two bases stand
 LATERAL_SHIFTS_M = (0.15, -0.15, 0.3, -0.3, 0.45, -0.45)
-# [m] a base pivot's clearance from a box at the goal: stage 2 carries each base as a 0.45 m disc
-# (OTHER_ROBOT_RADIUS's) and refuses a goal where one overlaps a box; 0.1 m less for where IK may put
-# the pivot (a shorter stand-off, another heading). On Table III's Align, 0.5 m (stage 1's number)
-# refused a chair-side grasp whose set then planned and was carried (episode 6).
-GOAL_CLEARANCE_M = OTHER_ROBOT_RADIUS - 0.1
+# [m] a base pivot's clearance from a box at the goal: stage 2 carries each base as a disc and
+# refuses a goal where one overlaps a box; 0.1 m less for where IK may put the pivot (a shorter
+# stand-off, another heading). On Table III's Align, 0.5 m (stage 1's number) refused a chair-side
+# grasp whose set then planned and was carried (episode 6).
+GOAL_CLEARANCE_M = CARRIED_BASE_RADIUS_M - 0.1
 PlacementTiers = Callable[[np.ndarray], np.ndarray]  # (M, N) candidate labels -> (M,) tiers 0, 1, 2
 
 
@@ -78,9 +84,7 @@ def goal_clearance(scene: Scene, places: np.ndarray) -> np.ndarray:
     if not upright or len(places) == 0:
         return np.full(len(places), np.inf)
     motion = scene.T_w_end @ invert_transform(scene.T_w_init)
-    boxes = [[b.center[0], b.center[1], b.half_size[0], b.half_size[1], 0.0] for b in scene.obstacles]
-    floor = FloorObstacles(np.reshape(boxes, (-1, 5)), np.zeros((0, 3)))
-    return floor.clearance(places @ motion[:2, :2].T + motion[:2, 3])
+    return FloorObstacles(box_footprints(scene), np.zeros((0, 3))).clearance(places @ motion[:2, :2].T + motion[:2, 3])
 
 
 def placement_tiers(scene: Scene, candidates: Sequence[Candidate], standoff_m: float) -> PlacementTiers:
@@ -101,9 +105,9 @@ def placement_tiers(scene: Scene, candidates: Sequence[Candidate], standoff_m: f
     row_of[labels] = np.arange(len(labels))
     places = np.array([[base_position(c, scene.T_w_init, standoff_m, shift) for shift in shifts]
                        for c in candidates]).reshape(len(candidates), len(shifts), 2)
-    needed = BASE_GOAL_CLEARANCE - PLACEMENT_TOLERANCE_M
-    clear = (floor.clearance(places.reshape(-1, 2)) >= needed).reshape(len(candidates), len(shifts))
-    clear &= (goal_clearance(scene, places.reshape(-1, 2)) >= GOAL_CLEARANCE_M).reshape(len(candidates), len(shifts))
+    flat = places.reshape(-1, 2)
+    clear = ((floor.clearance(flat) >= BASE_GOAL_CLEARANCE - PLACEMENT_TOLERANCE_M)
+             & (goal_clearance(scene, flat) >= GOAL_CLEARANCE_M)).reshape(len(candidates), len(shifts))
     apart2 = (BASE_GOAL_CLEARANCE + OTHER_ROBOT_RADIUS - PLACEMENT_TOLERANCE_M) ** 2
 
     def fits(rows: np.ndarray, choices: int) -> np.ndarray:

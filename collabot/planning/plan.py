@@ -22,7 +22,7 @@ from collabot.planning.carry import (
 )
 from collabot.planning.context import PlanningContext
 from collabot.planning.culprits import robots_named
-from collabot.planning.floor_obstacles import OTHER_ROBOT_RADIUS, scene_floor_obstacles
+from collabot.planning.floor_obstacles import CARRIED_BASE_RADIUS_M, OTHER_ROBOT_RADIUS, scene_floor_obstacles
 from collabot.planning.footprint import convex_hull, outline
 from collabot.planning.grasp_ik import GraspConfiguration
 from collabot.planning.ik import solve_ik
@@ -41,7 +41,6 @@ from collabot.planning.timing import JointLimits, builder_phase, ruckig_segment,
 from collabot.robots.trajectory import MIN_JERK_PEAK, SAMPLE_RATE_HZ, JointTrajectory, TrajectoryBuilder
 from collabot.scene import Scene, StaticBox
 
-BASE_FOOTPRINT_RADIUS_M = 0.45  # the mobile base's footprint, round its yaw pivot
 ARM_HALF_WIDTH_M = 0.1  # half the width of the floor strip an arm spans from its base to the grasp
 STILL_RAD = 1e-4  # [rad or m] a carry segment whose joints move less than this is held, not timed
 RETREAT_STEPS = 5  # waypoints of the straight back-off after release
@@ -274,7 +273,7 @@ def _carried_outline(ctx: PlanningContext, scene: Scene,
     """
     T_o_w = invert_transform(scene.T_w_init)
     angles = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
-    disc = BASE_FOOTPRINT_RADIUS_M * np.column_stack([np.cos(angles), np.sin(angles)])
+    disc = CARRIED_BASE_RADIUS_M * np.column_stack([np.cos(angles), np.sin(angles)])
     pieces = [outline(scene.object.parts)]
     owners: list[int | None] = [None]
     for c in configs:

@@ -109,12 +109,14 @@ def candidate_outcomes_frame(scenes: Sequence[SceneSelections]) -> pd.DataFrame:
                          for scene in scenes for check in scene.candidate_checks])
 
 
-CANDIDATES_FOOTER = (
-    "Each cell: the candidates of that source that would hold the object's true mesh / the candidates it "
-    "proposed, from the robots' camera cloud (K asked for). Checked as `collabot/grasping/validity.py` does: "
-    "both fingers meet the surface, the width fits the stroke, the closing line lies in the friction cone at "
-    "both contacts, and the re-centred gripper holds no other point. `lognet` is the packaged checkpoint unless "
-    "`stages.grasping.checkpoint` names one. First failing check per candidate: `candidates.csv`.")
+def candidates_footer(outcomes_csv: str) -> str:
+    """What the candidate table's cells mean; ``outcomes_csv``: where its long format lies."""
+    return (
+        "Each cell: the candidates of that source that would hold the object's true mesh / the candidates it "
+        "proposed, from the robots' camera cloud (K asked for). Checked as `collabot/grasping/validity.py` does: "
+        "both fingers meet the surface, the width fits the stroke, the closing line lies in the friction cone at "
+        "both contacts, and the re-centred gripper holds no other point. `lognet` is the packaged checkpoint unless "
+        f"`stages.grasping.checkpoint` names one. First failing check per candidate: `{outcomes_csv}`.")
 
 
 def write_table1(scenes: Sequence[SceneSelections], folder: Path, title: str, vlm_used: bool) -> list[Path]:
@@ -140,6 +142,7 @@ def write_table1(scenes: Sequence[SceneSelections], folder: Path, title: str, vl
     ]
     if any(scene.candidate_checks for scene in scenes):
         files += [write_markdown_table(folder / "candidates.md", f"{title}: physically valid candidates",
-                                       candidates_frame(scenes), CANDIDATES_FOOTER, floatfmt=".0f"),
+                                       candidates_frame(scenes), candidates_footer("candidates.csv"),
+                                       floatfmt=".0f"),
                   write_csv(folder / "candidates.csv", candidate_outcomes_frame(scenes))]
     return files

@@ -11,14 +11,14 @@ from collabot.geometry import make_transform, rotation_about_z
 from collabot.objects import ObjectModel, sample_family, sample_table
 from collabot.objects.families import with_mass
 from collabot.objects.options import LibraryObject
+from collabot.robots.assembly import BASE_FOOTPRINT_RADIUS_M
 from collabot.scene.options import FIXTURE_TOP_THICKNESS_M, PathObstacle, StartPose, TableFixture, TaskConfig
 from collabot.scene.room_checks import ROOM_HALF_M
 
 TIPPING_MARGIN_DEG = 2.0
 OBSTACLE_CLEARANCE_M = 0.3  # PROTOCOL.md: no base closer than this to an obstacle
 BASE_RADIUS_M = 0.45  # a mobile base's footprint radius, so the clearance is from its edge
-# [m] beyond a base's pivot at the goal: stage 1's footprint disc (0.5 m) and clearance (0.05 m)
-GOAL_BASE_CLEARANCE_M = 0.55
+WALL_CLEARANCE_M = 0.05  # [m] beyond a base's footprint disc at the goal, as stage 1 keeps from walls
 GOAL_DRAWS = 64
 
 
@@ -125,7 +125,7 @@ def _draw_goal(task: TaskConfig, obj: ObjectModel, origin: np.ndarray,
     draw nothing, so tasks whose first draw fits keep the scenes they always had.
     """
     motion = task.motion
-    reach = task.robot.base_standoff_m + GOAL_BASE_CLEARANCE_M
+    reach = task.robot.base_standoff_m + BASE_FOOTPRINT_RADIUS_M + WALL_CLEARANCE_M
     vertices = obj.mesh().vertices
     for _ in range(GOAL_DRAWS):
         lift, distance, turn = motion.lift_m.draw(rng), motion.translate_m.draw(rng), motion.yaw_deg.draw(rng)
