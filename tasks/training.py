@@ -16,6 +16,7 @@ from collabot.grasping.options import AnnotationOptions
 from collabot.lognet.evaluation import (
     check_validity,
     close_predictions,
+    evaluation_subset,
     object_frame_poses,
     predict_analytic,
     predict_lognet,
@@ -82,7 +83,8 @@ def evaluate_models(config: TrainingConfig, local: dict[str, str], whole: dict[s
     rows, curves, splits = {}, {}, {}
     runs = [(LOCAL, local)] + ([("(a) whole view", whole)] if whole else [])
     for method, run in runs:
-        splits[method] = split = read_split(Path(run["dataset"]), "test")
+        splits[method] = split = evaluation_subset(read_split(Path(run["dataset"]), "test"), config.eval_samples,
+                                                   config.seed)
         model, _ = load_checkpoint(Path(run["model"]) / "best.pt")
         predictions = predict_lognet(model, split["points"][:, :model.config.num_points])
         outcome = check_validity(Path(run["dataset"]), split, object_frame_poses(split, predictions), options,

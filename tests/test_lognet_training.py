@@ -14,7 +14,7 @@ from collabot.errors import ConfigError
 from collabot.grasping.analytic_local import analytic_local_grasp
 from collabot.grasping.clearance import raycasting_scene
 from collabot.grasping.options import AnnotationOptions
-from collabot.lognet.evaluation import Predictions, check_validity, object_frame_poses, score
+from collabot.lognet.evaluation import Predictions, check_validity, evaluation_subset, object_frame_poses, score
 from collabot.lognet.options import TrainingConfig
 from collabot.lognet.runtime import load_checkpoint
 from collabot.lognet.training import train_lognet
@@ -172,3 +172,15 @@ def test_each_view_is_cropped_alone_and_predicted_in_its_cameras_frame(cloud):
         assert mine.sum() >= 5
         np.testing.assert_allclose(poses[mine, :3, 0], np.tile(axis, (mine.sum(), 1)), atol=1e-6)  # approach = cam z
     assert len(predict_per_view(two_views, model, 0.05, 0.1, {}, np.random.default_rng(0))) > 0  # no cameras: one view
+
+
+def test_evaluation_subset_is_seeded_ordered_and_whole_when_not_smaller():
+    split = {"points": np.arange(40.0).reshape(20, 2), "object_index": np.arange(20)}
+    subset = evaluation_subset(split, 8, seed=3)
+    assert len(subset["points"]) == 8
+    assert np.all(np.diff(subset["object_index"]) > 0)  # stored order kept
+    assert np.array_equal(subset["points"], split["points"][subset["object_index"]])  # rows stay together
+    assert np.array_equal(evaluation_subset(split, 8, seed=3)["object_index"], subset["object_index"])
+    assert not np.array_equal(evaluation_subset(split, 8, seed=4)["object_index"], subset["object_index"])
+    assert evaluation_subset(split, None, seed=3) is split
+    assert evaluation_subset(split, 20, seed=3) is split

@@ -42,6 +42,16 @@ class Predictions:
     hypotheses: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
 
 
+def evaluation_subset(split: dict[str, np.ndarray], samples: int | None, seed: int) -> dict[str, np.ndarray]:
+    """``samples`` crops of ``split`` drawn at random with ``seed``, in their stored order (the whole
+    split when ``samples`` is None or not smaller than it)."""
+    count = len(split["points"])
+    if samples is None or samples >= count:
+        return split
+    pick = np.sort(np.random.default_rng(seed).choice(count, samples, replace=False))
+    return {name: values[pick] for name, values in split.items()}
+
+
 def predict_lognet(model: LoGNet, points: np.ndarray, batch_size: int = 64) -> Predictions:
     """Batched LoGNet predictions for crops (S, n, 3): the best-scored grasp, and every hypothesis."""
     device = next(model.parameters()).device

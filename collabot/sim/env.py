@@ -8,14 +8,17 @@ model: kinematics are computed on the very model that is simulated (DESIGN.md se
 from __future__ import annotations
 
 import logging
+import threading
 import xml.etree.ElementTree as ET
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 import mujoco
 import numpy as np
 from robosuite.environments.manipulation.manipulation_env import ManipulationEnv
 from robosuite.models.arenas import Arena
+from robosuite.models.robots import RobotModel
 from robosuite.models.tasks import ManipulationTask
 
 from collabot.geometry import quat_wxyz_from_matrix
@@ -31,6 +34,24 @@ from collabot.sim.options import SimOptions
 ROOM_XML = Path(__file__).parent / "assets" / "room.xml"
 # robosuite logs every controller file it loads at INFO, once per robot per environment
 logging.getLogger("robosuite_logs").setLevel(logging.WARNING)
+_ROBOT_MODELS = threading.Lock()
+
+
+@contextmanager
+def _robot_models_uncompiled() -> Iterator[None]:
+    """robosuite compiles every robot's model on its own as it loads it (``RobotModel.set_mujoco_model``,
+    for its whole-body IK controllers); nothing here reads that model, and the compile cost 0.15–1.6 s
+    per robot, an episode's largest build cost after the scene's own. Inside this block a robot's
+    model is left uncompiled. The lock keeps two threads building scenes from restoring it out of turn."""
+    with _ROBOT_MODELS:
+        compile_alone = RobotModel.set_mujoco_model
+        RobotModel.set_mujoco_model = lambda self, mujoco_model=None: None
+        try:
+            yield
+        finally:
+            RobotModel.set_mujoco_model = compile_alone
+
+
 class RoomArena(Arena):
     """8 × 8 m room with walls (PROTOCOL.md) and the scene's fixed boxes (support blocks, obstacles)."""
 
@@ -113,6 +134,10 @@ class CollaborativeCarryEnv(ManipulationEnv):
 
     def _check_robot_configuration(self, robots) -> None:
         """Any number of single-arm robots is valid here."""
+
+    def _load_robots(self) -> None:
+        with _robot_models_uncompiled():
+            super()._load_robots()
 
     def _load_model(self) -> None:
         super()._load_model()
