@@ -16,8 +16,9 @@ from collabot.pipeline import steps
 from collabot.pipeline.options import StageOptions
 from collabot.planning.base_route import FloorObstacles, plan_floor_route
 from collabot.planning.context import PlanningContext
-from collabot.planning.floor_obstacles import BASE_GOAL_CLEARANCE
+from collabot.planning.floor_obstacles import BASE_GOAL_CLEARANCE, CARRIED_BASE_RADIUS_M
 from collabot.planning.grasp_ik import GraspIKRequest, solve_grasp_configurations
+from collabot.planning.placement import goal_nearest
 from collabot.scene import StaticBox, sample_scene
 from collabot.sim.env import make_env
 
@@ -90,3 +91,34 @@ def test_two_grasps_on_one_side_closer_than_two_bases_get_a_base_shifted_sideway
     grips = np.array([c.T_w_site[:2, 3] for c in configs])
     side = grips[1] - grips[0]
     assert np.linalg.norm(pivots[1] - pivots[0]) > np.linalg.norm(side) + 0.1  # spread wider than the grips
+
+
+@pytest.mark.slow
+def test_ik_refuses_a_base_the_carry_would_take_into_a_box_beside_the_goal():
+    """The team keeps its formation while carrying: with a box where robot 0's base would stand at
+    the goal (its start place moved by the object's floor motion), which stage 2 would refuse, IK
+    shifts that base sideways until the carry takes it clear of the box."""
+    task = load_task(ROOT / "configs/tasks/table2.yaml")
+    scene = sample_scene(task, 1)
+    perception = steps.perceive(scene, task.object, task.start, task.robot, STAGES.perception, STAGES.sim)
+    candidates = steps.propose_candidates(scene, perception.cloud, STAGES.grasping, task.num_candidates)
+    selection = steps.choose_grasps(scene, perception.center_of_mass_o, candidates, STAGES.selection)
+    grasps = steps.refine(scene, perception.cloud, perception.center_of_mass_o, candidates, selection.labels,
+                          STAGES.grasping)
+    ctx = PlanningContext.from_env(make_env(scene, task.robot, STAGES.sim))
+    configs = solve_grasp_configurations(ctx, GraspIKRequest.for_scene(scene, grasps, selection.labels, task.robot,
+                                                                       STAGES.planning))
+    assert all(goal_nearest(scene, ctx.pivot_world(c.robot, c.q_grasp[:3]))[0] >= CARRIED_BASE_RADIUS_M
+               for c in configs)
+    motion = scene.T_w_end @ np.linalg.inv(scene.T_w_init)
+    at_goal = (motion @ np.r_[ctx.pivot_world(0, configs[0].q_grasp[:3]), 0.0, 1.0])[:2]
+    boxed = replace(scene, obstacles=(*scene.obstacles, StaticBox("goalbox", np.r_[at_goal, 0.2],
+                                                                  np.array([0.05, 0.05, 0.2]))))
+    assert goal_nearest(boxed, ctx.pivot_world(0, configs[0].q_grasp[:3])) == pytest.approx((-0.05, "goalbox"))
+    ctx = PlanningContext.from_env(make_env(boxed, task.robot, STAGES.sim))
+    moved = solve_grasp_configurations(ctx, GraspIKRequest.for_scene(boxed, grasps, selection.labels, task.robot,
+                                                                      STAGES.planning))
+    assert [c.label for c in moved] == [c.label for c in configs]
+    pivot = ctx.pivot_world(0, moved[0].q_grasp[:3])
+    assert goal_nearest(boxed, pivot)[0] >= CARRIED_BASE_RADIUS_M
+    assert np.linalg.norm(pivot - ctx.pivot_world(0, configs[0].q_grasp[:3])) > 0.3  # shifted sideways round it

@@ -21,10 +21,10 @@ from collabot.grasping import GraspPose
 from collabot.planning.base_route import FloorObstacles
 from collabot.planning.context import PlanningContext
 from collabot.planning.culprits import involving, robots_named
-from collabot.planning.floor_obstacles import BASE_GOAL_CLEARANCE, scene_floor_obstacles
+from collabot.planning.floor_obstacles import BASE_GOAL_CLEARANCE, CARRIED_BASE_RADIUS_M, scene_floor_obstacles
 from collabot.planning.ik import solve_ik
 from collabot.planning.options import PlanningOptions
-from collabot.planning.placement import LATERAL_SHIFTS_M, comes_from_above, reach_direction
+from collabot.planning.placement import LATERAL_SHIFTS_M, comes_from_above, goal_nearest, reach_direction
 from collabot.robots.kinematics import grasp_to_site
 from collabot.robots.options import RobotSpecConfig
 from collabot.scene import Scene
@@ -221,6 +221,11 @@ def _try_seed(ctx: PlanningContext, i: int, grasp: GraspPose, label: int, q_all:
         clearance, nearest = floor.nearest(ctx.pivot_world(i, pre.q[:3]))
         if clearance < BASE_GOAL_CLEARANCE:
             reasons.append(f"base closer than stage 1's {BASE_GOAL_CLEARANCE:.2f} m to {nearest}")
+            return None
+    if request.scene is not None:  # the formation is carried: stage 2 refuses a base disc in a box at the goal
+        clearance, nearest = goal_nearest(request.scene, ctx.pivot_world(i, result.q[:3]))
+        if clearance < CARRIED_BASE_RADIUS_M:
+            reasons.append(f"base at the goal closer than stage 2's {CARRIED_BASE_RADIUS_M:.2f} m to {nearest}")
             return None
     hits = []
     for q_i in (result.q, pre.q):

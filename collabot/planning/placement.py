@@ -80,11 +80,29 @@ def goal_clearance(scene: Scene, places: np.ndarray) -> np.ndarray:
     floor motion takes it; a set whose base would stand in a box beside the goal (or in a wall) is
     refused by stage 2 however it is planned.
     """
-    upright = abs(scene.T_w_init[2, 2]) > 0.999 and abs(scene.T_w_end[2, 2]) > 0.999
-    if not upright or len(places) == 0:
+    motion = _floor_motion(scene)
+    if motion is None or len(places) == 0:
         return np.full(len(places), np.inf)
-    motion = scene.T_w_end @ invert_transform(scene.T_w_init)
-    return FloorObstacles(box_footprints(scene), np.zeros((0, 3))).clearance(places @ motion[:2, :2].T + motion[:2, 3])
+    return _goal_floor(scene).clearance(places @ motion[:2, :2].T + motion[:2, 3])
+
+
+def goal_nearest(scene: Scene, place: np.ndarray) -> tuple[float, str]:
+    """``goal_clearance`` of one (2,) base pivot and the name of the box (or ``the wall``) it is
+    nearest to at the goal, for grasp IK's refusals; (inf, "") where the carry is not a floor motion."""
+    motion = _floor_motion(scene)
+    if motion is None:
+        return float("inf"), ""
+    return _goal_floor(scene).nearest(motion[:2, :2] @ np.asarray(place) + motion[:2, 3])
+
+
+def _floor_motion(scene: Scene) -> np.ndarray | None:
+    """(4, 4) rigid motion p_init → p_end when both are upright (a floor motion), else None."""
+    upright = abs(scene.T_w_init[2, 2]) > 0.999 and abs(scene.T_w_end[2, 2]) > 0.999
+    return scene.T_w_end @ invert_transform(scene.T_w_init) if upright else None
+
+
+def _goal_floor(scene: Scene) -> FloorObstacles:
+    return FloorObstacles(box_footprints(scene), np.zeros((0, 3)), tuple(b.name for b in scene.obstacles))
 
 
 def placement_tiers(scene: Scene, candidates: Sequence[Candidate], standoff_m: float) -> PlacementTiers:
