@@ -222,7 +222,7 @@ STAGES: tuple[Stage, ...] = (
           {"scene": "scene", "perception": "perception", "candidates": "candidates", "grasp_sets": "refine",
            "robot": "task.robot", "planning": "stages.planning", "sim": "stages.sim",
            "selection": "stages.selection", "grasping": "stages.grasping", "refinement": "stages.refinement"},
-          PlannedMotion, "14"),
+          PlannedMotion, "15"),
     Stage("rollout", "rollout-episode", _rollout,
           {"scene": "scene", "perception": "perception", "candidates": "candidates", "grasp_sets": "refine",
            "motion": "motion", "robot": "task.robot", "sim": "stages.sim", "perturbation": "stages.perturbation",
