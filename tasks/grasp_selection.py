@@ -25,8 +25,9 @@ from collabot.vlm.providers import ProviderConfig
 from tasks.cache import cached_task_options
 
 # vlm 3: a provider failure is no longer a cached vlm_error result (records of version 2 may hold one);
-# score 2: the geometric selector ranks sets that keep the centre of mass near their hull first
-VERSIONS = {"score": "2", "vlm": "3", "ik": "2", "candidate_check": "1"}
+# score 2: the geometric selector ranks sets that keep the centre of mass near their hull first;
+# score 3: and, among the sets whose bases can be parked, the balanced ones (BALANCED_M) first
+VERSIONS = {"score": "3", "vlm": "3", "ik": "2", "candidate_check": "1"}
 
 
 @task(name="score-selector", **cached_task_options("score", VERSIONS["score"]),

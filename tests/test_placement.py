@@ -131,3 +131,20 @@ def test_a_set_that_cannot_balance_the_object_ranks_after_one_that_can_whatever_
     np.testing.assert_array_equal(tiers(np.array([[1, 2], [3, 4]])), [2, 0])
     chosen = select_grasps("geometric", candidates, 2, np.zeros(3), np.random.default_rng(0), tiers=tiers)
     assert chosen.labels == (1, 2) and (3, 4) not in chosen.alternatives
+
+
+def test_a_balanced_set_ranks_before_an_unbalanced_one_unless_its_bases_cannot_be_parked():
+    """The ends' line passes through the centre of mass; a parallel pair's 8 cm from it, within reach
+    but not balanced (the object would roll about the line as it is carried). The balanced set comes
+    first even when its bases only fit shifted sideways (tier 1), not when they do not fit (tier 2)."""
+    ends = [_rim(1, (0.6, 0.0), (-1.0, 0.0)), _rim(2, (-0.6, 0.0), (1.0, 0.0))]
+    off = [_rim(3, (0.6, 0.08), (-1.0, 0.0)), _rim(4, (-0.6, 0.08), (1.0, 0.0))]
+
+    def tiers_of(balanced_tier: int):
+        table = {(1, 2): balanced_tier, (3, 4): 0}
+        return lambda sets: np.array([table.get(tuple(int(k) for k in row), 2) for row in sets])
+
+    for balanced_tier, expected in ((0, (1, 2)), (1, (1, 2)), (2, (3, 4))):
+        chosen = select_grasps("geometric", ends + off, 2, np.zeros(3), np.random.default_rng(0),
+                               tiers=tiers_of(balanced_tier))
+        assert chosen.labels == expected, balanced_tier

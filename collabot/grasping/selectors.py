@@ -33,6 +33,12 @@ ALTERNATIVES = 2  # next-best label sets a selection carries for the planner to 
 # tables tipped a leg onto the floor (episode 0: its fifth set, 0.27 m off); on Align episodes 1,
 # 4 and 8 of Table III the first ten sets lie within 0.09 m
 COM_REACH_M = 0.10
+# the centre of mass within this [m] of its grasps' hull makes a set balanced; among the sets whose
+# bases can be parked, balanced ones rank before the rest whatever their placement tier: two
+# robots' grasp line passing a few centimetres from the centre of mass lets the object roll about
+# it as it is carried (on the generalisation benchmark a table 9.9 cm off its line, chosen for a
+# better-placed goal over a set 0.1 cm off, tipped a leg onto the floor)
+BALANCED_M = 0.03
 
 
 def register(name: str) -> Callable[[Selector], Selector]:
@@ -172,8 +178,9 @@ def select_geometric(
     alternatives: int, tiers: PlacementTiers, carry: CarryOptions | None,
 ) -> Selection:
     """Exhaustive search over label sets for the best ``geometric_score`` (ties: lowest labels),
-    ranked first by whether they keep the centre of mass within ``COM_REACH_M`` of their grasps'
-    hull, then by placement tier; the next-best sets only among those that keep it there."""
+    ranked: the centre of mass within ``COM_REACH_M`` of the grasps' hull first, then the bases
+    parkable (placement tier 0 or 1), then the centre within ``BALANCED_M``, then the tier; the
+    next-best sets only among those within ``COM_REACH_M``."""
     combos = np.fromiter(itertools.chain.from_iterable(itertools.combinations(range(len(candidates)), num_robots)),
                          dtype=np.intp).reshape(-1, num_robots)
     centers = np.array([c.grasp.T_o_g[:2, 3] for c in candidates])
@@ -181,8 +188,11 @@ def select_geometric(
     scores = geometric_scores(candidates, combos, outside)
     labels = np.array([c.label for c in candidates])[combos]
     # a set that leaves the centre of mass beyond COM_REACH_M of its hull ranks last whatever its
-    # tier: a tier only costs IK a shifted base, an unbalanced set tips the object once it is lifted
-    order = np.lexsort((-scores, tiers(labels), outside > COM_REACH_M))  # stable: ties keep enumeration order
+    # tier; among the rest, the sets whose bases cannot be parked (tier 2) rank after those that
+    # can, and within those the balanced sets first: a tier-1 set only costs IK a shifted base, an
+    # unbalanced set tips the object once it is lifted
+    tier = tiers(labels)
+    order = np.lexsort((-scores, tier, outside > BALANCED_M, tier == 2, outside > COM_REACH_M))  # stable
     rest = order[1:][outside[order[1:]] <= COM_REACH_M]
     best = tuple(int(k) for k in labels[order[0]])
     pool = fallback_pool(best, labels[rest], alternatives)

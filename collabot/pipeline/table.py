@@ -214,7 +214,7 @@ STAGES: tuple[Stage, ...] = (
           NumberedCandidates | None, "1", images="numbered"),
     Stage("selection", "select-grasps", _selection,
           {"scene": "scene", "perception": "perception", "candidates": "candidates", "numbered": "numbered",
-           "robot": "task.robot", "options": "stages.selection", "provider": "provider"}, Selection, "10"),
+           "robot": "task.robot", "options": "stages.selection", "provider": "provider"}, Selection, "11"),
     Stage("refine", "refine-grasps", _refine,
           {"scene": "scene", "perception": "perception", "candidates": "candidates", "selection": "selection",
            "options": "stages.grasping", "refinement": "stages.refinement"}, list[GraspSet], "8"),
