@@ -41,8 +41,9 @@ def test_a_blocked_goal_names_what_blocks_it():
         plan_floor_route(np.array([-2.0, 0.0]), np.array([2.7, 0.0]), obstacles)
 
 
-@pytest.mark.slow
-def test_ik_refuses_a_base_where_stage1_could_not_park_it_and_the_planner_counts_the_sets():
+def _table2_selection():
+    """TABLE-2 (seed 1) from the mesh cloud: its task, scene, geometric selection, refined grasps and
+    the planning context of its model."""
     task = load_task(ROOT / "configs/tasks/table2.yaml")
     scene = sample_scene(task, 1)
     perception = steps.perceive(scene, task.object, task.start, task.robot, STAGES.perception, STAGES.sim)
@@ -50,7 +51,12 @@ def test_ik_refuses_a_base_where_stage1_could_not_park_it_and_the_planner_counts
     selection = steps.choose_grasps(scene, perception.center_of_mass_o, candidates, STAGES.selection)
     grasps = steps.refine(scene, perception.cloud, perception.center_of_mass_o, candidates, selection.labels,
                           STAGES.grasping)
-    ctx = PlanningContext.from_env(make_env(scene, task.robot, STAGES.sim))
+    return task, scene, selection, grasps, PlanningContext.from_env(make_env(scene, task.robot, STAGES.sim))
+
+
+@pytest.mark.slow
+def test_ik_refuses_a_base_where_stage1_could_not_park_it_and_the_planner_counts_the_sets():
+    task, scene, selection, grasps, ctx = _table2_selection()
     request = GraspIKRequest.for_scene(scene, grasps, selection.labels, task.robot, STAGES.planning)
     configs = solve_grasp_configurations(ctx, request)
     pivots = [ctx.pivot_world(c.robot, c.q_pregrasp[:3]) for c in configs]
@@ -98,14 +104,7 @@ def test_ik_refuses_a_base_the_carry_would_take_into_a_box_beside_the_goal():
     """The team keeps its formation while carrying: with a box where robot 0's base would stand at
     the goal (its start place moved by the object's floor motion), which stage 2 would refuse, IK
     shifts that base sideways until the carry takes it clear of the box."""
-    task = load_task(ROOT / "configs/tasks/table2.yaml")
-    scene = sample_scene(task, 1)
-    perception = steps.perceive(scene, task.object, task.start, task.robot, STAGES.perception, STAGES.sim)
-    candidates = steps.propose_candidates(scene, perception.cloud, STAGES.grasping, task.num_candidates)
-    selection = steps.choose_grasps(scene, perception.center_of_mass_o, candidates, STAGES.selection)
-    grasps = steps.refine(scene, perception.cloud, perception.center_of_mass_o, candidates, selection.labels,
-                          STAGES.grasping)
-    ctx = PlanningContext.from_env(make_env(scene, task.robot, STAGES.sim))
+    task, scene, selection, grasps, ctx = _table2_selection()
     configs = solve_grasp_configurations(ctx, GraspIKRequest.for_scene(scene, grasps, selection.labels, task.robot,
                                                                        STAGES.planning))
     assert all(goal_nearest(scene, ctx.pivot_world(c.robot, c.q_grasp[:3]))[0] >= CARRIED_BASE_RADIUS_M
