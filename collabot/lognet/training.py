@@ -66,7 +66,7 @@ class TrainingResult:
 def training_digest(config: TrainingConfig, dataset_folder: Path) -> str:
     """What a checkpoint must match to be resumed: the optimisation settings and the dataset's manifest."""
     settings = config.model_dump(mode="json", exclude={"name", "output_dir", "report_dir", "device", "threads",
-                                                       "eval_samples", "whole_view_baseline", "dataset"})
+                                                       "eval_samples", "whole_view_baseline", "dataset", "ship_dir"})
     settings["manifest"] = file_digest(Path(dataset_folder) / "manifest.json")
     return hashlib.sha256(json.dumps(settings, sort_keys=True).encode()).hexdigest()[:16]
 
