@@ -40,8 +40,9 @@ class TrainingConfig(StrictModel):
     score_weight: NonNegativeFloat = 0.1
     device: Literal["auto", "cpu", "cuda"] = "auto"
     # test crops the evaluation checks on the true meshes: a random subset of this many, drawn with
-    # ``seed`` (None: the whole split). Each crop's check costs about half a second on one core, so
-    # the paper-size dataset's 26,780 test crops would take hours; 1340 is the small dataset's split.
+    # ``seed`` (None: the whole split). Each crop's check costs 0.3-0.6 s on one core (alone, beside
+    # other jobs), so the paper-size dataset's 26,780 test crops would take hours; 1340 is the small
+    # dataset's split.
     eval_samples: Annotated[int, Field(ge=1)] | None = None
     threads: Annotated[int, Field(ge=1)] | None = None  # torch CPU threads (default: torch's choice)
     model: ModelSection = LoGNetConfig()
