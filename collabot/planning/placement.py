@@ -80,25 +80,26 @@ def goal_clearance(scene: Scene, places: np.ndarray) -> np.ndarray:
     floor motion takes it; a set whose base would stand in a box beside the goal (or in a wall) is
     refused by stage 2 however it is planned.
     """
-    motion = _floor_motion(scene)
-    if motion is None or len(places) == 0:
+    at_goal = _at_goal(scene, places)
+    if at_goal is None or len(places) == 0:
         return np.full(len(places), np.inf)
-    return _goal_floor(scene).clearance(places @ motion[:2, :2].T + motion[:2, 3])
+    return _goal_floor(scene).clearance(at_goal)
 
 
 def goal_nearest(scene: Scene, place: np.ndarray) -> tuple[float, str]:
     """``goal_clearance`` of one (2,) base pivot and the name of the box (or ``the wall``) it is
     nearest to at the goal, for grasp IK's refusals; (inf, "") where the carry is not a floor motion."""
-    motion = _floor_motion(scene)
-    if motion is None:
-        return float("inf"), ""
-    return _goal_floor(scene).nearest(motion[:2, :2] @ np.asarray(place) + motion[:2, 3])
+    at_goal = _at_goal(scene, np.reshape(place, (1, 2)))
+    return (float("inf"), "") if at_goal is None else _goal_floor(scene).nearest(at_goal[0])
 
 
-def _floor_motion(scene: Scene) -> np.ndarray | None:
-    """(4, 4) rigid motion p_init → p_end when both are upright (a floor motion), else None."""
-    upright = abs(scene.T_w_init[2, 2]) > 0.999 and abs(scene.T_w_end[2, 2]) > 0.999
-    return scene.T_w_end @ invert_transform(scene.T_w_init) if upright else None
+def _at_goal(scene: Scene, places: np.ndarray) -> np.ndarray | None:
+    """(M, 2) floor points ``places`` at p_init carried with the object to p_end, None when that is
+    not a floor motion (a tipped start or a turned-over goal)."""
+    if not (abs(scene.T_w_init[2, 2]) > 0.999 and abs(scene.T_w_end[2, 2]) > 0.999):
+        return None
+    motion = scene.T_w_end @ invert_transform(scene.T_w_init)
+    return places @ motion[:2, :2].T + motion[:2, 3]
 
 
 def _goal_floor(scene: Scene) -> FloorObstacles:
